@@ -1,0 +1,1 @@
+//! feasible-ipc (placeholder, being built).

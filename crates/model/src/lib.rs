@@ -1,0 +1,1 @@
+//! feasible-model (placeholder, being built).

@@ -1,0 +1,1 @@
+//! feasible-mpc (placeholder, being built).

@@ -1,0 +1,1 @@
+//! feasible-plant (placeholder, being built).

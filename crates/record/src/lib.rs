@@ -1,0 +1,1 @@
+//! feasible-record (placeholder, being built).

@@ -1,0 +1,1 @@
+//! feasible-scenario (placeholder, being built).

@@ -1,0 +1,4 @@
+//! `feasible`: inspect robots, compute terminal sets, check scenarios.
+fn main() {
+    println!("feasible: commands are being built");
+}

@@ -1,0 +1,1 @@
+//! The `feasible` application: command-line parsing and role wiring. Thin by design.
