@@ -1,0 +1,639 @@
+//! What a run must show (`[expect]`), the run's summary, and checking one against the other.
+//!
+//! Definitions used throughout (the summary builder computes them the same way):
+//! * step `k` happens at `t = k dt`; step 0 is the initial plan, which has no
+//!   predecessor, so it is never a failure nor a certificate violation;
+//! * a *failure* is a step `k >= 1` in mode `restarted` (no plan met the decrease,
+//!   the paper's "the algorithm fails") or `failed` (no feasible plan at all);
+//! * a failure is *recovered* at the first later step whose certificate holds
+//!   again (mode `local`, `warm-start` or `recomputed`); the recovery time is
+//!   the time from the first failure of an episode to that step;
+//! * `max_state_violation` is over the states the loop produced, `x_1 .. x_K`
+//!   (the initial state is the scenario's, not the controller's); inputs are
+//!   checked at every step.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::spec::Scenario;
+use crate::values::CountRange;
+
+/// What a controller step did (the paper's cases; the summary's `counts` keys).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StepMode {
+    /// Inside `W`: the local law was applied.
+    Local,
+    /// The shifted previous plan passed every check.
+    WarmStart,
+    /// A new plan meeting the decrease was found.
+    Recomputed,
+    /// No plan met the decrease; a feasible plan was found instead.
+    Restarted,
+    /// No feasible plan; the fallback was applied.
+    Failed,
+}
+
+impl StepMode {
+    /// All modes, in summary order.
+    pub const ALL: [StepMode; 5] = [
+        StepMode::Local,
+        StepMode::WarmStart,
+        StepMode::Recomputed,
+        StepMode::Restarted,
+        StepMode::Failed,
+    ];
+
+    /// The word used in summaries and traces.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StepMode::Local => "local",
+            StepMode::WarmStart => "warm-start",
+            StepMode::Recomputed => "recomputed",
+            StepMode::Restarted => "restarted",
+            StepMode::Failed => "failed",
+        }
+    }
+
+    /// `restarted` or `failed`: the decrease certificate was lost.
+    pub fn is_failure(self) -> bool {
+        matches!(self, StepMode::Restarted | StepMode::Failed)
+    }
+}
+
+/// Number of steps in each mode (summary key `counts`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModeCounts {
+    /// Steps in mode `local`.
+    pub local: u64,
+    /// Steps in mode `warm-start`.
+    #[serde(rename = "warm-start")]
+    pub warm_start: u64,
+    /// Steps in mode `recomputed`.
+    pub recomputed: u64,
+    /// Steps in mode `restarted`.
+    pub restarted: u64,
+    /// Steps in mode `failed`.
+    pub failed: u64,
+}
+
+impl ModeCounts {
+    /// The count of one mode.
+    pub fn get(&self, mode: StepMode) -> u64 {
+        match mode {
+            StepMode::Local => self.local,
+            StepMode::WarmStart => self.warm_start,
+            StepMode::Recomputed => self.recomputed,
+            StepMode::Restarted => self.restarted,
+            StepMode::Failed => self.failed,
+        }
+    }
+
+    fn bump(&mut self, mode: StepMode) {
+        let slot = match mode {
+            StepMode::Local => &mut self.local,
+            StepMode::WarmStart => &mut self.warm_start,
+            StepMode::Recomputed => &mut self.recomputed,
+            StepMode::Restarted => &mut self.restarted,
+            StepMode::Failed => &mut self.failed,
+        };
+        *slot += 1;
+    }
+}
+
+/// Optional per-mode limits (`min_counts` / `max_counts`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct ModeLimits {
+    /// Limit on `local`.
+    pub local: Option<u64>,
+    /// Limit on `warm-start`.
+    pub warm_start: Option<u64>,
+    /// Limit on `recomputed`.
+    pub recomputed: Option<u64>,
+    /// Limit on `restarted`.
+    pub restarted: Option<u64>,
+    /// Limit on `failed`.
+    pub failed: Option<u64>,
+}
+
+impl ModeLimits {
+    /// The limit on one mode.
+    pub fn get(&self, mode: StepMode) -> Option<u64> {
+        match mode {
+            StepMode::Local => self.local,
+            StepMode::WarmStart => self.warm_start,
+            StepMode::Recomputed => self.recomputed,
+            StepMode::Restarted => self.restarted,
+            StepMode::Failed => self.failed,
+        }
+    }
+}
+
+/// The `[expect]` block: every field given must hold for the run to pass.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Expectations {
+    /// The state is in `W` at some step `t <= this`.
+    pub enters_terminal_set_within_s: Option<f64>,
+    /// `max_state_violation <= this`.
+    pub max_state_violation: Option<f64>,
+    /// `max_input_violation <= this`.
+    pub max_input_violation: Option<f64>,
+    /// `final_state_norm < this`.
+    pub final_state_norm_below: Option<f64>,
+    /// The number of failures lies in this range.
+    pub failures: Option<CountRange>,
+    /// A failure happens at each of these times.
+    pub fails_at_s: Vec<f64>,
+    /// Every failure episode recovers within this many seconds.
+    pub recovers_within_s: Option<f64>,
+    /// At least this many steps in each mode.
+    pub min_counts: ModeLimits,
+    /// At most this many steps in each mode.
+    pub max_counts: ModeLimits,
+    /// At most this many certificate violations.
+    pub certificate_violations: Option<u64>,
+}
+
+/// Percentiles of the controller's solve time, microseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolveTimes {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile (nearest rank).
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+/// Result of checking a run against its expectations (summary key `expectations`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ExpectOutcome {
+    /// Every expectation held.
+    pub passed: bool,
+    /// One sentence per expectation that did not hold.
+    pub failed: Vec<String>,
+}
+
+/// The summary of one closed-loop run (written as `summary.json`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Control steps taken.
+    pub steps: u64,
+    /// Simulated time covered, seconds.
+    pub duration_s: f64,
+    /// First time the state was in `W` (`null` if never).
+    pub entered_terminal_set_at_s: Option<f64>,
+    /// Euclidean norm of the final state (controller coordinates).
+    pub final_state_norm: f64,
+    /// Largest state-constraint violation over `x_1 .. x_K`.
+    pub max_state_violation: f64,
+    /// Largest input-constraint violation of the applied inputs.
+    pub max_input_violation: f64,
+    /// Steps per mode.
+    pub counts: ModeCounts,
+    /// Steps `k >= 1` outside `restarted`/`failed` whose decrease was below `mu L`.
+    pub certificate_violations: u64,
+    /// Controller solve time percentiles.
+    pub solve_time_us: SolveTimes,
+    /// Times of the failure steps (see the module docs).
+    pub failure_times_s: Vec<f64>,
+    /// Longest failure-to-recovery time (`null` if no failure recovered).
+    pub longest_recovery_s: Option<f64>,
+    /// A failure episode was still open at the end of the run.
+    pub unrecovered_failure: bool,
+    /// The expectations' verdict (`null` until evaluated).
+    pub expectations: Option<ExpectOutcome>,
+    /// The recording's path (`null` if none was written).
+    pub recording: Option<PathBuf>,
+    /// The plant (`rapier`, `analytic`, `linear`, or the paper model's name).
+    pub plant: String,
+    /// The URDF's robot name (`null` for non-robot models).
+    pub robot: Option<String>,
+}
+
+impl RunSummary {
+    /// Number of failures (`restarted` + `failed` steps after step 0).
+    pub fn failures(&self) -> u64 {
+        self.failure_times_s.len() as u64
+    }
+}
+
+/// Slack for comparing times that are sums of `dt` steps.
+fn time_le(t: f64, bound: f64) -> bool {
+    t <= bound + 1e-9 * bound.abs().max(1.0)
+}
+
+impl Expectations {
+    /// Whether no expectation is declared.
+    pub fn is_empty(&self) -> bool {
+        *self == Expectations::default()
+    }
+
+    /// Check a run against these expectations.
+    pub fn evaluate(&self, run: &RunSummary) -> ExpectOutcome {
+        let mut failed = Vec::new();
+        if let Some(bound) = self.enters_terminal_set_within_s {
+            match run.entered_terminal_set_at_s {
+                Some(t) if time_le(t, bound) => {}
+                Some(t) => failed.push(format!(
+                    "enters_terminal_set_within_s: expected entry by {bound} s, entered at {t} s"
+                )),
+                None => failed.push(format!(
+                    "enters_terminal_set_within_s: expected entry by {bound} s, never entered"
+                )),
+            }
+        }
+        if let Some(bound) = self.max_state_violation
+            && !(run.max_state_violation <= bound)
+        {
+            failed.push(format!(
+                "max_state_violation: expected <= {bound}, got {}",
+                run.max_state_violation
+            ));
+        }
+        if let Some(bound) = self.max_input_violation
+            && !(run.max_input_violation <= bound)
+        {
+            failed.push(format!(
+                "max_input_violation: expected <= {bound}, got {}",
+                run.max_input_violation
+            ));
+        }
+        if let Some(bound) = self.final_state_norm_below
+            && !(run.final_state_norm < bound)
+        {
+            failed.push(format!(
+                "final_state_norm_below: expected < {bound}, got {}",
+                run.final_state_norm
+            ));
+        }
+        if let Some(range) = self.failures
+            && !range.contains(run.failures())
+        {
+            failed.push(format!(
+                "failures: expected {range}, got {} (at t = {:?} s)",
+                run.failures(),
+                run.failure_times_s
+            ));
+        }
+        for &t in &self.fails_at_s {
+            if !run.failure_times_s.iter().any(|&f| (f - t).abs() <= 1e-6) {
+                failed.push(format!(
+                    "fails_at_s: expected a failure at t = {t} s, failures were at {:?} s",
+                    run.failure_times_s
+                ));
+            }
+        }
+        if let Some(bound) = self.recovers_within_s {
+            if run.unrecovered_failure {
+                failed.push(format!(
+                    "recovers_within_s: expected recovery within {bound} s, a failure never recovered"
+                ));
+            } else if let Some(r) = run.longest_recovery_s
+                && !time_le(r, bound)
+            {
+                failed.push(format!(
+                    "recovers_within_s: expected recovery within {bound} s, took {r} s"
+                ));
+            }
+        }
+        for mode in StepMode::ALL {
+            let got = run.counts.get(mode);
+            if let Some(min) = self.min_counts.get(mode)
+                && got < min
+            {
+                failed.push(format!(
+                    "min_counts.{}: expected at least {min}, got {got}",
+                    mode.as_str()
+                ));
+            }
+            if let Some(max) = self.max_counts.get(mode)
+                && got > max
+            {
+                failed.push(format!(
+                    "max_counts.{}: expected at most {max}, got {got}",
+                    mode.as_str()
+                ));
+            }
+        }
+        if let Some(max) = self.certificate_violations
+            && run.certificate_violations > max
+        {
+            failed.push(format!(
+                "certificate_violations: expected at most {max}, got {}",
+                run.certificate_violations
+            ));
+        }
+        ExpectOutcome {
+            passed: failed.is_empty(),
+            failed,
+        }
+    }
+}
+
+/// What the runner knows about one control step, for [`SummaryBuilder::push`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSample {
+    /// Simulated time of the step, seconds (`k dt`).
+    pub t_s: f64,
+    /// What the controller did.
+    pub mode: StepMode,
+    /// The state `x_k` is in the terminal set `W` (for `W = {0}`: within the runner's tolerance).
+    pub in_terminal_set: bool,
+    /// `BoxBounds::state_violation(x_k)`.
+    pub state_violation: f64,
+    /// `BoxBounds::input_violation(u_k)` of the applied input.
+    pub input_violation: f64,
+    /// The decrease `phi_k <= phi_{k-1} - mu L_{k-1}` held (or was not required).
+    pub certificate_ok: bool,
+    /// Controller time for the step, microseconds.
+    pub solve_time_us: f64,
+}
+
+/// The state after the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FinalState {
+    /// Time of `x_K`, seconds.
+    pub t_s: f64,
+    /// Euclidean norm of `x_K`.
+    pub norm: f64,
+    /// `BoxBounds::state_violation(x_K)`.
+    pub state_violation: f64,
+    /// `x_K` is in `W`.
+    pub in_terminal_set: bool,
+}
+
+/// Accumulates step samples into a [`RunSummary`] with the definitions of this module.
+#[derive(Debug, Clone)]
+pub struct SummaryBuilder {
+    summary: RunSummary,
+    solve_times: Vec<f64>,
+    open_failure_at: Option<f64>,
+}
+
+impl SummaryBuilder {
+    /// A builder for a run of `scenario` (reserves one slot per step).
+    pub fn new(scenario: &Scenario) -> Self {
+        let robot = match &scenario.model {
+            crate::spec::ModelSpec::Urdf(u) => Some(u.robot.name().to_owned()),
+            _ => None,
+        };
+        Self::with_names(&scenario.name, scenario.plant.kind.as_str(), robot, scenario.steps)
+    }
+
+    /// A builder from plain names (`robot` is `None` for non-robot models).
+    pub fn with_names(scenario: &str, plant: &str, robot: Option<String>, steps: usize) -> Self {
+        Self {
+            summary: RunSummary {
+                scenario: scenario.to_owned(),
+                plant: plant.to_owned(),
+                robot,
+                ..RunSummary::default()
+            },
+            solve_times: Vec::with_capacity(steps),
+            open_failure_at: None,
+        }
+    }
+
+    /// Record one control step (steps must be pushed in order, step 0 first).
+    pub fn push(&mut self, s: &StepSample) {
+        let s_ = &mut self.summary;
+        let first = s_.steps == 0;
+        s_.steps += 1;
+        s_.counts.bump(s.mode);
+        if s.in_terminal_set && s_.entered_terminal_set_at_s.is_none() {
+            s_.entered_terminal_set_at_s = Some(s.t_s);
+        }
+        if !first {
+            s_.max_state_violation = s_.max_state_violation.max(s.state_violation);
+        }
+        s_.max_input_violation = s_.max_input_violation.max(s.input_violation);
+        self.solve_times.push(s.solve_time_us);
+        if first {
+            return;
+        }
+        if s.mode.is_failure() {
+            s_.failure_times_s.push(s.t_s);
+            if self.open_failure_at.is_none() {
+                self.open_failure_at = Some(s.t_s);
+            }
+        } else {
+            if !s.certificate_ok {
+                s_.certificate_violations += 1;
+            }
+            if let Some(start) = self.open_failure_at.take() {
+                let r = s.t_s - start;
+                s_.longest_recovery_s = Some(s_.longest_recovery_s.map_or(r, |l| l.max(r)));
+            }
+        }
+    }
+
+    /// Close the run with the final state and the recording's path.
+    pub fn finish(mut self, last: &FinalState, recording: Option<PathBuf>) -> RunSummary {
+        let s = &mut self.summary;
+        s.duration_s = last.t_s;
+        s.final_state_norm = last.norm;
+        if s.steps > 0 {
+            s.max_state_violation = s.max_state_violation.max(last.state_violation);
+        }
+        if last.in_terminal_set && s.entered_terminal_set_at_s.is_none() {
+            s.entered_terminal_set_at_s = Some(last.t_s);
+        }
+        s.unrecovered_failure = self.open_failure_at.is_some();
+        s.recording = recording;
+        self.solve_times.sort_by(f64::total_cmp);
+        s.solve_time_us = percentiles(&self.solve_times);
+        self.summary
+    }
+}
+
+/// Nearest-rank percentiles of sorted samples (zeros when empty).
+fn percentiles(sorted: &[f64]) -> SolveTimes {
+    let rank = |p: f64| -> f64 {
+        if sorted.is_empty() {
+            return 0.0;
+        }
+        let idx = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
+        sorted.get(idx).copied().unwrap_or(0.0)
+    };
+    SolveTimes {
+        p50: rank(0.5),
+        p99: rank(0.99),
+        max: sorted.last().copied().unwrap_or(0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(k: u32, mode: StepMode, in_w: bool) -> StepSample {
+        StepSample {
+            t_s: f64::from(k),
+            mode,
+            in_terminal_set: in_w,
+            state_violation: 0.0,
+            input_violation: 0.0,
+            certificate_ok: true,
+            solve_time_us: f64::from(k + 1),
+        }
+    }
+
+    /// The paper's Example 2 with the mismatched plant, as its text narrates it:
+    /// initial plan at 0, recomputation at 1, W entered at 3, failure at 10,
+    /// certificate regained at 11, W re-entered at 13.
+    fn example2_mismatch_run() -> RunSummary {
+        let mut b = SummaryBuilder::with_names("example2-mismatch", "example2-mismatch", None, 20);
+        for k in 0..20u32 {
+            let mode = match k {
+                0 => StepMode::Restarted,
+                1 => StepMode::Recomputed,
+                2 | 11 | 12 => StepMode::WarmStart,
+                10 => StepMode::Restarted,
+                _ => StepMode::Local,
+            };
+            let in_w = !(k < 3 || (10..13).contains(&k));
+            b.push(&sample(k, mode, in_w));
+        }
+        b.finish(
+            &FinalState {
+                t_s: 20.0,
+                norm: 1e-9,
+                state_violation: 0.0,
+                in_terminal_set: true,
+            },
+            None,
+        )
+    }
+
+    #[test]
+    fn builder_counts_the_narrated_example2_mismatch_run() {
+        let run = example2_mismatch_run();
+        // 20 steps: 1 recomputed, 3 warm-start, 2 restarted (k = 0 and 10), 14 local.
+        assert_eq!(run.steps, 20);
+        assert_eq!(
+            run.counts,
+            ModeCounts {
+                local: 14,
+                warm_start: 3,
+                recomputed: 1,
+                restarted: 2,
+                failed: 0
+            }
+        );
+        // Step 0 is the initial plan, not a failure; the failure at 10 recovers at 11.
+        assert_eq!(run.failure_times_s, vec![10.0]);
+        assert_eq!(run.longest_recovery_s, Some(1.0));
+        assert!(!run.unrecovered_failure);
+        assert_eq!(run.entered_terminal_set_at_s, Some(3.0));
+        // Solve times 1..=20 us: nearest-rank p50 = 10, p99 = 20, max = 20.
+        assert_eq!(
+            run.solve_time_us,
+            SolveTimes {
+                p50: 10.0,
+                p99: 20.0,
+                max: 20.0
+            }
+        );
+    }
+
+    #[test]
+    fn evaluate_passes_and_fails_with_reasons() {
+        let run = example2_mismatch_run();
+        let good = Expectations {
+            enters_terminal_set_within_s: Some(3.0),
+            failures: Some(CountRange {
+                min: 1,
+                max: Some(1),
+            }),
+            fails_at_s: vec![10.0],
+            recovers_within_s: Some(3.0),
+            max_counts: ModeLimits {
+                failed: Some(0),
+                ..ModeLimits::default()
+            },
+            certificate_violations: Some(0),
+            final_state_norm_below: Some(1e-6),
+            ..Expectations::default()
+        };
+        assert_eq!(
+            good.evaluate(&run),
+            ExpectOutcome {
+                passed: true,
+                failed: vec![]
+            }
+        );
+        let bad = Expectations {
+            enters_terminal_set_within_s: Some(2.0),
+            fails_at_s: vec![9.0],
+            min_counts: ModeLimits {
+                recomputed: Some(2),
+                ..ModeLimits::default()
+            },
+            ..Expectations::default()
+        };
+        let out = bad.evaluate(&run);
+        assert!(!out.passed);
+        assert_eq!(out.failed.len(), 3, "{:?}", out.failed);
+        assert!(out.failed.iter().any(|f| f.starts_with("min_counts.recomputed")));
+    }
+
+    #[test]
+    fn unrecovered_failure_fails_recovery_expectation() {
+        let mut b = SummaryBuilder::with_names("s", "linear", None, 3);
+        b.push(&sample(0, StepMode::Recomputed, false));
+        b.push(&sample(1, StepMode::Failed, false));
+        b.push(&sample(2, StepMode::Failed, false));
+        let run = b.finish(
+            &FinalState {
+                t_s: 3.0,
+                norm: 1.0,
+                state_violation: 0.5,
+                in_terminal_set: false,
+            },
+            None,
+        );
+        assert!(run.unrecovered_failure);
+        assert_eq!(run.failures(), 2);
+        assert_eq!(run.max_state_violation, 0.5);
+        let e = Expectations {
+            recovers_within_s: Some(10.0),
+            ..Expectations::default()
+        };
+        assert!(!e.evaluate(&run).passed);
+    }
+
+    #[test]
+    fn summary_json_has_the_issue_keys() {
+        let run = example2_mismatch_run();
+        let v = serde_json::to_value(&run).unwrap_or_default();
+        for key in [
+            "scenario",
+            "steps",
+            "duration_s",
+            "entered_terminal_set_at_s",
+            "final_state_norm",
+            "max_state_violation",
+            "max_input_violation",
+            "counts",
+            "certificate_violations",
+            "solve_time_us",
+            "expectations",
+            "recording",
+            "plant",
+            "robot",
+        ] {
+            assert!(v.get(key).is_some(), "missing key {key}");
+        }
+        for key in ["local", "warm-start", "recomputed", "restarted", "failed"] {
+            assert!(v["counts"].get(key).is_some(), "missing counts.{key}");
+        }
+        for key in ["p50", "p99", "max"] {
+            assert!(v["solve_time_us"].get(key).is_some());
+        }
+        assert!(v["recording"].is_null() && v["robot"].is_null());
+    }
+}

@@ -1,0 +1,420 @@
+//! The validated scenario: what the runner builds the closed loop from.
+//!
+//! Every value here has been checked (see `validate.rs`): dimensions agree,
+//! weights are symmetric positive definite, ranges hold, files exist. The runner
+//! can use them without re-checking.
+
+use std::path::PathBuf;
+
+use feasible_model::Robot;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::expect::Expectations;
+
+/// Disturbance profiles `d(t)` as declared (owned by the plant crate).
+pub type DisturbanceSpec = toml::Value;
+/// Parameter schedules `alpha(t)` as declared (owned by the plant crate).
+pub type ScheduleSpec = toml::Value;
+
+/// A validated scenario file.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The file it was read from.
+    pub path: PathBuf,
+    /// Short name (used for recording file names).
+    pub name: String,
+    /// One-paragraph description.
+    pub description: String,
+    /// Simulated duration, seconds.
+    pub duration_s: f64,
+    /// Number of control steps: `round(duration_s / dt)`.
+    pub steps: usize,
+    /// The prediction model (and the plant's nominal model).
+    pub model: ModelSpec,
+    /// `true` when the initial state is declared to violate the state constraints (Example 2).
+    pub starts_outside_constraints: bool,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The plant the controller is run against.
+    pub plant: PlantSpec,
+    /// What the run must show.
+    pub expect: Expectations,
+}
+
+/// The paper's named nonlinear models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PaperModel {
+    /// Example 2: `x+ = x^2 + u^3` (n = m = 1).
+    Example2,
+}
+
+impl PaperModel {
+    /// State and input dimensions `(n, m)`.
+    pub fn dims(self) -> (usize, usize) {
+        match self {
+            PaperModel::Example2 => (1, 1),
+        }
+    }
+}
+
+/// The model the controller predicts with.
+#[derive(Debug, Clone)]
+pub enum ModelSpec {
+    /// A URDF robot linearized at `target_q`; state `x = (q - q*, qd)`, input `u = tau - g(q*)`.
+    Urdf(UrdfModel),
+    /// `x+ = A x + B u`.
+    Linear(LinearModel),
+    /// One of the paper's nonlinear models.
+    Paper(PaperModelSpec),
+}
+
+/// A URDF robot model.
+#[derive(Debug, Clone)]
+pub struct UrdfModel {
+    /// The URDF file, resolved against the scenario file's folder.
+    pub urdf: PathBuf,
+    /// Joints locked at a position (`robot.lock(&lock)`), in file order.
+    pub lock: Vec<(String, f64)>,
+    /// Target joint positions `q*` (one per remaining degree of freedom).
+    pub target_q: Vec<f64>,
+    /// Initial joint positions.
+    pub initial_q: Vec<f64>,
+    /// Initial joint velocities.
+    pub initial_qd: Vec<f64>,
+    /// The robot, loaded and locked during validation (`robot.joint_names()`,
+    /// `robot.name()`, limits, dynamics).
+    pub robot: Robot,
+}
+
+/// A linear model.
+#[derive(Debug, Clone)]
+pub struct LinearModel {
+    /// `n x n`.
+    pub a: DMatrix<f64>,
+    /// `n x m`.
+    pub b: DMatrix<f64>,
+    /// Initial state.
+    pub x0: DVector<f64>,
+}
+
+/// One of the paper's models with its initial state.
+#[derive(Debug, Clone)]
+pub struct PaperModelSpec {
+    /// Which model.
+    pub name: PaperModel,
+    /// Initial state.
+    pub x0: DVector<f64>,
+}
+
+impl ModelSpec {
+    /// State dimension `n`.
+    pub fn state_dim(&self) -> usize {
+        match self {
+            ModelSpec::Urdf(u) => 2 * u.target_q.len(),
+            ModelSpec::Linear(l) => l.a.nrows(),
+            ModelSpec::Paper(p) => p.name.dims().0,
+        }
+    }
+
+    /// Input dimension `m`.
+    pub fn input_dim(&self) -> usize {
+        match self {
+            ModelSpec::Urdf(u) => u.target_q.len(),
+            ModelSpec::Linear(l) => l.b.ncols(),
+            ModelSpec::Paper(p) => p.name.dims().1,
+        }
+    }
+
+    /// Initial state in controller coordinates (`(q0 - q*, qd0)` for a robot).
+    pub fn initial_state(&self) -> DVector<f64> {
+        match self {
+            ModelSpec::Urdf(u) => {
+                let dof = u.target_q.len();
+                DVector::from_iterator(
+                    2 * dof,
+                    u.initial_q
+                        .iter()
+                        .zip(&u.target_q)
+                        .map(|(q, t)| q - t)
+                        .chain(u.initial_qd.iter().copied()),
+                )
+            }
+            ModelSpec::Linear(l) => l.x0.clone(),
+            ModelSpec::Paper(p) => p.x0.clone(),
+        }
+    }
+
+    /// Short word for the kind of model (`urdf`, `linear`, `paper`).
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            ModelSpec::Urdf(_) => "urdf",
+            ModelSpec::Linear(_) => "linear",
+            ModelSpec::Paper(_) => "paper",
+        }
+    }
+}
+
+/// The controllers of the paper and the LQR reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// Algorithm 2: suboptimal dual-mode MPC (`x_N ∈ W`, `h_L` inside `W`).
+    SuboptimalDual,
+    /// Algorithm 1: suboptimal classical MPC (`x_N = 0`).
+    SuboptimalClassical,
+    /// Optimal dual-mode MPC (baseline).
+    OptimalDual,
+    /// Optimal classical MPC (baseline, QP with `x_N = 0`).
+    OptimalClassical,
+    /// The unconstrained LQR law alone (reference).
+    Lqr,
+}
+
+impl Algorithm {
+    /// Dual-mode (terminal set `W` and local law) rather than classical.
+    pub fn is_dual(self) -> bool {
+        matches!(self, Algorithm::SuboptimalDual | Algorithm::OptimalDual)
+    }
+    /// Classical (`x_N = 0`).
+    pub fn is_classical(self) -> bool {
+        matches!(
+            self,
+            Algorithm::SuboptimalClassical | Algorithm::OptimalClassical
+        )
+    }
+    /// One of the paper's suboptimal algorithms (uses `mu`).
+    pub fn is_suboptimal(self) -> bool {
+        matches!(
+            self,
+            Algorithm::SuboptimalDual | Algorithm::SuboptimalClassical
+        )
+    }
+    /// The word used in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Algorithm::SuboptimalDual => "suboptimal-dual",
+            Algorithm::SuboptimalClassical => "suboptimal-classical",
+            Algorithm::OptimalDual => "optimal-dual",
+            Algorithm::OptimalClassical => "optimal-classical",
+            Algorithm::Lqr => "lqr",
+        }
+    }
+}
+
+/// The local law `h_L` used inside the terminal set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LocalLaw {
+    /// The unconstrained discrete LQR law `u = K x` from `(A, B, Q, R)`.
+    Lqr,
+    /// `u = 0`.
+    Zero,
+}
+
+/// The terminal set `W`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TerminalSet {
+    /// `W = {0}`: the classical terminal equality `x_N = 0`.
+    Origin,
+    /// The Appendix construction `{x' P x <= alpha}`.
+    Ellipsoid,
+    /// The maximal output admissible set (Gilbert–Tan), linear models only.
+    OutputAdmissible,
+    /// `{|x_i| <= half_widths_i}`, checked for invariance under `h_L`.
+    Box {
+        /// One half-width per state.
+        half_widths: DVector<f64>,
+    },
+}
+
+/// Terminal set and local law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerminalSpec {
+    /// The set.
+    pub set: TerminalSet,
+    /// The law used inside it.
+    pub local_law: LocalLaw,
+}
+
+/// What the controller applies when no feasible plan exists (mode `failed`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fallback {
+    /// The next input of the previous plan (shifted), clipped to `U`.
+    #[default]
+    ShiftedPlan,
+    /// The local law `h_L(x)`, clipped to `U`.
+    LocalLaw,
+    /// `u = 0` (for a robot: gravity compensation only).
+    Zero,
+}
+
+/// Box bounds in controller coordinates (`x`, `u`); infinite where unbounded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxBounds {
+    /// Lower state bound.
+    pub x_min: DVector<f64>,
+    /// Upper state bound.
+    pub x_max: DVector<f64>,
+    /// Lower input bound.
+    pub u_min: DVector<f64>,
+    /// Upper input bound.
+    pub u_max: DVector<f64>,
+}
+
+/// How far `v` lies outside `[lo, hi]` (max over components; 0 inside).
+fn violation(v: &[f64], lo: &DVector<f64>, hi: &DVector<f64>) -> f64 {
+    v.iter()
+        .zip(lo.iter().zip(hi.iter()))
+        .map(|(x, (l, h))| (l - x).max(x - h).max(0.0))
+        .fold(0.0, f64::max)
+}
+
+impl BoxBounds {
+    /// Largest amount by which `x` violates the state bounds (0 when inside).
+    pub fn state_violation(&self, x: &[f64]) -> f64 {
+        violation(x, &self.x_min, &self.x_max)
+    }
+    /// Largest amount by which `u` violates the input bounds (0 when inside).
+    pub fn input_violation(&self, u: &[f64]) -> f64 {
+        violation(u, &self.u_min, &self.u_max)
+    }
+}
+
+/// Joint-space limits of a robot, absolute (radians or metres, rad/s, N·m).
+///
+/// Defaults come from the URDF; a scenario may only narrow them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limit per degree of freedom (`-inf` for continuous joints).
+    pub q_min: DVector<f64>,
+    /// Upper position limit.
+    pub q_max: DVector<f64>,
+    /// Velocity limit (symmetric).
+    pub qd_max: DVector<f64>,
+    /// Effort limit (symmetric), on the total torque `tau`.
+    pub tau_max: DVector<f64>,
+}
+
+impl JointLimits {
+    /// The limits in controller coordinates `x = (q - q*, qd)`, `u = tau - g(q*)`.
+    ///
+    /// `tau_gravity` is `g(q*)` (from the model's linearization). Returns `None`
+    /// if the slices do not have one entry per degree of freedom.
+    pub fn to_box(&self, q_target: &[f64], tau_gravity: &[f64]) -> Option<BoxBounds> {
+        let dof = self.q_min.len();
+        if q_target.len() != dof || tau_gravity.len() != dof {
+            return None;
+        }
+        let x_min = DVector::from_iterator(
+            2 * dof,
+            self.q_min
+                .iter()
+                .zip(q_target)
+                .map(|(l, t)| l - t)
+                .chain(self.qd_max.iter().map(|v| -v)),
+        );
+        let x_max = DVector::from_iterator(
+            2 * dof,
+            self.q_max
+                .iter()
+                .zip(q_target)
+                .map(|(h, t)| h - t)
+                .chain(self.qd_max.iter().copied()),
+        );
+        let u_min = DVector::from_iterator(
+            dof,
+            self.tau_max.iter().zip(tau_gravity).map(|(e, g)| -e - g),
+        );
+        let u_max =
+            DVector::from_iterator(dof, self.tau_max.iter().zip(tau_gravity).map(|(e, g)| e - g));
+        Some(BoxBounds {
+            x_min,
+            x_max,
+            u_min,
+            u_max,
+        })
+    }
+}
+
+/// The constraints of the controller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Constraints {
+    /// Bounds already in controller coordinates (linear and paper models).
+    Box(BoxBounds),
+    /// Joint limits of a robot; convert with [`JointLimits::to_box`] once `g(q*)` is known.
+    Joint(JointLimits),
+}
+
+/// The controller.
+#[derive(Debug, Clone)]
+pub struct ControllerSpec {
+    /// Which algorithm.
+    pub algorithm: Algorithm,
+    /// Sample time, seconds (1 for the paper's discrete examples).
+    pub dt: f64,
+    /// Horizon `N` (>= 1; 1 for `lqr`, where it is unused).
+    pub horizon: usize,
+    /// Decrease factor `mu ∈ (0, 1]` (1 where the algorithm does not use it).
+    pub mu: f64,
+    /// State weight, `n x n`, symmetric positive definite.
+    pub q: DMatrix<f64>,
+    /// Input weight, `m x m`, symmetric positive definite.
+    pub r: DMatrix<f64>,
+    /// Constraints.
+    pub constraints: Constraints,
+    /// Terminal set and local law (`Origin`/`Zero` for classical algorithms and `lqr`).
+    pub terminal: TerminalSpec,
+    /// What to apply when no feasible plan exists.
+    pub fallback: Fallback,
+}
+
+/// The plant implementations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantKind {
+    /// rapier3d multibody simulation of the URDF robot.
+    Rapier,
+    /// The project's own rigid-body dynamics integrated with RK4.
+    Analytic,
+    /// `x+ = A x + B u + d` (the model's or the plant's own `A`, `B`).
+    Linear,
+    /// Example 2's process `x+ = x^2 + u^3 + p`.
+    Example2,
+    /// Example 2's mismatched process `x+ = x^3 + 0.5 u^3 + p`.
+    Example2Mismatch,
+}
+
+impl PlantKind {
+    /// The word used in scenario files and summaries (`plant` key).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlantKind::Rapier => "rapier",
+            PlantKind::Analytic => "analytic",
+            PlantKind::Linear => "linear",
+            PlantKind::Example2 => "example2",
+            PlantKind::Example2Mismatch => "example2-mismatch",
+        }
+    }
+}
+
+/// The plant.
+#[derive(Debug, Clone)]
+pub struct PlantSpec {
+    /// Which implementation.
+    pub kind: PlantKind,
+    /// Integration step, seconds (equal to `dt` for difference-equation plants).
+    pub step_s: f64,
+    /// Plant steps per control period (`dt / step_s`, an integer >= 1).
+    pub substeps: usize,
+    /// Uniform scale of every link mass in the plant (model mismatch; 1 = nominal).
+    pub mass_scale: f64,
+    /// A mismatched linear plant `(A, B)`; `None` = the model's.
+    pub linear: Option<(DMatrix<f64>, DMatrix<f64>)>,
+    /// Disturbance profiles `d(t)`.
+    pub disturbance: Vec<DisturbanceSpec>,
+    /// Parameter schedules `alpha(t)`.
+    pub schedule: Vec<ScheduleSpec>,
+}
