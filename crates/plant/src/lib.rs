@@ -18,3 +18,11 @@ pub mod error;
 pub mod spec;
 
 pub use error::{PlantError, SpecError};
+pub mod paper;
+pub mod plant;
+pub mod signal;
+
+pub use paper::{PaperModel, PaperPlant};
+pub use plant::Plant;
+pub use signal::Signal;
+pub mod rapier_plant;

@@ -1,0 +1,322 @@
+//! Runtime evaluation of disturbance profiles: the scalar signal `s(t)` and its
+//! exact mean over an integration step.
+//!
+//! Plants apply a disturbance as constant over each of their integration
+//! steps, equal to the signal's mean over that step, so the impulse delivered
+//! over any interval is the integral of `s(t)` exactly (a pulse that starts
+//! between two steps delivers its declared impulse all the same).
+
+use std::f64::consts::TAU;
+use std::path::Path;
+
+use crate::error::SpecError;
+use crate::spec::{CsvSequence, DisturbanceSpec, load_csv_sequence};
+
+/// SplitMix64: a small, seedable, portable generator (Steele, Lea, Flood 2014).
+#[derive(Debug, Clone)]
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[-1, 1)`.
+    fn next_symmetric(&mut self) -> f64 {
+        let unit = (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        2.0 * unit - 1.0
+    }
+}
+
+/// State of a bounded random signal (advanced forward in time, restarted if asked for the past).
+#[derive(Debug, Clone)]
+struct RandomState {
+    amplitude: f64,
+    seed: u64,
+    sample_period_s: f64,
+    /// Filter gain per sample, `1 - exp(-2 pi f_c T)`; 1 without bandwidth.
+    gain: f64,
+    rng: SplitMix64,
+    /// Index of the sample held in `value` (-1: none drawn yet).
+    index: i64,
+    value: f64,
+}
+
+impl RandomState {
+    fn restart(&mut self) {
+        self.rng = SplitMix64(self.seed);
+        self.index = -1;
+        self.value = 0.0;
+    }
+
+    /// Value held on sample cell `j` (`t in [j T, (j+1) T)`).
+    fn cell(&mut self, j: i64) -> f64 {
+        if j < 0 {
+            return 0.0;
+        }
+        if j < self.index {
+            self.restart();
+        }
+        while self.index < j {
+            let w = self.amplitude * self.rng.next_symmetric();
+            // A convex combination of values within [-A, A] stays within it.
+            self.value += self.gain * (w - self.value);
+            self.index += 1;
+        }
+        self.value
+    }
+}
+
+/// A scalar signal evaluator built from a [`DisturbanceSpec`]. Allocation-free
+/// after construction.
+#[derive(Debug, Clone)]
+pub struct Signal {
+    kind: SignalKind,
+}
+
+#[derive(Debug, Clone)]
+enum SignalKind {
+    Constant(f64),
+    Step {
+        at_s: f64,
+        before: f64,
+        after: f64,
+    },
+    Pulse {
+        start_s: f64,
+        end_s: f64,
+        level: f64,
+    },
+    Sinusoid {
+        amplitude: f64,
+        omega: f64,
+        phase: f64,
+        offset: f64,
+        start_s: f64,
+    },
+    Random(RandomState),
+    Decaying {
+        scale: f64,
+    },
+    Sequence(CsvSequence),
+}
+
+impl Signal {
+    /// Builds the evaluator; a CSV path is resolved against `base_dir` and loaded
+    /// (and its values checked against the declared bound).
+    pub fn from_spec(spec: &DisturbanceSpec, base_dir: &Path) -> Result<Self, SpecError> {
+        spec.validate()?;
+        let kind = match spec {
+            DisturbanceSpec::Constant(s) => SignalKind::Constant(s.value),
+            DisturbanceSpec::Step(s) => SignalKind::Step {
+                at_s: s.at_s,
+                before: s.before,
+                after: s.value,
+            },
+            DisturbanceSpec::Pulse(s) => SignalKind::Pulse {
+                start_s: s.start_s,
+                end_s: s.start_s + s.duration_s,
+                level: s.impulse / s.duration_s,
+            },
+            DisturbanceSpec::Sinusoid(s) => SignalKind::Sinusoid {
+                amplitude: s.amplitude,
+                omega: TAU * s.frequency_hz,
+                phase: s.phase_rad,
+                offset: s.offset,
+                start_s: s.start_s,
+            },
+            DisturbanceSpec::Random(s) => {
+                let gain = match s.bandwidth_hz {
+                    Some(f) => 1.0 - (-TAU * f * s.sample_period_s).exp(),
+                    None => 1.0,
+                };
+                SignalKind::Random(RandomState {
+                    amplitude: s.amplitude,
+                    seed: s.seed,
+                    sample_period_s: s.sample_period_s,
+                    gain,
+                    rng: SplitMix64(s.seed),
+                    index: -1,
+                    value: 0.0,
+                })
+            }
+            DisturbanceSpec::Decaying(s) => SignalKind::Decaying { scale: s.scale },
+            DisturbanceSpec::Csv(s) => {
+                let path = if s.path.is_absolute() {
+                    s.path.clone()
+                } else {
+                    base_dir.join(&s.path)
+                };
+                let seq = load_csv_sequence(&path)?;
+                let bound = spec.bound();
+                if let Some((i, v)) = seq
+                    .values
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| v.abs() > bound * (1.0 + 1e-12))
+                {
+                    return Err(SpecError::Csv {
+                        file: path,
+                        line: i + 1,
+                        column: 1,
+                        reason: format!(
+                            "value {v} of data row {} exceeds the declared bound {bound}",
+                            i + 1
+                        ),
+                    });
+                }
+                SignalKind::Sequence(seq)
+            }
+        };
+        Ok(Signal { kind })
+    }
+
+    /// Restarts the signal's internal state (random generator).
+    pub fn restart(&mut self) {
+        if let SignalKind::Random(r) = &mut self.kind {
+            r.restart();
+        }
+    }
+
+    /// The value at time `t` within controller period `k` (0-based).
+    pub fn at(&mut self, k: u64, t: f64) -> f64 {
+        match &mut self.kind {
+            SignalKind::Constant(v) => *v,
+            SignalKind::Step {
+                at_s,
+                before,
+                after,
+            } => {
+                if t < *at_s {
+                    *before
+                } else {
+                    *after
+                }
+            }
+            SignalKind::Pulse {
+                start_s,
+                end_s,
+                level,
+            } => {
+                if t >= *start_s && t < *end_s {
+                    *level
+                } else {
+                    0.0
+                }
+            }
+            SignalKind::Sinusoid {
+                amplitude,
+                omega,
+                phase,
+                offset,
+                start_s,
+            } => {
+                if t < *start_s {
+                    0.0
+                } else {
+                    *offset + *amplitude * (*omega * (t - *start_s) + *phase).sin()
+                }
+            }
+            SignalKind::Random(r) => {
+                let j = (t / r.sample_period_s).floor() as i64;
+                r.cell(j)
+            }
+            SignalKind::Decaying { scale } => *scale / (k as f64 + 1.0),
+            SignalKind::Sequence(seq) => {
+                let i = seq.times_s.partition_point(|&ti| ti <= t);
+                if i == 0 {
+                    0.0
+                } else {
+                    seq.values.get(i - 1).copied().unwrap_or(0.0)
+                }
+            }
+        }
+    }
+
+    /// The exact mean of the signal over `[t0, t1)` within controller period `k`
+    /// (`at(k, t0)` if the interval is empty).
+    pub fn mean(&mut self, k: u64, t0: f64, t1: f64) -> f64 {
+        let h = t1 - t0;
+        if h <= 0.0 {
+            return self.at(k, t0);
+        }
+        let overlap = |a: f64, b: f64| (t1.min(b) - t0.max(a)).max(0.0);
+        match &mut self.kind {
+            SignalKind::Constant(v) => *v,
+            SignalKind::Step {
+                at_s,
+                before,
+                after,
+            } => {
+                (*before * overlap(f64::NEG_INFINITY, *at_s)
+                    + *after * overlap(*at_s, f64::INFINITY))
+                    / h
+            }
+            SignalKind::Pulse {
+                start_s,
+                end_s,
+                level,
+            } => *level * overlap(*start_s, *end_s) / h,
+            SignalKind::Sinusoid {
+                amplitude,
+                omega,
+                phase,
+                offset,
+                start_s,
+            } => {
+                let a = t0.max(*start_s);
+                if t1 <= a {
+                    return 0.0;
+                }
+                // Integral of sin(w (t - s) + p) from a to t1.
+                let integral = (-(*omega * (t1 - *start_s) + *phase).cos()
+                    + (*omega * (a - *start_s) + *phase).cos())
+                    / *omega;
+                (*offset * (t1 - a) + *amplitude * integral) / h
+            }
+            SignalKind::Random(r) => {
+                let tp = r.sample_period_s;
+                let j0 = (t0 / tp).floor() as i64;
+                let j1 = ((t1 / tp).ceil() as i64).max(j0 + 1);
+                let mut acc = 0.0;
+                for j in j0..j1 {
+                    let a = j as f64 * tp;
+                    let w = overlap(a, a + tp);
+                    if w > 0.0 {
+                        acc += r.cell(j) * w;
+                    }
+                }
+                acc / h
+            }
+            SignalKind::Decaying { scale } => *scale / (k as f64 + 1.0),
+            SignalKind::Sequence(seq) => {
+                let mut i = seq.times_s.partition_point(|&ti| ti <= t0);
+                let mut acc = 0.0;
+                // Segment before the first row is 0.
+                loop {
+                    let start = if i == 0 {
+                        f64::NEG_INFINITY
+                    } else {
+                        seq.times_s.get(i - 1).copied().unwrap_or(f64::NEG_INFINITY)
+                    };
+                    let end = seq.times_s.get(i).copied().unwrap_or(f64::INFINITY);
+                    let v = if i == 0 {
+                        0.0
+                    } else {
+                        seq.values.get(i - 1).copied().unwrap_or(0.0)
+                    };
+                    acc += v * overlap(start, end);
+                    if end >= t1 || i >= seq.times_s.len() {
+                        break;
+                    }
+                    i += 1;
+                }
+                acc / h
+            }
+        }
+    }
+}
