@@ -167,6 +167,17 @@ pub enum ScenarioError {
         /// The model crate's message.
         message: String,
     },
+    /// A disturbance profile or parameter schedule rejected (bad field, bound
+    /// exceeded, schedule leaving its `theta_m` ball, bad CSV file).
+    #[error("{at}: `{field}`: {message}")]
+    Perturbation {
+        /// Where (the `[[plant.disturbance]]` / `[[plant.schedule]]` entry).
+        at: Location,
+        /// The key's path.
+        field: String,
+        /// The plant crate's message.
+        message: String,
+    },
     /// More than one error in one file (each listed on its own line).
     #[error("{}: {} errors:\n{}", file.display(), errors.len(), list(errors))]
     Several {
@@ -200,7 +211,8 @@ impl ScenarioError {
             | OutsideConstraints { at, .. }
             | MissingFile { at, .. }
             | Inconsistent { at, .. }
-            | Robot { at, .. } => Some(at),
+            | Robot { at, .. }
+            | Perturbation { at, .. } => Some(at),
         }
     }
 
@@ -221,7 +233,8 @@ impl ScenarioError {
             | OutsideConstraints { field, .. }
             | MissingFile { field, .. }
             | Inconsistent { field, .. }
-            | Robot { field, .. } => Some(field),
+            | Robot { field, .. }
+            | Perturbation { field, .. } => Some(field),
         }
     }
 

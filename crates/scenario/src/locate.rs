@@ -48,23 +48,50 @@ impl<'i> Locator<'i> {
         path
     }
 
-    /// Byte span of the value at a dotted path of plain keys (`controller.terminal`).
+    /// Byte span of the key at a dotted path (`controller.terminal.kind`,
+    /// `plant.disturbance[0].bound`); for a path ending in an index, the item's span.
     pub(crate) fn span_of(&self, dotted: &str) -> Option<Range<usize>> {
         let mut table = self.root.as_ref()?;
-        let mut keys = dotted.split('.').peekable();
-        while let Some(key) = keys.next() {
+        let mut segments = dotted.split('.').peekable();
+        while let Some(segment) = segments.next() {
+            let (key, indices) = split_indices(segment)?;
             let (k, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == key)?;
-            if keys.peek().is_none() {
-                // Prefer the key's span: it is where a person looks.
+            let last = segments.peek().is_none();
+            if last && indices.is_empty() {
                 return Some(k.span());
             }
-            table = match v.get_ref() {
+            let mut value = v;
+            for i in indices {
+                value = match value.get_ref() {
+                    DeValue::Array(items) => items.iter().nth(i)?,
+                    _ => return None,
+                };
+            }
+            if last {
+                return Some(value.span());
+            }
+            table = match value.get_ref() {
                 DeValue::Table(t) => t,
                 _ => return None,
             };
         }
         None
     }
+}
+
+/// `"disturbance[0][1]"` -> `("disturbance", [0, 1])`.
+fn split_indices(segment: &str) -> Option<(&str, Vec<usize>)> {
+    let (key, mut rest) = match segment.find('[') {
+        Some(i) => (segment.get(..i)?, segment.get(i..)?),
+        None => return Some((segment, Vec::new())),
+    };
+    let mut indices = Vec::new();
+    while let Some(inner) = rest.strip_prefix('[') {
+        let close = inner.find(']')?;
+        indices.push(inner.get(..close)?.parse().ok()?);
+        rest = inner.get(close + 1..)?;
+    }
+    rest.is_empty().then_some((key, indices))
 }
 
 fn contains(span: &Range<usize>, offset: usize) -> bool {
@@ -170,5 +197,11 @@ mod tests {
         let loc = Locator::new(src);
         let span = loc.span_of("controller.terminal.kind");
         assert_eq!(span.map(|s| s.start), src.rfind("kind"));
+        let src = "[plant]\nkind = \"x\"\n[[plant.disturbance]]\nbound = 1\n[[plant.disturbance]]\nkind = \"pulse\"\nbound = 2\n";
+        let loc = Locator::new(src);
+        let span = loc.span_of("plant.disturbance[1].bound");
+        assert_eq!(span.map(|s| s.start), src.rfind("bound"));
+        assert!(loc.span_of("plant.disturbance[2].bound").is_none());
+        assert!(loc.span_of("plant.disturbance[x]").is_none());
     }
 }

@@ -5,6 +5,7 @@
 //! enums: serde buffers tagged enums and loses toml's spans, and a flat struct
 //! lets validation say "`A` is not used by `kind = \"urdf\"`" at the right line.
 
+use feasible_plant::spec::{DisturbanceSpec, ScheduleSpec};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -112,10 +113,11 @@ pub(crate) struct RawPlant {
     pub a: Option<Spanned<Vec<Vec<f64>>>>,
     #[serde(rename = "B")]
     pub b: Option<Spanned<Vec<Vec<f64>>>>,
+    pub theta_m: Option<Spanned<f64>>,
     #[serde(default)]
-    pub disturbance: Vec<Spanned<toml::Value>>,
+    pub disturbance: Vec<Spanned<DisturbanceSpec>>,
     #[serde(default)]
-    pub schedule: Vec<Spanned<toml::Value>>,
+    pub schedule: Vec<Spanned<ScheduleSpec>>,
 }
 
 /// Per-mode counts as written (`min_counts = { local = 1, warm-start = 3 }`).

@@ -53,3 +53,34 @@ pub(crate) fn load_robot(path: &Path, lock: &[(String, f64)]) -> Result<RobotInf
         robot,
     })
 }
+
+/// The robot's nominal parameters as the plant crate's schedule check reads them.
+pub(crate) struct RobotNominal<'a>(pub &'a Robot);
+
+impl feasible_plant::spec::NominalParameters for RobotNominal<'_> {
+    fn link_names(&self) -> Vec<String> {
+        self.0
+            .links()
+            .iter()
+            .filter(|l| l.inertial.is_some())
+            .map(|l| l.name.clone())
+            .collect()
+    }
+
+    fn link_inertial(&self, link: &str) -> Option<(f64, [f64; 3], [f64; 6])> {
+        let l = self.0.links().get(self.0.link_index(link)?)?;
+        let inertial = l.inertial.as_ref()?;
+        let c = inertial.com();
+        let i = inertial.inertia_in_link_axes();
+        Some((
+            inertial.mass,
+            [c.x, c.y, c.z],
+            [i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]],
+        ))
+    }
+
+    fn joint_dynamics(&self, joint: &str) -> Option<(f64, f64)> {
+        let j = self.0.joints().get(self.0.joint_index(joint)?)?;
+        Some((j.damping, j.friction))
+    }
+}

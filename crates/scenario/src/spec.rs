@@ -12,10 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::expect::Expectations;
 
-/// Disturbance profiles `d(t)` as declared (owned by the plant crate).
-pub type DisturbanceSpec = toml::Value;
-/// Parameter schedules `alpha(t)` as declared (owned by the plant crate).
-pub type ScheduleSpec = toml::Value;
+pub use feasible_plant::spec::{DisturbanceSpec, ScheduleSpec};
 
 /// A validated scenario file.
 #[derive(Debug, Clone)]
@@ -413,8 +410,12 @@ pub struct PlantSpec {
     pub mass_scale: f64,
     /// A mismatched linear plant `(A, B)`; `None` = the model's.
     pub linear: Option<(DMatrix<f64>, DMatrix<f64>)>,
-    /// Disturbance profiles `d(t)`.
+    /// Radius `theta_M` of the ball the parameters `alpha(t)` stay in (required with schedules).
+    pub theta_m: Option<f64>,
+    /// Disturbance profiles `d(t)`, validated; CSV paths resolved to the scenario's folder.
     pub disturbance: Vec<DisturbanceSpec>,
-    /// Parameter schedules `alpha(t)`.
+    /// Parameter schedules `alpha(t)`, validated against `theta_m` over the run.
     pub schedule: Vec<ScheduleSpec>,
+    /// Largest `||alpha(t) - alpha_N||` the schedules reach over the run (0 without schedules).
+    pub peak_parameter_deviation: f64,
 }

@@ -1,0 +1,205 @@
+//! `[model]`.
+
+use super::*;
+
+pub(super) fn validate_model(cx: &mut Ctx<'_>, raw: &Spanned<RawModel>, dir: &Path) -> Option<ModelOut> {
+    let table = raw.span();
+    let m = raw.get_ref();
+    let starts_outside = m
+        .starts_outside_constraints
+        .as_ref()
+        .is_some_and(|s| *s.get_ref());
+    let starts_outside_span = m.starts_outside_constraints.as_ref().map(Spanned::span);
+    match m.kind.get_ref() {
+        ModelKind::Urdf => {
+            let why = "by kind = \"urdf\"";
+            cx.forbid(&m.a, "model.A", why);
+            cx.forbid(&m.b, "model.B", why);
+            cx.forbid(&m.x0, "model.x0", why);
+            cx.forbid(&m.name, "model.name", why);
+            let urdf = cx.require(&m.urdf, &table, "model.urdf");
+            let target = cx.require(&m.target_q, &table, "model.target_q");
+            let initial = cx.require(&m.initial_q, &table, "model.initial_q");
+            let (urdf, target, initial) = (urdf?, target?, initial?);
+
+            let path = dir.join(urdf.get_ref());
+            let mut file_ok = true;
+            if !path.is_file() {
+                cx.missing_file(&urdf.span(), "model.urdf", path.clone());
+                file_ok = false;
+            }
+            let mut lock = Vec::new();
+            if let Some(l) = &m.lock {
+                for (joint, value) in l.get_ref() {
+                    match value.as_float().or(value.as_integer().map(|i| i as f64)) {
+                        Some(x) if x.is_finite() => lock.push((joint.clone(), x)),
+                        _ => cx.err(
+                            Kind::Bad,
+                            &l.span(),
+                            &format!("model.lock.{joint}"),
+                            format!("a locked joint's position must be a finite number, got {value}"),
+                        ),
+                    }
+                }
+            }
+            if !file_ok {
+                return None;
+            }
+            let info = match load_robot(&path, &lock) {
+                Ok(r) => r,
+                Err(RobotFault::Urdf(message)) => {
+                    cx.err(Kind::Robot, &urdf.span(), "model.urdf", message);
+                    return None;
+                }
+                Err(RobotFault::Lock(message)) => {
+                    let span = m.lock.as_ref().map_or(urdf.span(), Spanned::span);
+                    cx.err(Kind::Robot, &span, "model.lock", message);
+                    return None;
+                }
+            };
+            let dof = info.dof();
+            if dof == 0 {
+                cx.err(
+                    Kind::Robot,
+                    &urdf.span(),
+                    "model.urdf",
+                    "the robot has no moving joints left to control",
+                );
+                return None;
+            }
+            let names = info.robot.joint_names().join(", ");
+            let check = |cx: &mut Ctx<'_>, v: &Spanned<Vec<f64>>, field: &str| {
+                if v.get_ref().len() != dof {
+                    cx.err(
+                        Kind::Dim,
+                        &v.span(),
+                        field,
+                        format!(
+                            "expected {dof} values, one per joint after locking ({names}), found {}",
+                            v.get_ref().len()
+                        ),
+                    );
+                    None
+                } else {
+                    cx.vector(v, dof, field)
+                }
+            };
+            let target_q = check(cx, target, "model.target_q");
+            let initial_q = check(cx, initial, "model.initial_q");
+            let initial_qd = match &m.initial_qd {
+                Some(v) => check(cx, v, "model.initial_qd"),
+                None => Some(vec![0.0; dof]),
+            };
+            let spec = ModelSpec::Urdf(UrdfModel {
+                urdf: path,
+                lock,
+                target_q: target_q?,
+                initial_q: initial_q?,
+                initial_qd: initial_qd?,
+                robot: info.robot.clone(),
+            });
+            Some(ModelOut {
+                spec,
+                starts_outside,
+                robot: Some(info),
+                x0_span: initial.span(),
+                x0_field: "model.initial_q",
+                target_span: Some(target.span()),
+                starts_outside_span,
+            })
+        }
+        ModelKind::Linear => {
+            let why = "by kind = \"linear\"";
+            forbid_urdf_fields(cx, m, why);
+            cx.forbid(&m.name, "model.name", why);
+            let a = cx.require(&m.a, &table, "model.A");
+            let b = cx.require(&m.b, &table, "model.B");
+            let x0 = cx.require(&m.x0, &table, "model.x0");
+            let (a_raw, b_raw, x0_raw) = (a?, b?, x0?);
+            let a = cx.matrix(a_raw, "model.A");
+            let b = cx.matrix(b_raw, "model.B");
+            let (a, b) = (a?, b?);
+            let n = a.nrows();
+            if a.ncols() != n {
+                cx.err(
+                    Kind::Dim,
+                    &a_raw.span(),
+                    "model.A",
+                    format!("A must be square, found {}x{}", a.nrows(), a.ncols()),
+                );
+                return None;
+            }
+            if b.nrows() != n {
+                cx.err(
+                    Kind::Dim,
+                    &b_raw.span(),
+                    "model.B",
+                    format!(
+                        "B must have n = {n} rows (A is {n}x{n}), found {}x{}",
+                        b.nrows(),
+                        b.ncols()
+                    ),
+                );
+                return None;
+            }
+            let x0 = flex_state(cx, x0_raw, n, "model.x0")?;
+            Some(ModelOut {
+                spec: ModelSpec::Linear(LinearModel { a, b, x0 }),
+                starts_outside,
+                robot: None,
+                x0_span: x0_raw.span(),
+                x0_field: "model.x0",
+                target_span: None,
+                starts_outside_span,
+            })
+        }
+        ModelKind::Paper => {
+            let why = "by kind = \"paper\"";
+            forbid_urdf_fields(cx, m, why);
+            cx.forbid(&m.a, "model.A", why);
+            cx.forbid(&m.b, "model.B", why);
+            let name = cx.require(&m.name, &table, "model.name");
+            let x0 = cx.require(&m.x0, &table, "model.x0");
+            let (name, x0_raw) = (name?, x0?);
+            let n = name.get_ref().dims().0;
+            let x0 = flex_state(cx, x0_raw, n, "model.x0")?;
+            Some(ModelOut {
+                spec: ModelSpec::Paper(PaperModelSpec {
+                    name: *name.get_ref(),
+                    x0,
+                }),
+                starts_outside,
+                robot: None,
+                x0_span: x0_raw.span(),
+                x0_field: "model.x0",
+                target_span: None,
+                starts_outside_span,
+            })
+        }
+    }
+}
+
+fn forbid_urdf_fields(cx: &mut Ctx<'_>, m: &RawModel, why: &str) {
+    cx.forbid(&m.urdf, "model.urdf", why);
+    cx.forbid(&m.target_q, "model.target_q", why);
+    cx.forbid(&m.initial_q, "model.initial_q", why);
+    cx.forbid(&m.initial_qd, "model.initial_qd", why);
+    cx.forbid(&m.lock, "model.lock", why);
+}
+
+/// An initial state of `n` finite components (a number is a 1-vector).
+fn flex_state(cx: &mut Ctx<'_>, v: &Spanned<FlexVec>, n: usize, field: &str) -> Option<DVector<f64>> {
+    let values = v.get_ref().to_vec();
+    if values.len() != n {
+        cx.err(
+            Kind::Dim,
+            &v.span(),
+            field,
+            format!("expected {n} values (the model's state dimension), found {}", values.len()),
+        );
+        return None;
+    }
+    cx.finite(&values, &v.span(), field)
+        .then(|| DVector::from_vec(values))
+}
+
