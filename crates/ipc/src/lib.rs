@@ -1,1 +1,87 @@
-//! feasible-ipc (placeholder, being built).
+//! # feasible-ipc
+//!
+//! The plant and the controller of a `feasible` run are separate processes that talk
+//! only through [iceoryx2](https://iceoryx.io) shared memory; a recorder listens in.
+//! This crate holds the messages and one endpoint per role.
+//!
+//! ## Protocol
+//!
+//! Three publish-subscribe streams per run, each paired with an event service of the
+//! same name that wakes the readers:
+//!
+//! ```text
+//! feasible/<run-id>/state        plant      -> controller, recorder   State
+//! feasible/<run-id>/control      controller -> plant, recorder        Control
+//! feasible/<run-id>/diagnostics  controller -> recorder               Diagnostics
+//! ```
+//!
+//! * **Lockstep** (deterministic, default for tests): the plant publishes state `k`
+//!   ([`PlantEndpoint::exchange`]) and blocks on the control stream's event until the
+//!   control stamped `k` arrives. The controller ([`ControllerEndpoint::wait_state`])
+//!   replies with diagnostics then control for `k` ([`ControllerEndpoint::publish`]).
+//! * **Real time**: the plant publishes and polls with the step's deadline
+//!   ([`PlantEndpoint::poll_control`]); late controls and missed deadlines are counted
+//!   and reported as a status ([`ControlPoll`]), the fallback policy is the plant's.
+//! * **End of run**: the plant publishes [`State::end_of_run`] ([`PlantEndpoint::finish`]);
+//!   the controller gets [`StateEvent::EndOfRun`], the recorder
+//!   [`RecorderStatus::Finished`]. A controller that must stop sends a control flagged
+//!   [`control_flags::SHUTDOWN`].
+//! * **Bounded waits everywhere** ([`Timeouts`]): after each silent period an endpoint
+//!   checks whether its peer's node is alive. A dead or vanished peer is
+//!   [`IpcError::PeerLost`] (detected within one period of the death); an alive but
+//!   silent one is [`IpcError::Timeout`] after `max_periods`; a peer that never comes is
+//!   [`IpcError::PeerNotConnected`] after the connect timeout. Ctrl-C / SIGTERM is
+//!   latched (iceoryx2's signal handler) and ends every wait with
+//!   [`IpcError::TerminationRequested`].
+//! * **Isolation and cleanup**: every run has its own prefix (`RunSpec::new(run_id)`), so
+//!   parallel runs never collide. Creating an endpoint first removes the resources of
+//!   every dead iceoryx2 node ([`cleanup_stale_resources`]), so shared memory left by a
+//!   crashed run is reclaimed by the next one; [`run_residue`] lists what of a run remains.
+//! * **The recorder is never on the control path**: streams use iceoryx2's safe overflow
+//!   (a full subscriber buffer drops its oldest sample; the publisher never waits), the
+//!   recorder's buffer holds [`RunSpec::recorder_buffer`] samples per stream, and what it
+//!   missed is counted from `seq` gaps ([`RecorderEndpoint::lost`]).
+//!
+//! ## Allocation
+//!
+//! After setup, the per-step calls (`exchange`, `publish_state`, `poll_control` when the
+//! control is on time, `wait_state`, `publish`, the recorder's `poll` while data flows)
+//! use iceoryx2's `loan_uninit` / `write_payload` / `send`, `receive`, `notify` and
+//! `Listener::timed_wait`, which do not allocate in steady state; the integration test
+//! `tests/no_alloc.rs` counts zero allocations over 1000 round trips on both sides.
+//! iceoryx2's `WaitSet` is avoided because its wait builds a `Vec` per call. Liveness
+//! checks (timeout paths only), errors and peers joining or leaving do allocate.
+//!
+//! ## Messages
+//!
+//! [`State`], [`Control`] and [`Diagnostics`] are `#[repr(C)]` plain data with fixed
+//! arrays of [`MAX_JOINTS`] = 16 entries and explicit iceoryx2 type names. For the
+//! paper's difference-equation models the state `x` is carried in `State::q` with
+//! `n = dim x` ([`State::model`]). Values from another process are untrusted: check them
+//! with `validate` (the endpoints do).
+
+mod channel;
+mod controller_endpoint;
+mod endpoint;
+mod error;
+mod message;
+mod plant_endpoint;
+mod recorder_endpoint;
+mod round_trip;
+mod run;
+
+pub use controller_endpoint::{ControllerEndpoint, ControllerStats, StateEvent};
+pub use error::{IpcError, MessageError, PeerLoss};
+pub use message::{
+    Control, ControlMode, Diagnostics, MAX_JOINTS, State, StepStatus, control_flags, state_flags,
+    step_status,
+};
+pub use plant_endpoint::{ControlPoll, PlantEndpoint, PlantStats};
+pub use recorder_endpoint::{Lost, Record, RecorderEndpoint, RecorderStatus};
+pub use round_trip::{
+    RoundTripStats, echo_reply, measure_round_trips, run_echo_controller, time_round_trips,
+};
+pub use run::{
+    CleanupReport, DEFAULT_RECORDER_BUFFER, MAX_RUN_ID_LEN, Residue, Role, RunSpec, Stream,
+    Timeouts, cleanup_stale_resources, run_residue,
+};

@@ -1,0 +1,176 @@
+//! The controller's side: take the newest `State`, reply with `Diagnostics` and `Control`.
+
+use std::time::Instant;
+
+use crate::channel::{Inbox, Outbox, Wake};
+use crate::endpoint::Base;
+use crate::error::{IpcError, MessageError};
+use crate::message::{Control, Diagnostics, State};
+use crate::run::{CONTROL_PATH_BUFFER, CleanupReport, Role, RunSpec, Stream};
+
+/// What [`ControllerEndpoint::wait_state`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StateEvent {
+    /// A valid state to compute the control of step `state.seq` from.
+    Step(State),
+    /// A state that failed validation (NaN, `n` out of range). The controller must not use
+    /// it; it should reply to `state.seq` with its fallback and
+    /// [`crate::control_flags::STATE_REFUSED`].
+    Refused {
+        /// The state as received.
+        state: State,
+        /// What was wrong.
+        error: MessageError,
+    },
+    /// The plant ended the run; no reply is expected.
+    EndOfRun(State),
+}
+
+/// Counters kept by the controller endpoint.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ControllerStats {
+    /// States handed to the controller (steps and refused ones).
+    pub states_received: u64,
+    /// States skipped because a newer one was already waiting (real-time overload).
+    pub states_skipped: u64,
+    /// Controls published.
+    pub controls_sent: u64,
+}
+
+/// The controller role's endpoint: [`ControllerEndpoint::wait_state`], compute,
+/// [`ControllerEndpoint::publish`]; repeat until [`StateEvent::EndOfRun`].
+#[derive(Debug)]
+pub struct ControllerEndpoint {
+    diagnostics: Outbox<Diagnostics>,
+    control: Outbox<Control>,
+    state: Inbox<State>,
+    last_seq: Option<u64>,
+    stats: ControllerStats,
+    base: Base,
+}
+
+impl ControllerEndpoint {
+    /// Cleans stale resources of dead nodes, creates the node `feasible/<run>/controller`,
+    /// subscribes to the state stream (asking for the latest state as history, so a
+    /// restarted controller picks up the current step) and opens control and diagnostics.
+    pub fn create(spec: &RunSpec) -> Result<ControllerEndpoint, IpcError> {
+        let base = Base::create(spec, Role::Controller)?;
+        let diagnostics = Outbox::create(&base.node, spec, Stream::Diagnostics, Role::Controller)?;
+        let control = Outbox::create(&base.node, spec, Stream::Control, Role::Controller)?;
+        let state = Inbox::create(
+            &base.node,
+            spec,
+            Stream::State,
+            Role::Controller,
+            CONTROL_PATH_BUFFER,
+            1,
+        )?;
+        Ok(ControllerEndpoint {
+            diagnostics,
+            control,
+            state,
+            last_seq: None,
+            stats: ControllerStats::default(),
+            base,
+        })
+    }
+
+    /// Dead nodes cleaned up when this endpoint was created.
+    pub fn stale_cleaned(&self) -> CleanupReport {
+        self.base.stale
+    }
+
+    /// Blocks until a state newer than the last one arrives and returns it (the newest
+    /// if several are waiting; the others are counted as skipped). Before the plant has
+    /// connected, waits up to the connect timeout ([`IpcError::PeerNotConnected`]);
+    /// afterwards each silent timeout period checks the plant's liveness
+    /// ([`IpcError::PeerLost`]) and `max_periods` silent periods give [`IpcError::Timeout`].
+    /// No allocation while states flow.
+    pub fn wait_state(&mut self) -> Result<StateEvent, IpcError> {
+        let expected = self.last_seq.map_or(0, |s| s + 1);
+        if self.last_seq.is_none() {
+            let state = &self.state;
+            let service = state.service().to_owned();
+            self.base
+                .wait_until(Role::Plant, &service, || state.has_publisher(Role::Plant))?;
+        }
+        let period = self.base.spec.timeouts().period;
+        let mut periods = 0u32;
+        let mut period_end = Instant::now() + period;
+        loop {
+            if self.base.termination_requested() {
+                return Err(self.base.terminated_error());
+            }
+            let mut newest: Option<State> = None;
+            while let Some(state) = self.state.try_receive()? {
+                if self.last_seq.is_some_and(|last| state.seq <= last) {
+                    continue; // a duplicate from history
+                }
+                if newest.is_some() {
+                    self.stats.states_skipped += 1;
+                }
+                let end = state.is_end_of_run();
+                newest = Some(state);
+                if end {
+                    break;
+                }
+            }
+            if let Some(state) = newest {
+                self.last_seq = Some(state.seq);
+                if state.is_end_of_run() {
+                    return Ok(StateEvent::EndOfRun(state));
+                }
+                self.stats.states_received += 1;
+                return Ok(match state.validate() {
+                    Ok(()) => StateEvent::Step(state),
+                    Err(error) => StateEvent::Refused { state, error },
+                });
+            }
+            let now = Instant::now();
+            if now >= period_end {
+                periods += 1;
+                self.base
+                    .on_period_elapsed(Role::Plant, expected, periods)?;
+                period_end = now + period;
+                continue;
+            }
+            if self.state.wait(period_end - now)? == Wake::Terminate {
+                return Err(self.base.terminated_error());
+            }
+        }
+    }
+
+    /// Publishes the step's diagnostics, then its control (in that order, so that when the
+    /// plant moves on every diagnostics of the previous steps is already out, which lets the
+    /// recorder finish completely at the end-of-run marker). No allocation.
+    pub fn publish(
+        &mut self,
+        control: &Control,
+        diagnostics: &Diagnostics,
+    ) -> Result<(), IpcError> {
+        self.diagnostics.send(diagnostics)?;
+        self.publish_control(control)
+    }
+
+    /// Publishes only a control (no diagnostics for this step). No allocation.
+    pub fn publish_control(&mut self, control: &Control) -> Result<(), IpcError> {
+        self.control.send(control)?;
+        self.stats.controls_sent += 1;
+        Ok(())
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> ControllerStats {
+        self.stats
+    }
+
+    /// The run this endpoint belongs to.
+    pub fn spec(&self) -> &RunSpec {
+        &self.base.spec
+    }
+
+    /// Whether SIGINT/SIGTERM was received (latched).
+    pub fn termination_requested(&mut self) -> bool {
+        self.base.termination_requested()
+    }
+}

@@ -1,0 +1,127 @@
+//! What every endpoint shares: its node, the peer-liveness check, termination requests.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+use iceoryx2_bb_posix::signal::SignalHandler;
+
+use crate::error::IpcError;
+use crate::run::{CleanupReport, Presence, Role, RunSpec, cleanup_stale_resources, presence};
+
+/// The node of one role plus the bookkeeping common to all endpoints.
+#[derive(Debug)]
+pub(crate) struct Base {
+    pub(crate) spec: RunSpec,
+    pub(crate) role: Role,
+    pub(crate) stale: CleanupReport,
+    terminated: bool,
+    // Declared last: dropped after the ports that the owning endpoint declares first.
+    pub(crate) node: Node<ipc::Service>,
+}
+
+impl Base {
+    /// Cleans stale resources of dead nodes, then creates the node `feasible/<run>/<role>`.
+    pub(crate) fn create(spec: &RunSpec, role: Role) -> Result<Base, IpcError> {
+        let stale = cleanup_stale_resources(spec.config())?;
+        let name = spec.node_name(role);
+        let node_name = NodeName::new(&name).map_err(crate::error::iox("make node name", &name))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(spec.config())
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(crate::error::iox("create node", &name))?;
+        // Installs iceoryx2's SIGINT/SIGTERM handler now (it is lazy), so that Ctrl-C is
+        // latched for `termination_requested` instead of killing the process mid-write.
+        let _ = SignalHandler::last_signal();
+        Ok(Base {
+            spec: spec.clone(),
+            role,
+            stale,
+            terminated: false,
+            node,
+        })
+    }
+
+    /// Whether SIGINT/SIGTERM was received (latched; an atomic load, no allocation).
+    pub(crate) fn termination_requested(&mut self) -> bool {
+        if !self.terminated && SignalHandler::termination_requested() {
+            self.terminated = true;
+        }
+        self.terminated
+    }
+
+    /// Error for a termination request.
+    pub(crate) fn terminated_error(&self) -> IpcError {
+        IpcError::TerminationRequested {
+            run_id: self.spec.run_id().to_owned(),
+            role: self.role,
+        }
+    }
+
+    /// Liveness of `role` (allocates; only on timeout paths).
+    pub(crate) fn presence_of(&self, role: Role) -> Result<Presence, IpcError> {
+        presence(self.spec.config(), &self.spec.node_name(role))
+    }
+
+    /// Polls `ready` every millisecond until it holds or the connect timeout passes.
+    /// Only used at start-up.
+    pub(crate) fn wait_until(
+        &mut self,
+        role: Role,
+        service: &str,
+        mut ready: impl FnMut() -> bool,
+    ) -> Result<(), IpcError> {
+        let timeout = self.spec.timeouts().connect;
+        let start = Instant::now();
+        loop {
+            if ready() {
+                return Ok(());
+            }
+            if self.termination_requested() {
+                return Err(self.terminated_error());
+            }
+            if start.elapsed() >= timeout {
+                return Err(IpcError::PeerNotConnected {
+                    run_id: self.spec.run_id().to_owned(),
+                    role,
+                    service: service.to_owned(),
+                    waited: timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Outcome of one elapsed timeout period while waiting for `peer` at step `seq`:
+    /// `Ok(())` to keep waiting, or the error that ends the wait.
+    pub(crate) fn on_period_elapsed(
+        &mut self,
+        peer: Role,
+        seq: u64,
+        periods: u32,
+    ) -> Result<(), IpcError> {
+        if self.termination_requested() {
+            return Err(self.terminated_error());
+        }
+        let timeouts = *self.spec.timeouts();
+        match self.presence_of(peer)? {
+            Presence::Lost(loss) => Err(IpcError::PeerLost {
+                run_id: self.spec.run_id().to_owned(),
+                role: peer,
+                loss,
+                seq,
+                periods,
+                period: timeouts.period,
+            }),
+            Presence::Alive if periods >= timeouts.max_periods => Err(IpcError::Timeout {
+                run_id: self.spec.run_id().to_owned(),
+                role: peer,
+                seq,
+                periods,
+                period: timeouts.period,
+            }),
+            Presence::Alive => Ok(()),
+        }
+    }
+}

@@ -1,0 +1,611 @@
+//! Fixed-size, `#[repr(C)]` messages exchanged over iceoryx2 shared memory.
+//!
+//! Every message is plain old data: no pointers, no heap, no `String`, so a sample is
+//! written straight into the shared-memory segment and read in place by the other
+//! process. Vectors are fixed arrays of [`MAX_JOINTS`] entries with a length field `n`;
+//! entries at and beyond `n` are zero.
+//!
+//! Enumerations (the controller mode, the step status) travel as plain integers
+//! (`u8`/`u32`), never as Rust enums: a byte written by another process (or a crashed
+//! one) that is not a valid discriminant would be undefined behaviour as an enum. The
+//! typed views ([`ControlMode`], [`StepStatus`]) are obtained by checked conversion.
+
+// The `ZeroCopySend` derive expands to `unsafe impl ZeroCopySend for ...` (the trait
+// is unsafe because iceoryx2 relies on the type being self-contained and having the
+// same layout in every process). The workspace denies `unsafe_code`; we allow it in
+// this module only, where every type is `#[repr(C)]` and made of `u8`/`u32`/`u64`/`f64`
+// and arrays of them, which is exactly what the trait requires.
+#![allow(unsafe_code)]
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::error::MessageError;
+
+/// Largest number of joints (or, for the paper's models, state dimension) a message carries.
+pub const MAX_JOINTS: usize = 16;
+
+/// Flags carried by [`State::flags`].
+pub mod state_flags {
+    /// The plant ends the run with this message; it carries no step to control.
+    pub const END_OF_RUN: u32 = 1;
+    /// The plant applied its safe fallback (no fresh control) during the step that led here.
+    pub const FALLBACK_APPLIED: u32 = 1 << 1;
+}
+
+/// Flags carried by [`Control::flags`].
+pub mod control_flags {
+    /// The controller refused the state (NaN, infinite or out of range); `u` is the fallback.
+    pub const STATE_REFUSED: u32 = 1;
+    /// The controller failed this step and `u` is its declared fallback.
+    pub const FALLBACK: u32 = 1 << 1;
+    /// The controller is shutting down (Ctrl-C, error); the plant should end the run.
+    pub const SHUTDOWN: u32 = 1 << 2;
+}
+
+/// The plant's state at step `seq`, published by the plant.
+///
+/// For a robot, `q` and `qd` are the joint positions and velocities in absolute
+/// coordinates and `n` is the number of joints. For the paper's difference-equation
+/// models, which have a state `x` but no position/velocity split, `x` lives in `q`
+/// (`q[..n] = x`, `n` = state dimension) and `qd` is all zeros.
+///
+/// The recorder also wants what the plant actually applied during the step that led to
+/// this state: `disturbance` (per joint / state entry) and up to [`MAX_JOINTS`] scalar
+/// parameter values (`params`, `n_params` of them; their names are fixed by the scenario,
+/// not sent on every step).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("feasible::State.v1")]
+pub struct State {
+    /// Step number `k`, starting at 0.
+    pub seq: u64,
+    /// Simulated time at this state (s).
+    pub t: f64,
+    /// Number of valid entries in `q`, `qd` and `disturbance`.
+    pub n: u32,
+    /// Bit set of [`state_flags`].
+    pub flags: u32,
+    /// Joint positions (robot) or the state `x` (paper models).
+    pub q: [f64; MAX_JOINTS],
+    /// Joint velocities (robot); zero for paper models.
+    pub qd: [f64; MAX_JOINTS],
+    /// Disturbance applied over the previous step (N·m per joint, or the additive `p_k`).
+    pub disturbance: [f64; MAX_JOINTS],
+    /// Number of valid entries in `params`.
+    pub n_params: u32,
+    /// Explicit padding (kept zero) so the layout has no implicit holes.
+    pub reserved: u32,
+    /// Current values of the scenario's scheduled parameters `alpha(t)`.
+    pub params: [f64; MAX_JOINTS],
+}
+
+/// The control for step `seq`, published by the controller in reply to [`State`] `seq`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("feasible::Control.v1")]
+pub struct Control {
+    /// The step this control answers (the `seq` of the state it was computed from).
+    pub seq: u64,
+    /// Number of valid entries in `u`.
+    pub n: u32,
+    /// Bit set of [`control_flags`].
+    pub flags: u32,
+    /// The input: joint torques (N·m, absolute) or the paper model's `u`.
+    pub u: [f64; MAX_JOINTS],
+    /// [`ControlMode`] code of the step that produced `u`.
+    pub mode: u8,
+    /// Explicit padding (kept zero).
+    pub reserved: [u8; 7],
+}
+
+/// Per-step controller diagnostics, published before the [`Control`] of the same `seq`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("feasible::Diagnostics.v1")]
+pub struct Diagnostics {
+    /// The step these diagnostics belong to.
+    pub seq: u64,
+    /// Cost of the accepted plan `phi(x_k, pi_k)` (NaN when there is no plan, e.g. `Local`).
+    pub phi: f64,
+    /// Achieved decrease `phi(x_{k-1}, pi_{k-1}) - phi(x_k, pi_k)` (NaN at step 0).
+    pub decrease: f64,
+    /// Required decrease `mu * L(x_{k-1}, u_{k-1})` (NaN at step 0).
+    pub mu_l: f64,
+    /// Terminal-set level `x' P x / alpha` of the current state (<= 1 inside `W`).
+    pub terminal_level: f64,
+    /// Controller computation time of this step (ns).
+    pub solve_time_ns: u64,
+    /// Bit set of [`StepStatus`] codes.
+    pub status: u32,
+    /// [`ControlMode`] code of this step.
+    pub mode: u8,
+    /// Explicit padding (kept zero).
+    pub reserved: [u8; 3],
+}
+
+/// Which branch of the suboptimal dual-mode algorithm produced the control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum ControlMode {
+    /// Inside the terminal set `W`: the local law `h_L(x)`.
+    Local = 0,
+    /// The shifted previous plan passed every check.
+    WarmStart = 1,
+    /// A new plan was computed that satisfies the decrease condition.
+    Recomputed = 2,
+    /// The decrease was given up; any feasible plan was found (step flagged).
+    Restarted = 3,
+    /// No feasible plan: the declared fallback was applied.
+    Failed = 4,
+}
+
+impl ControlMode {
+    /// Every mode, in code order.
+    pub const ALL: [ControlMode; 5] = [
+        ControlMode::Local,
+        ControlMode::WarmStart,
+        ControlMode::Recomputed,
+        ControlMode::Restarted,
+        ControlMode::Failed,
+    ];
+
+    /// The wire code of this mode.
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The mode for a wire code, or `None` if the code is unknown.
+    pub const fn from_code(code: u8) -> Option<ControlMode> {
+        match code {
+            0 => Some(ControlMode::Local),
+            1 => Some(ControlMode::WarmStart),
+            2 => Some(ControlMode::Recomputed),
+            3 => Some(ControlMode::Restarted),
+            4 => Some(ControlMode::Failed),
+            _ => None,
+        }
+    }
+
+    /// The word used in traces and summaries (`local`, `warm-start`, ...).
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            ControlMode::Local => "local",
+            ControlMode::WarmStart => "warm-start",
+            ControlMode::Recomputed => "recomputed",
+            ControlMode::Restarted => "restarted",
+            ControlMode::Failed => "failed",
+        }
+    }
+}
+
+/// Status bits of [`Diagnostics::status`] (several may be set; 0 means a clean step).
+pub mod step_status {
+    /// The cost decrease `>= mu L` was not achieved (outside `Restarted`/`Failed` it is a
+    /// certificate violation).
+    pub const DECREASE_NOT_MET: u32 = 1;
+    /// The solver stopped on its time or iteration limit.
+    pub const SOLVER_LIMIT: u32 = 1 << 1;
+    /// The state was refused (NaN or out of range).
+    pub const STATE_REFUSED: u32 = 1 << 2;
+    /// The fallback input was applied.
+    pub const FALLBACK: u32 = 1 << 3;
+    /// The state is outside the declared state constraints.
+    pub const STATE_VIOLATION: u32 = 1 << 4;
+}
+
+/// Typed view of one [`step_status`] bit, for printing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum StepStatus {
+    /// See [`step_status::DECREASE_NOT_MET`].
+    DecreaseNotMet,
+    /// See [`step_status::SOLVER_LIMIT`].
+    SolverLimit,
+    /// See [`step_status::STATE_REFUSED`].
+    StateRefused,
+    /// See [`step_status::FALLBACK`].
+    Fallback,
+    /// See [`step_status::STATE_VIOLATION`].
+    StateViolation,
+}
+
+impl StepStatus {
+    /// Every status, in bit order.
+    pub const ALL: [StepStatus; 5] = [
+        StepStatus::DecreaseNotMet,
+        StepStatus::SolverLimit,
+        StepStatus::StateRefused,
+        StepStatus::Fallback,
+        StepStatus::StateViolation,
+    ];
+
+    /// The bit of this status in [`Diagnostics::status`].
+    pub const fn bit(self) -> u32 {
+        match self {
+            StepStatus::DecreaseNotMet => step_status::DECREASE_NOT_MET,
+            StepStatus::SolverLimit => step_status::SOLVER_LIMIT,
+            StepStatus::StateRefused => step_status::STATE_REFUSED,
+            StepStatus::Fallback => step_status::FALLBACK,
+            StepStatus::StateViolation => step_status::STATE_VIOLATION,
+        }
+    }
+
+    /// A short lower-case name (`decrease-not-met`, ...).
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            StepStatus::DecreaseNotMet => "decrease-not-met",
+            StepStatus::SolverLimit => "solver-limit",
+            StepStatus::StateRefused => "state-refused",
+            StepStatus::Fallback => "fallback",
+            StepStatus::StateViolation => "state-violation",
+        }
+    }
+}
+
+/// Copies `src` into the front of `dst`, rejecting overflow and non-finite values.
+fn fill(
+    message: &'static str,
+    field: &'static str,
+    dst: &mut [f64; MAX_JOINTS],
+    src: &[f64],
+) -> Result<u32, MessageError> {
+    if src.len() > MAX_JOINTS {
+        return Err(MessageError::TooLong {
+            message,
+            field,
+            len: src.len(),
+            max: MAX_JOINTS,
+        });
+    }
+    for (index, (d, &s)) in dst.iter_mut().zip(src).enumerate() {
+        if !s.is_finite() {
+            return Err(MessageError::NotFinite {
+                message,
+                field,
+                index,
+                value: s,
+            });
+        }
+        *d = s;
+    }
+    // `src.len() <= 16`, so this cannot truncate.
+    Ok(src.len() as u32)
+}
+
+/// The first `n` entries of `values`, clamped to the array (never panics on a corrupt `n`).
+fn valid(values: &[f64; MAX_JOINTS], n: u32) -> &[f64] {
+    let n = (n as usize).min(MAX_JOINTS);
+    values.get(..n).unwrap_or(&[])
+}
+
+impl State {
+    /// An all-zero state with `seq` and `t` set (`n = 0`).
+    pub const fn zeroed(seq: u64, t: f64) -> State {
+        State {
+            seq,
+            t,
+            n: 0,
+            flags: 0,
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+            disturbance: [0.0; MAX_JOINTS],
+            n_params: 0,
+            reserved: 0,
+            params: [0.0; MAX_JOINTS],
+        }
+    }
+
+    /// A robot state from joint positions and velocities (same length, at most [`MAX_JOINTS`],
+    /// all finite).
+    pub fn robot(seq: u64, t: f64, q: &[f64], qd: &[f64]) -> Result<State, MessageError> {
+        if q.len() != qd.len() {
+            return Err(MessageError::LengthMismatch {
+                message: "State",
+                field: "qd",
+                len: qd.len(),
+                expected: q.len(),
+            });
+        }
+        if !t.is_finite() {
+            return Err(MessageError::NotFinite {
+                message: "State",
+                field: "t",
+                index: 0,
+                value: t,
+            });
+        }
+        let mut s = State::zeroed(seq, t);
+        s.n = fill("State", "q", &mut s.q, q)?;
+        fill("State", "qd", &mut s.qd, qd)?;
+        Ok(s)
+    }
+
+    /// A paper-model state: `x` is stored in `q`, `n = x.len()`, `qd` stays zero.
+    pub fn model(seq: u64, t: f64, x: &[f64]) -> Result<State, MessageError> {
+        if !t.is_finite() {
+            return Err(MessageError::NotFinite {
+                message: "State",
+                field: "t",
+                index: 0,
+                value: t,
+            });
+        }
+        let mut s = State::zeroed(seq, t);
+        s.n = fill("State", "q (x)", &mut s.q, x)?;
+        Ok(s)
+    }
+
+    /// The end-of-run marker: the last message of a run, carrying no step to control.
+    pub const fn end_of_run(seq: u64, t: f64) -> State {
+        let mut s = State::zeroed(seq, t);
+        s.flags = state_flags::END_OF_RUN;
+        s
+    }
+
+    /// Sets the disturbance applied over the previous step (length must equal `n`).
+    pub fn with_disturbance(mut self, d: &[f64]) -> Result<State, MessageError> {
+        if d.len() != self.n as usize {
+            return Err(MessageError::LengthMismatch {
+                message: "State",
+                field: "disturbance",
+                len: d.len(),
+                expected: self.n as usize,
+            });
+        }
+        fill("State", "disturbance", &mut self.disturbance, d)?;
+        Ok(self)
+    }
+
+    /// Sets the current scheduled parameter values (at most [`MAX_JOINTS`]).
+    pub fn with_params(mut self, p: &[f64]) -> Result<State, MessageError> {
+        self.n_params = fill("State", "params", &mut self.params, p)?;
+        Ok(self)
+    }
+
+    /// Whether this is the end-of-run marker.
+    pub const fn is_end_of_run(&self) -> bool {
+        self.flags & state_flags::END_OF_RUN != 0
+    }
+
+    /// The valid joint positions (or `x` for paper models).
+    pub fn q(&self) -> &[f64] {
+        valid(&self.q, self.n)
+    }
+
+    /// The valid joint velocities.
+    pub fn qd(&self) -> &[f64] {
+        valid(&self.qd, self.n)
+    }
+
+    /// The valid disturbance entries.
+    pub fn disturbance(&self) -> &[f64] {
+        valid(&self.disturbance, self.n)
+    }
+
+    /// The valid parameter values.
+    pub fn params(&self) -> &[f64] {
+        valid(&self.params, self.n_params)
+    }
+
+    /// Checks what a receiver must check before using the state: `n` within bounds and
+    /// every valid entry finite (a state from another process is untrusted input).
+    pub fn validate(&self) -> Result<(), MessageError> {
+        check_len("State", "n", self.n)?;
+        check_len("State", "n_params", self.n_params)?;
+        check_finite("State", "t", std::slice::from_ref(&self.t))?;
+        check_finite("State", "q", self.q())?;
+        check_finite("State", "qd", self.qd())?;
+        check_finite("State", "disturbance", self.disturbance())?;
+        check_finite("State", "params", self.params())
+    }
+}
+
+fn check_len(message: &'static str, field: &'static str, n: u32) -> Result<(), MessageError> {
+    if n as usize > MAX_JOINTS {
+        return Err(MessageError::TooLong {
+            message,
+            field,
+            len: n as usize,
+            max: MAX_JOINTS,
+        });
+    }
+    Ok(())
+}
+
+fn check_finite(
+    message: &'static str,
+    field: &'static str,
+    values: &[f64],
+) -> Result<(), MessageError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(MessageError::NotFinite {
+            message,
+            field,
+            index,
+            value: values.get(index).copied().unwrap_or(f64::NAN),
+        }),
+        None => Ok(()),
+    }
+}
+
+impl Control {
+    /// A zero control for `seq` (`n = 0`, mode `Local`, no flags).
+    pub const fn zeroed(seq: u64) -> Control {
+        Control {
+            seq,
+            n: 0,
+            flags: 0,
+            u: [0.0; MAX_JOINTS],
+            mode: ControlMode::Local as u8,
+            reserved: [0; 7],
+        }
+    }
+
+    /// The control `u` (at most [`MAX_JOINTS`] entries, all finite) for step `seq`.
+    pub fn new(seq: u64, u: &[f64], mode: ControlMode) -> Result<Control, MessageError> {
+        let mut c = Control::zeroed(seq);
+        c.n = fill("Control", "u", &mut c.u, u)?;
+        c.mode = mode.code();
+        Ok(c)
+    }
+
+    /// Adds [`control_flags`] bits.
+    pub const fn with_flags(mut self, flags: u32) -> Control {
+        self.flags |= flags;
+        self
+    }
+
+    /// The valid inputs.
+    pub fn u(&self) -> &[f64] {
+        valid(&self.u, self.n)
+    }
+
+    /// The mode, or `None` if the code is unknown.
+    pub const fn mode(&self) -> Option<ControlMode> {
+        ControlMode::from_code(self.mode)
+    }
+
+    /// Whether the controller asked to end the run.
+    pub const fn is_shutdown(&self) -> bool {
+        self.flags & control_flags::SHUTDOWN != 0
+    }
+
+    /// Checks `n`, the mode code and that every valid entry is finite.
+    pub fn validate(&self) -> Result<(), MessageError> {
+        check_len("Control", "n", self.n)?;
+        if self.mode().is_none() {
+            return Err(MessageError::BadCode {
+                message: "Control",
+                field: "mode",
+                code: u32::from(self.mode),
+            });
+        }
+        check_finite("Control", "u", self.u())
+    }
+}
+
+impl Diagnostics {
+    /// Diagnostics with every figure NaN/zero for `seq` (mode `Local`).
+    pub const fn empty(seq: u64) -> Diagnostics {
+        Diagnostics {
+            seq,
+            phi: f64::NAN,
+            decrease: f64::NAN,
+            mu_l: f64::NAN,
+            terminal_level: f64::NAN,
+            solve_time_ns: 0,
+            status: 0,
+            mode: ControlMode::Local as u8,
+            reserved: [0; 3],
+        }
+    }
+
+    /// The mode, or `None` if the code is unknown.
+    pub const fn mode(&self) -> Option<ControlMode> {
+        ControlMode::from_code(self.mode)
+    }
+
+    /// Whether the given status bit is set.
+    pub const fn has(&self, status: StepStatus) -> bool {
+        self.status & status.bit() != 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layouts_are_fixed_and_hole_free() {
+        // Sizes computed by hand from the field list; a change here breaks the wire format
+        // (bump the type name's `.vN` when that is intended).
+        // State: 8 + 8 + 4 + 4 + 3*16*8 + 4 + 4 + 16*8 = 544.
+        assert_eq!(size_of::<State>(), 544);
+        // Control: 8 + 4 + 4 + 16*8 + 1 + 7 = 152.
+        assert_eq!(size_of::<Control>(), 152);
+        // Diagnostics: 8 + 4*8 + 8 + 4 + 1 + 3 = 56.
+        assert_eq!(size_of::<Diagnostics>(), 56);
+        assert_eq!(align_of::<State>(), 8);
+    }
+
+    #[test]
+    fn type_names_are_explicit() {
+        // SAFETY-free: `type_name` is an `unsafe fn` only by trait contract.
+        let names = unsafe {
+            [
+                <State as ZeroCopySend>::type_name(),
+                <Control as ZeroCopySend>::type_name(),
+                <Diagnostics as ZeroCopySend>::type_name(),
+            ]
+        };
+        assert_eq!(
+            names,
+            [
+                "feasible::State.v1",
+                "feasible::Control.v1",
+                "feasible::Diagnostics.v1"
+            ]
+        );
+    }
+
+    #[test]
+    fn robot_state_round_trips_slices() {
+        let s = State::robot(3, 0.25, &[1.0, -2.0], &[0.5, 0.0]).unwrap();
+        assert_eq!(s.n, 2);
+        assert_eq!(s.q(), &[1.0, -2.0]);
+        assert_eq!(s.qd(), &[0.5, 0.0]);
+        assert_eq!(s.q[2..], [0.0; 14]);
+        let s = s.with_disturbance(&[0.1, 0.2]).unwrap();
+        assert_eq!(s.disturbance(), &[0.1, 0.2]);
+        let s = s.with_params(&[2.5]).unwrap();
+        assert_eq!(s.params(), &[2.5]);
+        assert!(s.validate().is_ok());
+    }
+
+    #[test]
+    fn overflow_nan_and_mismatch_are_errors() {
+        let long = [0.0; MAX_JOINTS + 1];
+        assert!(matches!(
+            State::model(0, 0.0, &long),
+            Err(MessageError::TooLong { len: 17, .. })
+        ));
+        let e = State::robot(0, 0.0, &[0.0, f64::NAN], &[0.0, 0.0]).unwrap_err();
+        assert!(matches!(e, MessageError::NotFinite { index: 1, .. }));
+        assert!(e.to_string().contains("State.q[1]"), "{e}");
+        assert!(matches!(
+            State::robot(0, 0.0, &[0.0], &[0.0, 0.0]),
+            Err(MessageError::LengthMismatch { .. })
+        ));
+        assert!(Control::new(0, &[f64::INFINITY], ControlMode::Local).is_err());
+        assert!(
+            State::model(0, 0.0, &[1.0])
+                .unwrap()
+                .with_disturbance(&[1.0, 2.0])
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn corrupt_messages_are_caught_by_validate_without_panicking() {
+        let mut s = State::model(0, 0.0, &[1.0]).unwrap();
+        s.n = 99;
+        assert_eq!(s.q().len(), MAX_JOINTS);
+        assert!(s.validate().is_err());
+        let mut c = Control::new(1, &[0.5], ControlMode::WarmStart).unwrap();
+        assert_eq!(c.mode(), Some(ControlMode::WarmStart));
+        c.mode = 200;
+        assert!(matches!(
+            c.validate(),
+            Err(MessageError::BadCode { code: 200, .. })
+        ));
+    }
+
+    #[test]
+    fn mode_codes_round_trip() {
+        for m in ControlMode::ALL {
+            assert_eq!(ControlMode::from_code(m.code()), Some(m));
+        }
+        assert_eq!(ControlMode::from_code(5), None);
+        let bits: u32 = StepStatus::ALL.iter().map(|s| s.bit()).sum();
+        assert_eq!(bits, 0b11111);
+    }
+}

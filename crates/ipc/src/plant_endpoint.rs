@@ -1,0 +1,249 @@
+//! The plant's side: publish `State` k, then take the `Control` stamped k.
+
+use std::time::{Duration, Instant};
+
+use crate::channel::{Inbox, Outbox, Wake};
+use crate::endpoint::Base;
+use crate::error::{IpcError, PeerLoss};
+use crate::message::{Control, State};
+use crate::run::{CONTROL_PATH_BUFFER, CleanupReport, Presence, Role, RunSpec, Stream};
+
+/// Counters kept by the plant endpoint.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PlantStats {
+    /// States published (including the end-of-run marker).
+    pub states_sent: u64,
+    /// Controls received with the awaited `seq`, in time.
+    pub controls_on_time: u64,
+    /// Controls received after their step was over (stamped with an older `seq`).
+    pub late_controls: u64,
+    /// Real-time polls whose deadline passed without the awaited control.
+    pub deadline_misses: u64,
+    /// Controls stamped with a future `seq` (a protocol violation; ignored).
+    pub future_controls: u64,
+}
+
+/// Outcome of a deadline-based poll ([`PlantEndpoint::poll_control`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControlPoll {
+    /// The control stamped with the awaited `seq` arrived before the deadline.
+    OnTime(Control),
+    /// The deadline passed; this is the newest control that arrived (stamped with an
+    /// older `seq`, so it is late). The plant decides whether to hold it.
+    Late(Control),
+    /// The deadline passed and nothing arrived; the controller is (still) alive.
+    Missed,
+    /// The deadline passed, nothing arrived and the controller is not alive.
+    PeerLost(PeerLoss),
+}
+
+/// The plant role's endpoint.
+///
+/// Lockstep: [`PlantEndpoint::exchange`] per step, [`PlantEndpoint::finish`] at the end.
+/// Real time: [`PlantEndpoint::publish_state`] then [`PlantEndpoint::poll_control`] with
+/// the step's deadline. No per-step call allocates (see the crate docs for what was
+/// measured); only timeout paths (liveness check) and errors do.
+#[derive(Debug)]
+pub struct PlantEndpoint {
+    state: Outbox<State>,
+    control: Inbox<Control>,
+    stats: PlantStats,
+    connected: bool,
+    last_liveness_check: Option<Instant>,
+    base: Base,
+}
+
+impl PlantEndpoint {
+    /// Cleans stale resources of dead nodes, creates the node `feasible/<run>/plant` and
+    /// opens the state (publish) and control (subscribe) streams.
+    pub fn create(spec: &RunSpec) -> Result<PlantEndpoint, IpcError> {
+        let base = Base::create(spec, Role::Plant)?;
+        let state = Outbox::create(&base.node, spec, Stream::State, Role::Plant)?;
+        let control = Inbox::create(
+            &base.node,
+            spec,
+            Stream::Control,
+            Role::Plant,
+            CONTROL_PATH_BUFFER,
+            0,
+        )?;
+        Ok(PlantEndpoint {
+            state,
+            control,
+            stats: PlantStats::default(),
+            connected: false,
+            last_liveness_check: None,
+            base,
+        })
+    }
+
+    /// Dead nodes cleaned up when this endpoint was created.
+    pub fn stale_cleaned(&self) -> CleanupReport {
+        self.base.stale
+    }
+
+    /// Waits (bounded by the connect timeout) until the controller subscribes to the
+    /// state stream and publishes on the control stream. Called by the first exchange if
+    /// not called before.
+    pub fn wait_for_controller(&mut self) -> Result<(), IpcError> {
+        let (state, control) = (&self.state, &self.control);
+        let service = state.service().to_owned();
+        self.base.wait_until(Role::Controller, &service, || {
+            state.has_subscriber(Role::Controller) && control.has_publisher(Role::Controller)
+        })?;
+        self.connected = true;
+        Ok(())
+    }
+
+    /// Waits (bounded by the connect timeout) until the recorder subscribes to the state
+    /// stream, so it sees step 0. The plant never waits for the recorder after this.
+    pub fn wait_for_recorder(&mut self) -> Result<(), IpcError> {
+        let state = &self.state;
+        let service = state.service().to_owned();
+        self.base.wait_until(Role::Recorder, &service, || {
+            state.has_subscriber(Role::Recorder)
+        })
+    }
+
+    /// Publishes `state` (its `seq` is the step number). No allocation.
+    pub fn publish_state(&mut self, state: &State) -> Result<(), IpcError> {
+        if !self.connected {
+            self.wait_for_controller()?;
+        }
+        self.state.send(state)?;
+        self.stats.states_sent += 1;
+        Ok(())
+    }
+
+    /// Lockstep: publishes `state` and blocks until the control stamped `state.seq`
+    /// arrives. Bounded: after each timeout period without it the controller's liveness is
+    /// checked ([`IpcError::PeerLost`] when it died or left), and after `max_periods`
+    /// periods of an alive but silent controller the result is [`IpcError::Timeout`].
+    pub fn exchange(&mut self, state: &State) -> Result<Control, IpcError> {
+        self.publish_state(state)?;
+        self.wait_control(state.seq)
+    }
+
+    /// Lockstep: blocks until the control stamped `seq` arrives (see [`Self::exchange`]).
+    pub fn wait_control(&mut self, seq: u64) -> Result<Control, IpcError> {
+        let period = self.base.spec.timeouts().period;
+        let mut periods = 0u32;
+        let mut period_end = Instant::now() + period;
+        loop {
+            if self.base.termination_requested() {
+                return Err(self.base.terminated_error());
+            }
+            while let Some(control) = self.control.try_receive()? {
+                if let Some(found) = self.classify(control, seq)? {
+                    return Ok(found);
+                }
+            }
+            let now = Instant::now();
+            if now >= period_end {
+                periods += 1;
+                // A restarted controller gets the current state from the history.
+                self.state.update_connections()?;
+                self.base
+                    .on_period_elapsed(Role::Controller, seq, periods)?;
+                period_end = now + period;
+                continue;
+            }
+            if self.control.wait(period_end - now)? == Wake::Terminate {
+                return Err(self.base.terminated_error());
+            }
+        }
+    }
+
+    /// Real time: waits until the control stamped `seq` arrives or `deadline` passes,
+    /// whichever is first (a blocking wait on the event service, not a spin). Late
+    /// controls (older `seq`) are counted in [`PlantStats::late_controls`]; a passed
+    /// deadline in [`PlantStats::deadline_misses`]. When nothing arrived, the controller's
+    /// liveness is checked at most once per timeout period (that check allocates).
+    pub fn poll_control(&mut self, seq: u64, deadline: Instant) -> Result<ControlPoll, IpcError> {
+        let mut newest_late: Option<Control> = None;
+        loop {
+            if self.base.termination_requested() {
+                return Err(self.base.terminated_error());
+            }
+            while let Some(control) = self.control.try_receive()? {
+                if let Some(found) = self.classify(control, seq)? {
+                    return Ok(ControlPoll::OnTime(found));
+                }
+                if control.seq < seq && newest_late.is_none_or(|n| n.seq < control.seq) {
+                    newest_late = Some(control);
+                }
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            if self.control.wait(deadline - now)? == Wake::Terminate {
+                return Err(self.base.terminated_error());
+            }
+        }
+        self.stats.deadline_misses += 1;
+        if let Some(late) = newest_late {
+            return Ok(ControlPoll::Late(late));
+        }
+        let period = self.base.spec.timeouts().period;
+        let now = Instant::now();
+        if self
+            .last_liveness_check
+            .is_none_or(|t| now.duration_since(t) >= period)
+        {
+            self.last_liveness_check = Some(now);
+            self.state.update_connections()?;
+            if let Presence::Lost(loss) = self.base.presence_of(Role::Controller)? {
+                return Ok(ControlPoll::PeerLost(loss));
+            }
+        }
+        Ok(ControlPoll::Missed)
+    }
+
+    /// Sorts a received control: `Some` if it is the awaited one.
+    fn classify(&mut self, control: Control, seq: u64) -> Result<Option<Control>, IpcError> {
+        control.validate().map_err(|source| IpcError::BadMessage {
+            run_id: self.base.spec.run_id().to_owned(),
+            role: Role::Controller,
+            source,
+        })?;
+        if control.seq == seq {
+            self.stats.controls_on_time += 1;
+            Ok(Some(control))
+        } else if control.seq < seq {
+            self.stats.late_controls += 1;
+            Ok(None)
+        } else {
+            self.stats.future_controls += 1;
+            Ok(None)
+        }
+    }
+
+    /// Ends the run: publishes the end-of-run marker (`seq` = number of steps run, `t` =
+    /// final time). The controller and the recorder exit when they see it.
+    pub fn finish(&mut self, seq: u64, t: f64) -> Result<(), IpcError> {
+        self.state.send(&State::end_of_run(seq, t))?;
+        self.stats.states_sent += 1;
+        Ok(())
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> PlantStats {
+        self.stats
+    }
+
+    /// The run this endpoint belongs to.
+    pub fn spec(&self) -> &RunSpec {
+        &self.base.spec
+    }
+
+    /// One timeout period (how long a single wait blocks before a liveness check).
+    pub fn period(&self) -> Duration {
+        self.base.spec.timeouts().period
+    }
+
+    /// Whether SIGINT/SIGTERM was received (latched).
+    pub fn termination_requested(&mut self) -> bool {
+        self.base.termination_requested()
+    }
+}

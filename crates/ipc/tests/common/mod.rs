@@ -1,0 +1,175 @@
+//! Shared helpers of the integration tests: a per-thread counting allocator, child-process
+//! roles (the test binary re-executed with `--exact child_entry`), run specs with private
+//! iceoryx2 file prefixes, and residue checks.
+#![allow(dead_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use feasible_ipc::{RunSpec, Timeouts};
+
+/// Counts allocations made by the current thread (a thread-local counter, so tests running
+/// in parallel do not see each other's allocations).
+pub struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator unchanged; only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Allocations made by this thread so far.
+pub fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// Environment variables that select a child role.
+pub const ROLE_VAR: &str = "FEASIBLE_IPC_TEST_ROLE";
+/// Run id passed to the child.
+pub const RUN_VAR: &str = "FEASIBLE_IPC_TEST_RUN";
+/// Private iceoryx2 file prefix passed to the child.
+pub const PREFIX_VAR: &str = "FEASIBLE_IPC_TEST_PREFIX";
+/// Step from which the child counts allocations.
+pub const WARMUP_VAR: &str = "FEASIBLE_IPC_TEST_WARMUP";
+
+/// Steps excluded from allocation counting (connections are established on the first ones).
+pub const WARMUP: u64 = 10;
+
+/// Short bounded timeouts for tests: 50 ms periods, 40 silent periods, 20 s to connect
+/// (a loaded CI machine may be slow to start the child).
+pub fn test_timeouts() -> Timeouts {
+    Timeouts {
+        period: Duration::from_millis(50),
+        max_periods: 40,
+        connect: Duration::from_secs(20),
+    }
+}
+
+/// A unique run id and a private file prefix for one test, so tests never see each other.
+pub fn test_spec(tag: &str) -> RunSpec {
+    let id = format!("{tag}-{}", RunSpec::unique_id());
+    let prefix = file_prefix(&id);
+    RunSpec::new(&id)
+        .unwrap()
+        .with_file_prefix(&prefix)
+        .unwrap()
+        .with_timeouts(test_timeouts())
+}
+
+/// The private iceoryx2 file prefix of a run id.
+pub fn file_prefix(run_id: &str) -> String {
+    // iceoryx2 file names: keep it short and plain.
+    let short: String = run_id
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .collect();
+    format!("fsbt{short}_")
+}
+
+/// The spec a child rebuilds from its environment (same id, prefix and timeouts).
+pub fn child_spec() -> RunSpec {
+    let id = std::env::var(RUN_VAR).unwrap();
+    let prefix = std::env::var(PREFIX_VAR).unwrap();
+    RunSpec::new(&id)
+        .unwrap()
+        .with_file_prefix(&prefix)
+        .unwrap()
+        .with_timeouts(test_timeouts())
+}
+
+/// Re-executes this test binary as `role` for `spec`'s run (it runs only `child_entry`).
+pub fn spawn_child(role: &str, spec: &RunSpec) -> Child {
+    let exe = std::env::current_exe().unwrap();
+    Command::new(exe)
+        .args(["--exact", "child_entry", "--nocapture", "--test-threads=1"])
+        .env(ROLE_VAR, role)
+        .env(RUN_VAR, spec.run_id())
+        .env(PREFIX_VAR, file_prefix(spec.run_id()))
+        .env(WARMUP_VAR, WARMUP.to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for the child and returns the `key=value` pairs of its `CHILD` report line.
+pub fn child_report(mut child: Child) -> (bool, Vec<(String, u64)>) {
+    let stdout = child.stdout.take().unwrap();
+    let mut pairs = Vec::new();
+    for line in BufReader::new(stdout).lines() {
+        let line = line.unwrap();
+        // libtest prints `test child_entry ... ` before the output on the same line.
+        if let Some((_, rest)) = line.split_once("CHILD ") {
+            for kv in rest.split_whitespace() {
+                if let Some((k, v)) = kv.split_once('=') {
+                    pairs.push((k.to_owned(), v.parse().unwrap()));
+                }
+            }
+        }
+    }
+    let ok = child.wait().unwrap().success();
+    (ok, pairs)
+}
+
+/// Looks a value up in a child report.
+pub fn get(pairs: &[(String, u64)], key: &str) -> u64 {
+    pairs
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| *v)
+        .unwrap_or_else(|| panic!("child report has no {key}: {pairs:?}"))
+}
+
+/// Files under `dir` (recursively) whose name starts with `prefix`.
+pub fn files_with_prefix(dir: &Path, prefix: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return found;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with(prefix) {
+            found.push(path.display().to_string());
+        }
+        if path.is_dir() {
+            found.extend(files_with_prefix(&path, prefix));
+        }
+    }
+    found
+}
+
+/// Every file of the run's private prefix in /dev/shm and /tmp/iceoryx2, except the one
+/// iceoryx2 keeps per domain (file prefix) on purpose: `<prefix>..._node.<version>.global_mgmt`,
+/// a persistent 4-byte node counter shared by every node of the domain (not owned by
+/// any node, so never removed by node cleanup; with the default prefix it is one file
+/// for the whole machine, not one per run).
+pub fn shm_residue(spec: &RunSpec) -> Vec<String> {
+    let prefix = file_prefix(spec.run_id());
+    let mut files = files_with_prefix(Path::new("/dev/shm"), &prefix);
+    files.extend(files_with_prefix(Path::new("/tmp/iceoryx2"), &prefix));
+    files.retain(|f| !f.ends_with(".global_mgmt"));
+    files
+}

@@ -1,0 +1,233 @@
+//! Endpoint behaviour with the roles on threads of one process (same shared-memory path
+//! as between processes; quicker to set up and to script precisely).
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::*;
+use feasible_ipc::{
+    Control, ControlPoll, ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record,
+    RecorderEndpoint, RecorderStatus, Role, RunSpec, State, StateEvent, Timeouts, control_flags,
+    echo_reply, measure_round_trips, run_echo_controller, run_residue,
+};
+
+fn spawn_echo(spec: &RunSpec) -> std::thread::JoinHandle<Result<u64, IpcError>> {
+    let spec = spec.clone();
+    std::thread::spawn(move || {
+        let mut endpoint = ControllerEndpoint::create(&spec)?;
+        run_echo_controller(&mut endpoint)
+    })
+}
+
+#[test]
+fn real_time_poll_counts_misses_and_late_controls() {
+    let spec = test_spec("rt");
+    // A controller one step behind: it answers step k-1 only after it has seen state k,
+    // so by construction no control can be on time, whatever the timing.
+    let c_spec = spec.clone();
+    let controller = std::thread::spawn(move || {
+        let mut endpoint = ControllerEndpoint::create(&c_spec).unwrap();
+        loop {
+            match endpoint.wait_state().unwrap() {
+                StateEvent::Step(s) if s.seq >= 1 => {
+                    let c =
+                        Control::new(s.seq - 1, &[1.0], feasible_ipc::ControlMode::Local).unwrap();
+                    endpoint.publish_control(&c).unwrap();
+                }
+                StateEvent::Step(_) => {}
+                StateEvent::Refused { .. } => panic!("refused"),
+                StateEvent::EndOfRun(_) => return,
+            }
+        }
+    });
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    plant.wait_for_controller().unwrap();
+    let step = Duration::from_millis(20);
+
+    plant
+        .publish_state(&State::model(0, 0.0, &[0.0]).unwrap())
+        .unwrap();
+    let first = plant.poll_control(0, Instant::now() + step).unwrap();
+    assert_eq!(first, ControlPoll::Missed);
+
+    plant
+        .publish_state(&State::model(1, 0.02, &[0.0]).unwrap())
+        .unwrap();
+    // Waits the whole step: the control that arrives is stamped 0, i.e. late.
+    match plant.poll_control(1, Instant::now() + step).unwrap() {
+        ControlPoll::Late(c) => assert_eq!(c.seq, 0),
+        other => panic!("expected Late, got {other:?}"),
+    }
+    let stats = plant.stats();
+    assert_eq!((stats.deadline_misses, stats.late_controls), (2, 1));
+    assert_eq!(stats.controls_on_time, 0);
+
+    plant.finish(2, 0.04).unwrap();
+    controller.join().unwrap();
+    // The controller has left: the next miss reports it as a status, not a hang.
+    plant
+        .publish_state(&State::model(3, 0.06, &[0.0]).unwrap())
+        .unwrap();
+    assert_eq!(
+        plant.poll_control(3, Instant::now() + step).unwrap(),
+        ControlPoll::PeerLost(PeerLoss::Gone)
+    );
+}
+
+#[test]
+fn on_time_real_time_polls_return_the_matching_control() {
+    let spec = test_spec("rtok");
+    let controller = spawn_echo(&spec);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    for k in 0..50u64 {
+        let s = State::model(k, k as f64, &[k as f64, 1.0]).unwrap();
+        plant.publish_state(&s).unwrap();
+        // A generous deadline: the echo answers well before it (a late answer would only
+        // make this a Late/Missed status, which the assertion below would show).
+        match plant
+            .poll_control(k, Instant::now() + Duration::from_secs(5))
+            .unwrap()
+        {
+            ControlPoll::OnTime(c) => assert_eq!(c, echo_reply(&s).0),
+            other => panic!("step {k}: {other:?}"),
+        }
+    }
+    assert_eq!(plant.stats().deadline_misses, 0);
+    plant.finish(50, 50.0).unwrap();
+    assert_eq!(controller.join().unwrap().unwrap(), 50);
+}
+
+#[test]
+fn slow_recorder_loses_samples_but_never_blocks_the_plant() {
+    const STEPS: u64 = 100;
+    let spec = test_spec("slowrec").with_recorder_buffer(8);
+    let controller = spawn_echo(&spec);
+    let mut recorder = RecorderEndpoint::create(&spec).unwrap();
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    plant.wait_for_recorder().unwrap();
+    // The recorder does not read at all while the plant runs: the plant must finish anyway.
+    for k in 0..STEPS {
+        let s = State::model(k, 0.0, &[k as f64]).unwrap();
+        assert_eq!(plant.exchange(&s).unwrap().seq, k);
+    }
+    plant.finish(STEPS, 0.0).unwrap();
+    assert_eq!(controller.join().unwrap().unwrap(), STEPS);
+
+    let (mut states, mut controls, mut diagnostics) = (0u64, 0u64, 0u64);
+    let mut end = false;
+    while recorder
+        .poll(|r| match r {
+            Record::State(s) if s.is_end_of_run() => end = true,
+            Record::State(_) => states += 1,
+            Record::Control(_) => controls += 1,
+            Record::Diagnostics(_) => diagnostics += 1,
+        })
+        .unwrap()
+        != RecorderStatus::Finished
+    {}
+    assert!(end);
+    let lost = recorder.lost();
+    eprintln!("seen states={states} controls={controls} diagnostics={diagnostics} lost={lost:?}");
+    // What was seen plus what was counted lost is every step, on every stream.
+    assert_eq!(states + lost.states, STEPS);
+    assert_eq!(controls + lost.controls, STEPS);
+    assert_eq!(diagnostics + lost.diagnostics, STEPS);
+    // A buffer of 8 cannot hold 100 steps: the loss is reported, not hidden.
+    assert!(lost.states >= STEPS - 8, "{lost:?}");
+}
+
+#[test]
+fn a_nan_state_is_refused_not_propagated() {
+    let spec = test_spec("nan");
+    let controller = spawn_echo(&spec);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let mut s = State::model(0, 0.0, &[1.0, 2.0]).unwrap();
+    s.q[1] = f64::NAN; // written around the checked constructor, as a faulty plant would
+    let c = plant.exchange(&s).unwrap();
+    assert_eq!(
+        c.flags & control_flags::STATE_REFUSED,
+        control_flags::STATE_REFUSED
+    );
+    assert_eq!(c.u(), &[] as &[f64]);
+    plant.finish(1, 0.0).unwrap();
+    controller.join().unwrap().unwrap();
+}
+
+#[test]
+fn missing_peers_are_errors_within_the_connect_timeout() {
+    let quick = Timeouts {
+        period: Duration::from_millis(20),
+        max_periods: 5,
+        connect: Duration::from_millis(100),
+    };
+    let spec = test_spec("alone").with_timeouts(quick);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let err = plant
+        .exchange(&State::model(0, 0.0, &[0.0]).unwrap())
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            IpcError::PeerNotConnected {
+                role: Role::Controller,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    drop(plant);
+    let mut controller = ControllerEndpoint::create(&spec).unwrap();
+    let err = controller.wait_state().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            IpcError::PeerNotConnected {
+                role: Role::Plant,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn alive_but_silent_controller_times_out_after_max_periods() {
+    let quick = Timeouts {
+        period: Duration::from_millis(20),
+        max_periods: 3,
+        connect: Duration::from_secs(20),
+    };
+    let spec = test_spec("silent").with_timeouts(quick);
+    // Connected and alive, but never answers.
+    let c_spec = spec.clone();
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    let controller = std::thread::spawn(move || {
+        let endpoint = ControllerEndpoint::create(&c_spec).unwrap();
+        rx.recv().unwrap();
+        drop(endpoint);
+    });
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let err = plant
+        .exchange(&State::model(0, 0.0, &[0.0]).unwrap())
+        .unwrap_err();
+    match err {
+        IpcError::Timeout { periods, role, .. } => {
+            assert_eq!((periods, role), (3, Role::Controller));
+        }
+        other => panic!("expected Timeout, got {other}"),
+    }
+    tx.send(()).unwrap();
+    controller.join().unwrap();
+}
+
+#[test]
+fn measure_round_trips_reports_ordered_figures() {
+    let spec = test_spec("measure");
+    let stats = measure_round_trips(&spec, 7, 10, 200).unwrap();
+    assert_eq!(stats.count, 200);
+    assert!(stats.min_ns <= stats.median_ns && stats.median_ns <= stats.p99_ns);
+    assert!(stats.p99_ns <= stats.max_ns);
+    eprintln!("in-process lockstep round trip (dev profile): {stats:?}");
+    assert!(run_residue(&spec).unwrap().is_empty());
+}

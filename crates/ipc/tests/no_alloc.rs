@@ -1,0 +1,59 @@
+//! No heap allocation on the per-step exchange after setup, counted by a per-thread
+//! counting global allocator over 1000 lockstep round trips, call by call.
+
+mod common;
+
+use common::*;
+use feasible_ipc::{ControllerEndpoint, PlantEndpoint, State, StateEvent, echo_reply};
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+#[test]
+fn per_step_calls_do_not_allocate() {
+    const STEPS: u64 = WARMUP + 1000;
+    let spec = test_spec("alloc");
+    let c_spec = spec.clone();
+    let controller = std::thread::spawn(move || {
+        let mut endpoint = ControllerEndpoint::create(&c_spec).unwrap();
+        let (mut wait, mut publish) = (0u64, 0u64);
+        loop {
+            let a = allocations();
+            let event = endpoint.wait_state().unwrap();
+            let b = allocations();
+            match event {
+                StateEvent::Step(s) => {
+                    let (c, d) = echo_reply(&s);
+                    endpoint.publish(&c, &d).unwrap();
+                    if s.seq >= WARMUP {
+                        wait += b - a;
+                        publish += allocations() - b;
+                    }
+                }
+                StateEvent::EndOfRun(_) => return (wait, publish),
+                StateEvent::Refused { .. } => panic!("refused"),
+            }
+        }
+    });
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let (mut publish, mut wait) = (0u64, 0u64);
+    for k in 0..STEPS {
+        let s = State::model(k, k as f64, &[k as f64, 2.0, 3.0]).unwrap();
+        let a = allocations();
+        plant.publish_state(&s).unwrap();
+        let b = allocations();
+        let c = plant.wait_control(k).unwrap();
+        if k >= WARMUP {
+            publish += b - a;
+            wait += allocations() - b;
+        }
+        assert_eq!(c.seq, k);
+    }
+    plant.finish(STEPS, 0.0).unwrap();
+    let (c_wait, c_publish) = controller.join().unwrap();
+    eprintln!(
+        "allocations over 1000 steps: plant publish {publish}, plant wait {wait}, \
+         controller wait {c_wait}, controller publish {c_publish}"
+    );
+    assert_eq!((publish, wait, c_wait, c_publish), (0, 0, 0, 0));
+}
