@@ -1,1 +1,46 @@
-//! feasible-mpc (placeholder, being built).
+//! `feasible-mpc`: suboptimal model predictive control — feasibility implies stability.
+//!
+//! This crate implements Sections III–IV and the Appendix of Scokaert, Mayne & Rawlings,
+//! *Suboptimal MPC (Feasibility Implies Stability)*. For `x_{k+1} = f(x_k, u_k)` with
+//! constraints `u in U`, `x in X` (7), a receding-horizon controller picks at each state a
+//! plan `pi_k = {v_0..v_{N-1}}` whose cost `phi(x, pi) = sum_j L(x_j, v_j)` (8) need not
+//! be minimal: it suffices that the plan is feasible — constraints (7), model (9) and a
+//! stability constraint, `x_N = 0` (12, classical) or `x_N in W` (13, dual-mode, with a
+//! local law `h_L` inside the positively invariant set `W` and the stage cost
+//! `theta(x) L(x, u)` that vanishes in `W`, 15–16) — and that the cost falls,
+//! `phi(x_k, pi_k) <= phi(x_{k-1}, pi_{k-1}) - mu L(x_{k-1}, u_{k-1})`, `mu in (0, 1]`.
+//! In the nominal case the shifted plan closed by `h_L` always qualifies, so most steps
+//! cost one rollout; a solver runs only when disturbances or model error break the
+//! certificate.
+//!
+//! Modules: [`model`] (prediction models), [`cost`], [`constraint`], [`lqr`] (DARE and
+//! Lyapunov), [`terminal_set`] (Appendix ellipsoid, boxes, disturbance margins), [`moas`]
+//! (Gilbert–Tan), [`qp`] (clarabel formulation), [`controller`] (Algorithms 1–2, optimal
+//! baselines, LQR), [`report`] (CLI reports and controller builders), [`examples`].
+//! No I/O.
+
+pub mod bnb;
+pub mod constraint;
+pub mod controller;
+pub mod cost;
+pub mod error;
+pub mod examples;
+pub mod lqr;
+pub mod moas;
+pub mod model;
+pub mod qp;
+pub mod report;
+pub mod terminal_set;
+
+pub use constraint::{BoxConstraints, Terminal, TerminalSet};
+pub use controller::{
+    Controller, DualModeCost, Fallback, LqrController, Mode, MpcProblem, OptimalMpc, SqpOptions,
+    StepReport, SuboptimalMpc, SuboptimalOptions,
+};
+pub use cost::QuadraticCost;
+pub use error::MpcError;
+pub use model::{LinearModel, PredictionModel, ScalarPowerModel};
+pub use report::{
+    ControllerKind, PaperExample, TerminalDesign, TerminalKind, TerminalSetReport,
+    build_linear_controller, design_terminal, terminal_set_report,
+};

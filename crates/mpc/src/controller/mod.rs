@@ -1,0 +1,131 @@
+//! Controllers behind one trait, and the per-step report.
+//!
+//! * [`SuboptimalMpc`]: Algorithm 1 (classical, `x_N = 0`) and Algorithm 2 (dual-mode,
+//!   `x_N in W`) of Section IV, with a conic recompute for linear models and an SQP search
+//!   for nonlinear ones.
+//! * [`OptimalMpc`]: the optimal baselines of Section III (linear models, clarabel).
+//! * [`LqrController`]: the local LQR law alone.
+
+mod lqr_law;
+mod optimal;
+mod plan;
+mod sqp;
+mod suboptimal;
+
+pub use lqr_law::LqrController;
+pub use optimal::{DualModeCost, OptimalMpc};
+pub use plan::{MpcProblem, PlanEval};
+pub use sqp::SqpOptions;
+pub use suboptimal::{Fallback, SuboptimalMpc, SuboptimalOptions};
+
+use crate::error::MpcError;
+
+/// What happened in one controller step (the paper's vocabulary).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// State inside `W`: the local law `h_L` was applied.
+    Local,
+    /// The shifted previous plan passed every check.
+    WarmStart,
+    /// A new plan meeting the cost decrease was found.
+    Recomputed,
+    /// No plan met the decrease (or there was none to meet: time 0); it was given up and a
+    /// feasible plan found.
+    Restarted,
+    /// No feasible plan: the declared fallback was applied.
+    Failed,
+}
+
+impl Mode {
+    /// The mode word used in reports: `local`, `warm-start`, `recomputed`, `restarted`, `failed`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Self::Local => "local",
+            Self::WarmStart => "warm-start",
+            Self::Recomputed => "recomputed",
+            Self::Restarted => "restarted",
+            Self::Failed => "failed",
+        }
+    }
+}
+
+/// Everything one step decided, as data. Buffers are allocated once per controller.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct StepReport {
+    /// Step counter (0 at the first call after construction/reset).
+    pub k: usize,
+    /// What happened.
+    pub mode: Mode,
+    /// Control applied, `u_k` (length `m`).
+    pub control: Vec<f64>,
+    /// Plan `pi_k`, stage-major (`N*m`); the local-law rollout in `Local` mode.
+    pub plan: Vec<f64>,
+    /// Predicted states `x_{k..k+N|k}` on the model, stage-major (`(N+1)*n`).
+    pub predicted: Vec<f64>,
+    /// Cost `phi(x_k, pi_k)` with the dual-mode weighting `theta` (full cost for classical).
+    pub phi: f64,
+    /// Previous cost `phi_{k-1}` (NaN when there is none).
+    pub phi_prev: f64,
+    /// `mu L(x_{k-1}, u_{k-1})` (NaN when there is no previous plan).
+    pub mu_l: f64,
+    /// Achieved decrease `phi_{k-1} - phi_k` (NaN when there is no previous plan).
+    pub decrease: f64,
+    /// Whether `phi_k <= phi_{k-1} - mu L_{k-1}` holds (false when there is no previous plan).
+    pub certificate: bool,
+    /// Terminal level: `x_N'Px/alpha`, polytope level, or `||x_N||_inf` for `x_N = 0`.
+    pub terminal_level: f64,
+    /// Largest constraint violation of the returned plan on the model (0 = feasible).
+    pub violation: f64,
+    /// Solver iterations spent this step (interior-point or SQP iterations).
+    pub solver_iterations: u32,
+    /// Solver time reported by clarabel (seconds, summed; data only, never used inside).
+    pub solver_time_s: f64,
+    /// An improvement step replaced the plan by a cheaper one that passed every check.
+    pub improved: bool,
+}
+
+impl StepReport {
+    /// A report with buffers sized for `n` states, `m` inputs, horizon `horizon`.
+    pub fn new(n: usize, m: usize, horizon: usize) -> Self {
+        Self {
+            k: 0,
+            mode: Mode::Failed,
+            control: vec![0.0; m],
+            plan: vec![0.0; horizon * m],
+            predicted: vec![0.0; (horizon + 1) * n],
+            phi: f64::NAN,
+            phi_prev: f64::NAN,
+            mu_l: f64::NAN,
+            decrease: f64::NAN,
+            certificate: false,
+            terminal_level: f64::NAN,
+            violation: f64::NAN,
+            solver_iterations: 0,
+            solver_time_s: 0.0,
+            improved: false,
+        }
+    }
+}
+
+/// A receding-horizon controller: one call per sample.
+pub trait Controller {
+    /// Compute the control for state `x` (length `n`). The report is owned by the
+    /// controller and overwritten at the next call (so the step need not allocate);
+    /// clone it to keep it. `Err` only for ill-posed input (wrong length, non-finite).
+    fn step(&mut self, x: &[f64]) -> Result<&StepReport, MpcError>;
+    /// Forget the previous plan and the step counter.
+    fn reset(&mut self);
+}
+
+/// Validate a state handed to `step`.
+pub(crate) fn check_state(x: &[f64], n: usize) -> Result<(), MpcError> {
+    crate::error::check_len("Controller::step x", x.len(), n)?;
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(MpcError::Invalid {
+            what: "Controller::step x",
+            why: "non-finite entry".into(),
+        });
+    }
+    Ok(())
+}

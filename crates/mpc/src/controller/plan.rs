@@ -1,0 +1,122 @@
+//! The MPC problem data shared by all controllers, and the allocation-free plan check.
+
+use crate::constraint::{BoxConstraints, CHECK_TOL, Terminal};
+use crate::cost::QuadraticCost;
+use crate::error::MpcError;
+use crate::model::{PredictionModel, rollout};
+
+/// The problem of Section III: model (9), cost (8)/(15), constraints (7), stability
+/// constraint (12) or (13), horizon `N`.
+#[derive(Debug, Clone)]
+pub struct MpcProblem<M> {
+    /// Prediction model.
+    pub model: M,
+    /// Stage cost weights (`L = x'Qx + u'Ru`, weighted by `theta` for dual-mode).
+    pub cost: QuadraticCost,
+    /// Input and state boxes (the state box applies to predicted states `x_1..x_N`).
+    pub bounds: BoxConstraints,
+    /// `x_N = 0` (classical) or `x_N in W` with `h_L = -Kx` (dual-mode).
+    pub terminal: Terminal,
+    /// Horizon `N >= 1`.
+    pub horizon: usize,
+}
+
+/// Result of checking a plan on the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanEval {
+    /// Constraints (7) and the stability constraint hold (within tolerances).
+    pub feasible: bool,
+    /// Largest violation (input/state boxes, terminal).
+    pub violation: f64,
+    /// `phi` with `theta` (dual-mode) or full cost (classical).
+    pub phi: f64,
+    /// Full quadratic cost (upper bound of `phi`).
+    pub full_cost: f64,
+    /// Terminal level.
+    pub terminal_level: f64,
+}
+
+impl<M: PredictionModel> MpcProblem<M> {
+    /// Validate dimensions and the horizon.
+    pub fn validate(&self) -> Result<(), MpcError> {
+        let (n, m) = (self.model.nx(), self.model.nu());
+        if self.horizon == 0 {
+            return Err(MpcError::Invalid {
+                what: "MpcProblem.horizon",
+                why: "must be >= 1".into(),
+            });
+        }
+        crate::error::check_len("MpcProblem.cost.Q", self.cost.q().nrows(), n)?;
+        crate::error::check_len("MpcProblem.cost.R", self.cost.r().nrows(), m)?;
+        self.bounds.validate(n, m)?;
+        self.terminal.validate(n, m)
+    }
+
+    /// State dimension.
+    pub fn nx(&self) -> usize {
+        self.model.nx()
+    }
+
+    /// Input dimension.
+    pub fn nu(&self) -> usize {
+        self.model.nu()
+    }
+
+    /// Stage cost used in `phi`: `theta(x) L(x,u)` for dual-mode, `L(x,u)` for classical.
+    pub fn stage_cost(&self, x: &[f64], u: &[f64]) -> f64 {
+        self.cost.stage_dual(x, u, self.terminal.set())
+    }
+
+    /// Roll `plan` out from `x0` into `states` and check it (allocation-free).
+    pub fn evaluate(&self, x0: &[f64], plan: &[f64], states: &mut [f64]) -> PlanEval {
+        let (n, m) = (self.nx(), self.nu());
+        let nh = self.horizon;
+        rollout(&self.model, x0, plan, states);
+        let mut violation: f64 = 0.0;
+        let mut phi = 0.0;
+        let mut full = 0.0;
+        for j in 0..nh {
+            let x = &states[j * n..(j + 1) * n];
+            let u = &plan[j * m..(j + 1) * m];
+            violation = violation.max(self.bounds.u_violation(u));
+            if j >= 1 {
+                violation = violation.max(self.bounds.x_violation(x));
+            }
+            phi += self.stage_cost(x, u);
+            full += self.cost.stage(x, u);
+        }
+        let x_n = &states[nh * n..(nh + 1) * n];
+        violation = violation.max(self.bounds.x_violation(x_n));
+        let boxes_ok = violation <= CHECK_TOL;
+        let level = self.terminal.level(x_n);
+        let terminal_ok = self.terminal.satisfied(x_n);
+        let terminal_violation = match self.terminal {
+            Terminal::Origin => level,
+            Terminal::Set { .. } => (level - 1.0).max(0.0),
+        };
+        violation = violation.max(terminal_violation);
+        let finite = phi.is_finite() && violation.is_finite() && full.is_finite();
+        PlanEval {
+            feasible: finite && boxes_ok && terminal_ok,
+            violation,
+            phi,
+            full_cost: full,
+            terminal_level: level,
+        }
+    }
+
+    /// Closed-loop rollout of the local law `h_L` from `x0` on the model, saturated into the
+    /// input box: writes the plan and the states (allocation-free).
+    pub fn local_law_plan(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64]) {
+        let (n, m) = (self.nx(), self.nu());
+        states[..n].copy_from_slice(x0);
+        for j in 0..self.horizon {
+            let (done, rest) = states.split_at_mut((j + 1) * n);
+            let xj = &done[j * n..];
+            let uj = &mut plan[j * m..(j + 1) * m];
+            self.terminal.local_law(xj, uj);
+            self.bounds.saturate_u(uj);
+            self.model.step(xj, uj, &mut rest[..n]);
+        }
+    }
+}

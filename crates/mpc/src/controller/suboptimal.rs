@@ -1,0 +1,430 @@
+//! Algorithms 1 and 2 of Section IV (suboptimal classical and dual-mode MPC).
+//!
+//! Each step, outside `W`:
+//! 1. warm start `pi = {v_{k|k-1}, .., v_{k+N-2|k-1}, h_L(x_{k+N-1|k-1})}` (`h_L = 0` for
+//!    Algorithm 1), accepted if it satisfies (7), the stability constraint and
+//!    `phi(x_k, pi) <= phi_{k-1} - mu L(x_{k-1}, u_{k-1})` → `warm-start`;
+//! 2. otherwise search for a plan meeting all of that → `recomputed` (linear model: one
+//!    conic problem, [`crate::qp::ConicMpc`]; otherwise the SQP search of [`super::SqpOptions`]);
+//! 3. otherwise give the decrease up and search for any feasible plan → `restarted`
+//!    (this is also what happens at time 0, where there is no decrease to meet);
+//! 4. otherwise apply the declared [`Fallback`] → `failed`.
+//!
+//! Inside `W` (Algorithm 2) the local law is applied → `local`. Every candidate, whatever
+//! produced it, is rolled out on the model and checked before it is accepted.
+//!
+//! For `x_N = 0` with a linear model, plans are projected onto `x_N = 0` exactly
+//! (minimum-norm correction `du = -Γ'(ΓΓ')^{-1} x_N`, `Γ = [A^{N-1}B .. B]`) before the
+//! check, so rounding in `x_N` does not grow through the shifts of an unstable `A`.
+
+use nalgebra::DMatrix;
+
+use super::plan::{MpcProblem, PlanEval};
+use super::sqp::{SqpOptions, SqpPlanner};
+use super::{Controller, Mode, StepReport, check_state};
+use crate::constraint::Terminal;
+use crate::error::MpcError;
+use crate::model::{LinearModel, PredictionModel};
+use crate::qp::{ConicMpc, ConicSpec, Objective};
+
+/// What to apply when no feasible plan exists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Fallback {
+    /// The initial guess (shifted previous plan, or local-law rollout) saturated into `U`.
+    SaturatedGuess,
+    /// The local law `h_L(x)` saturated into `U` (0 for classical MPC).
+    SaturatedLocalLaw,
+}
+
+/// Tuning of the suboptimal controllers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuboptimalOptions {
+    /// `mu in (0, 1]` of the decrease condition.
+    pub mu: f64,
+    /// Iteration cap of each clarabel solve.
+    pub max_solver_iterations: u32,
+    /// Iteration budget of the optional improvement step (0 = off). Linear models only.
+    pub improve_iterations: u32,
+    /// SQP settings (nonlinear models).
+    pub sqp: SqpOptions,
+    /// Declared fallback when no feasible plan exists.
+    pub fallback: Fallback,
+}
+
+impl Default for SuboptimalOptions {
+    fn default() -> Self {
+        Self {
+            mu: 0.5,
+            max_solver_iterations: 100,
+            improve_iterations: 0,
+            sqp: SqpOptions::default(),
+            fallback: Fallback::SaturatedGuess,
+        }
+    }
+}
+
+enum Planner {
+    Conic {
+        decrease: Box<ConicMpc>,
+        restart: Box<ConicMpc>,
+        improve: Option<Box<ConicMpc>>,
+    },
+    Sqp(Box<SqpPlanner>),
+}
+
+/// Suboptimal MPC: Algorithm 1 (`Terminal::Origin`) or Algorithm 2 (`Terminal::Set`).
+pub struct SuboptimalMpc<M> {
+    problem: MpcProblem<M>,
+    opts: SuboptimalOptions,
+    planner: Planner,
+    /// `Γ'(ΓΓ')^{-1}` for the `x_N = 0` projection (linear classical only).
+    polish: Option<DMatrix<f64>>,
+    has_prev: bool,
+    k: usize,
+    prev_plan: Vec<f64>,
+    prev_states: Vec<f64>,
+    prev_phi: f64,
+    prev_l: f64,
+    guess: Vec<f64>,
+    guess_states: Vec<f64>,
+    work: Vec<f64>,
+    work_states: Vec<f64>,
+    ubuf: Vec<f64>,
+    report: StepReport,
+}
+
+impl<M> std::fmt::Debug for SuboptimalMpc<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SuboptimalMpc")
+            .field("k", &self.k)
+            .field("opts", &self.opts)
+            .finish()
+    }
+}
+
+fn validate_opts(opts: &SuboptimalOptions) -> Result<(), MpcError> {
+    if !(opts.mu > 0.0 && opts.mu <= 1.0) {
+        return Err(MpcError::Invalid {
+            what: "SuboptimalOptions.mu",
+            why: format!("must lie in (0, 1], got {}", opts.mu),
+        });
+    }
+    Ok(())
+}
+
+/// `Γ'(ΓΓ')^{-1}` with `Γ = [A^{N-1}B, .., AB, B]` (stage-major columns).
+fn origin_projection(model: &LinearModel, horizon: usize) -> Option<DMatrix<f64>> {
+    let (n, m) = (model.nx(), model.nu());
+    let mut gamma = DMatrix::zeros(n, horizon * m);
+    let mut power = model.b().clone();
+    for j in (0..horizon).rev() {
+        gamma.view_mut((0, j * m), (n, m)).copy_from(&power);
+        power = model.a() * power;
+    }
+    let gg = &gamma * gamma.transpose();
+    let inv = gg.try_inverse()?;
+    Some(gamma.transpose() * inv)
+}
+
+impl SuboptimalMpc<LinearModel> {
+    /// Algorithm 1/2 for a linear model: the recompute is one conic problem (clarabel).
+    pub fn new_linear(
+        problem: MpcProblem<LinearModel>,
+        opts: SuboptimalOptions,
+    ) -> Result<Self, MpcError> {
+        problem.validate()?;
+        validate_opts(&opts)?;
+        let spec = |objective, decrease| ConicSpec {
+            objective,
+            decrease,
+            stay_in_set_from: None,
+            max_iter: opts.max_solver_iterations,
+        };
+        let (model, cost, bounds, term, nh) = (
+            &problem.model,
+            &problem.cost,
+            &problem.bounds,
+            &problem.terminal,
+            problem.horizon,
+        );
+        let decrease = ConicMpc::new(
+            model,
+            cost,
+            bounds,
+            term,
+            nh,
+            spec(Objective::Proximity, true),
+        )?;
+        let restart = ConicMpc::new(
+            model,
+            cost,
+            bounds,
+            term,
+            nh,
+            spec(Objective::Proximity, false),
+        )?;
+        let improve = if opts.improve_iterations > 0 {
+            let s = ConicSpec {
+                max_iter: opts.improve_iterations,
+                ..spec(Objective::Cost { cost_stages: nh }, true)
+            };
+            Some(Box::new(ConicMpc::new(model, cost, bounds, term, nh, s)?))
+        } else {
+            None
+        };
+        let polish = match problem.terminal {
+            Terminal::Origin => origin_projection(&problem.model, nh),
+            Terminal::Set { .. } => None,
+        };
+        let planner = Planner::Conic {
+            decrease: Box::new(decrease),
+            restart: Box::new(restart),
+            improve,
+        };
+        Ok(Self::assemble(problem, opts, planner, polish))
+    }
+}
+
+impl<M: PredictionModel> SuboptimalMpc<M> {
+    /// Algorithm 1/2 for any model: the recompute is the SQP search (candidates are checked
+    /// on the model before acceptance).
+    pub fn new_nonlinear(
+        problem: MpcProblem<M>,
+        opts: SuboptimalOptions,
+    ) -> Result<Self, MpcError> {
+        problem.validate()?;
+        validate_opts(&opts)?;
+        let planner = Planner::Sqp(Box::new(SqpPlanner::new(
+            problem.nx(),
+            problem.nu(),
+            problem.horizon,
+            opts.sqp.clone(),
+        )));
+        Ok(Self::assemble(problem, opts, planner, None))
+    }
+
+    fn assemble(
+        problem: MpcProblem<M>,
+        opts: SuboptimalOptions,
+        planner: Planner,
+        polish: Option<DMatrix<f64>>,
+    ) -> Self {
+        let (n, m, nh) = (problem.nx(), problem.nu(), problem.horizon);
+        Self {
+            problem,
+            opts,
+            planner,
+            polish,
+            has_prev: false,
+            k: 0,
+            prev_plan: vec![0.0; nh * m],
+            prev_states: vec![0.0; (nh + 1) * n],
+            prev_phi: f64::NAN,
+            prev_l: f64::NAN,
+            guess: vec![0.0; nh * m],
+            guess_states: vec![0.0; (nh + 1) * n],
+            work: vec![0.0; nh * m],
+            work_states: vec![0.0; (nh + 1) * n],
+            ubuf: vec![0.0; m],
+            report: StepReport::new(n, m, nh),
+        }
+    }
+
+    /// The problem this controller solves.
+    pub fn problem(&self) -> &MpcProblem<M> {
+        &self.problem
+    }
+
+    /// Project `plan` so that `x_N = 0` exactly (linear classical only; allocation-free).
+    fn polish(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64]) {
+        let Some(g) = &self.polish else { return };
+        let (n, nh) = (self.problem.nx(), self.problem.horizon);
+        crate::model::rollout(&self.problem.model, x0, plan, states);
+        let x_n = &states[nh * n..(nh + 1) * n];
+        let rows = g.nrows();
+        let gs = g.as_slice();
+        for (r, v) in plan.iter_mut().enumerate().take(rows) {
+            let mut s = 0.0;
+            for (c, xc) in x_n.iter().enumerate() {
+                s += gs[r + c * rows] * xc;
+            }
+            *v -= s;
+        }
+    }
+
+    /// Run the configured planner from `guess` into `work`; returns (found, iters, time).
+    fn plan_search(&mut self, x: &[f64], bound: Option<f64>) -> (bool, u32, f64) {
+        match &mut self.planner {
+            Planner::Conic {
+                decrease, restart, ..
+            } => {
+                let solver = if bound.is_some() { decrease } else { restart };
+                let o = solver.solve(x, &self.guess, bound, &mut self.work);
+                (o.solved, o.iterations, o.solve_time_s)
+            }
+            Planner::Sqp(sqp) => {
+                let o = sqp.find(&self.problem, x, &self.guess, bound, &mut self.work);
+                (o.0, o.1, 0.0)
+            }
+        }
+    }
+
+    fn accept_work(&mut self, x: &[f64], bound: Option<f64>, tol: f64) -> Option<PlanEval> {
+        let mut work = std::mem::take(&mut self.work);
+        let mut ws = std::mem::take(&mut self.work_states);
+        self.polish(x, &mut work, &mut ws);
+        let e = self.problem.evaluate(x, &work, &mut ws);
+        self.work = work;
+        self.work_states = ws;
+        let decrease_ok = bound.is_none_or(|b| e.phi <= b + tol);
+        (e.feasible && decrease_ok).then_some(e)
+    }
+
+    fn finish(&mut self, x: &[f64], k: usize, mode: Mode, eval: PlanEval, bound: Option<f64>) {
+        let (n, m) = (self.problem.nx(), self.problem.nu());
+        let r = &mut self.report;
+        r.k = k;
+        r.mode = mode;
+        r.plan.copy_from_slice(&self.work);
+        r.predicted.copy_from_slice(&self.work_states);
+        r.control.copy_from_slice(&self.work[..m]);
+        r.phi = eval.phi;
+        r.terminal_level = eval.terminal_level;
+        r.violation = eval.violation;
+        if self.has_prev {
+            r.phi_prev = self.prev_phi;
+            r.mu_l = self.opts.mu * self.prev_l;
+            r.decrease = self.prev_phi - eval.phi;
+            r.certificate = bound.is_some_and(|b| eval.phi <= b + 1e-9 * (1.0 + b.abs()));
+        } else {
+            r.phi_prev = f64::NAN;
+            r.mu_l = f64::NAN;
+            r.decrease = f64::NAN;
+            r.certificate = false;
+        }
+        self.has_prev = mode != Mode::Failed;
+        self.prev_plan.copy_from_slice(&self.work);
+        self.prev_states.copy_from_slice(&self.work_states);
+        self.prev_phi = eval.phi;
+        self.prev_l = self.problem.stage_cost(&x[..n], &self.work[..m]);
+    }
+}
+
+impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
+    fn step(&mut self, x: &[f64]) -> Result<&StepReport, MpcError> {
+        let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        check_state(x, n)?;
+        let k = self.k;
+        self.k += 1;
+        self.report.improved = false;
+        self.report.solver_iterations = 0;
+        self.report.solver_time_s = 0.0;
+        // Algorithm 2, inside W: the local law.
+        if self.problem.terminal.set().is_some_and(|w| w.contains(x)) {
+            self.problem
+                .local_law_plan(x, &mut self.work, &mut self.work_states);
+            let eval = self.problem.evaluate(x, &self.work, &mut self.work_states);
+            let bound = self
+                .has_prev
+                .then_some(self.prev_phi - self.opts.mu * self.prev_l);
+            self.finish(x, k, Mode::Local, eval, bound);
+            return Ok(&self.report);
+        }
+        let bound = self
+            .has_prev
+            .then_some(self.prev_phi - self.opts.mu * self.prev_l);
+        let tol = 1e-9 * (1.0 + self.prev_phi.abs());
+        // The initial guess: shifted plan closed by h_L(x_{N|k-1}), or the local-law rollout.
+        if self.has_prev {
+            self.guess[..(nh - 1) * m].copy_from_slice(&self.prev_plan[m..]);
+            self.ubuf.iter_mut().for_each(|v| *v = 0.0);
+            self.problem
+                .terminal
+                .local_law(&self.prev_states[nh * n..(nh + 1) * n], &mut self.ubuf);
+            self.guess[(nh - 1) * m..].copy_from_slice(&self.ubuf);
+        } else {
+            self.problem
+                .local_law_plan(x, &mut self.guess, &mut self.guess_states);
+        }
+        let mut iters = 0u32;
+        let mut time = 0.0;
+        let mut outcome: Option<(Mode, PlanEval)> = None;
+        if self.has_prev {
+            self.work.copy_from_slice(&self.guess);
+            if let Some(e) = self.accept_work(x, bound, tol) {
+                outcome = Some((Mode::WarmStart, e));
+            }
+        }
+        if outcome.is_none() && bound.is_some() {
+            let (found, it, t) = self.plan_search(x, bound);
+            iters += it;
+            time += t;
+            if found && let Some(e) = self.accept_work(x, bound, tol) {
+                outcome = Some((Mode::Recomputed, e));
+            }
+        }
+        if outcome.is_none() {
+            let (found, it, t) = self.plan_search(x, None);
+            iters += it;
+            time += t;
+            if found && let Some(e) = self.accept_work(x, None, tol) {
+                outcome = Some((Mode::Restarted, e));
+            }
+        }
+        let (mode, mut eval) = match outcome {
+            Some(o) => o,
+            None => {
+                match self.opts.fallback {
+                    Fallback::SaturatedGuess => {
+                        self.work.copy_from_slice(&self.guess);
+                        for j in 0..nh {
+                            self.problem
+                                .bounds
+                                .saturate_u(&mut self.work[j * m..(j + 1) * m]);
+                        }
+                    }
+                    Fallback::SaturatedLocalLaw => {
+                        self.problem
+                            .local_law_plan(x, &mut self.work, &mut self.work_states)
+                    }
+                }
+                let e = self.problem.evaluate(x, &self.work, &mut self.work_states);
+                (Mode::Failed, e)
+            }
+        };
+        // Optional improvement under an iteration budget; never accepts a failing plan.
+        if mode != Mode::Failed
+            && let Planner::Conic {
+                improve: Some(imp), ..
+            } = &mut self.planner
+        {
+            let b = if mode == Mode::Restarted { None } else { bound };
+            self.guess.copy_from_slice(&self.work);
+            self.guess_states.copy_from_slice(&self.work_states);
+            let o = imp.solve(x, &self.guess, b, &mut self.work);
+            iters += o.iterations;
+            time += o.solve_time_s;
+            let better = o.solved
+                && self
+                    .accept_work(x, b, tol)
+                    .filter(|e| e.phi < eval.phi)
+                    .map(|e| eval = e)
+                    .is_some();
+            if better {
+                self.report.improved = true;
+            } else {
+                self.work.copy_from_slice(&self.guess);
+                self.work_states.copy_from_slice(&self.guess_states);
+            }
+        }
+        self.report.solver_iterations = iters;
+        self.report.solver_time_s = time;
+        self.finish(x, k, mode, eval, bound);
+        Ok(&self.report)
+    }
+
+    fn reset(&mut self) {
+        self.has_prev = false;
+        self.k = 0;
+    }
+}

@@ -1,0 +1,449 @@
+//! Conic formulation of the linear MPC problem for `clarabel`.
+//!
+//! Decision vector `z = (u_0..u_{N-1}, x_1..x_N)`. Rows, in clarabel's `s = b - A z in K`:
+//! * zero cone: dynamics `x_{j+1} = A x_j + B u_j` (the `A x_0` term sits in `b` and is the
+//!   only data that changes with the state), and `x_N = 0` for classical MPC;
+//! * non-negative cone: finite input/state bounds (7), polytope terminal rows `H x_N <= h`,
+//!   optionally `x_j in W` for `j >= from` (the enumeration of the optimal dual-mode baseline);
+//! * second-order cones: the ellipsoid `||L' x_N|| <= sqrt(alpha)` (`P = L L'`), and the cost
+//!   decrease `sum_j x_j'Qx_j + u_j'Ru_j <= c` written as `||(c' - 1, 2 S z)|| <= c' + 1`
+//!   with `S'S` the block-diagonal cost and `c' = c - x_0'Qx_0`.
+//!
+//! The solver object is built once; each step only `b` (and `q` for the proximity
+//! objective) is overwritten with `update_b`/`update_q`, so clarabel keeps its KKT
+//! structure (presolve and zero-dropping are disabled for that reason).
+//!
+//! The decrease row uses the *full* quadratic cost. Since `theta <= 1`, a plan whose full
+//! cost meets the bound also meets it with the dual-mode cost (15); the true `phi` is
+//! evaluated afterwards by the controller. This is conservative, never unsafe.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::DMatrix;
+
+use crate::constraint::{BoxConstraints, SOLVER_MARGIN, Terminal, TerminalSet};
+use crate::cost::{QuadraticCost, quad_form};
+use crate::error::MpcError;
+use crate::model::{LinearModel, PredictionModel};
+
+/// What the conic problem minimises.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Objective {
+    /// `1/2 ||pi - guess||^2`: the feasible plan closest to the initial guess (suboptimal MPC).
+    Proximity,
+    /// Full quadratic cost of stages `0..cost_stages` (optimal MPC, or an improvement step).
+    Cost {
+        /// Number of leading stages that are costed (`N` for the full cost).
+        cost_stages: usize,
+    },
+}
+
+/// Structure of one conic problem.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConicSpec {
+    /// Objective.
+    pub objective: Objective,
+    /// Include the cost-decrease cone.
+    pub decrease: bool,
+    /// Require `x_j in W` for all `j >= from` (`None`: only the terminal constraint).
+    pub stay_in_set_from: Option<usize>,
+    /// Iteration cap for clarabel.
+    pub max_iter: u32,
+}
+
+/// Outcome of one solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConicOutcome {
+    /// Solver reported a (possibly reduced-accuracy) solution.
+    pub solved: bool,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Solve time reported by clarabel (seconds; data only).
+    pub solve_time_s: f64,
+    /// Objective value (without constants).
+    pub objective: f64,
+}
+
+/// A linear-MPC conic problem with a reusable clarabel solver.
+pub struct ConicMpc {
+    solver: DefaultSolver<f64>,
+    n: usize,
+    m: usize,
+    horizon: usize,
+    a: DMatrix<f64>,
+    q_cost: DMatrix<f64>,
+    b: Vec<f64>,
+    q: Vec<f64>,
+    dec_row: Option<usize>,
+    objective: Objective,
+    ax0: Vec<f64>,
+    #[cfg(test)]
+    a_csc: CscMatrix<f64>,
+    #[cfg(test)]
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl std::fmt::Debug for ConicMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ConicMpc")
+            .field("n", &self.n)
+            .field("m", &self.m)
+            .field("horizon", &self.horizon)
+            .field("objective", &self.objective)
+            .finish()
+    }
+}
+
+struct Builder {
+    trip: Vec<(usize, usize, f64)>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl Builder {
+    fn row(&mut self) -> usize {
+        self.b.len()
+    }
+    fn push_row(&mut self, entries: &[(usize, f64)], rhs: f64) {
+        let r = self.b.len();
+        for &(c, v) in entries {
+            if v != 0.0 {
+                self.trip.push((r, c, v));
+            }
+        }
+        self.b.push(rhs);
+    }
+    fn cone(&mut self, c: SupportedConeT<f64>) {
+        self.cones.push(c);
+    }
+}
+
+fn csc_from_triplets(rows: usize, cols: usize, trip: &mut [(usize, usize, f64)]) -> CscMatrix<f64> {
+    trip.sort_by_key(|x| (x.1, x.0));
+    let mut colptr = vec![0usize; cols + 1];
+    let mut rowval = Vec::with_capacity(trip.len());
+    let mut nzval = Vec::with_capacity(trip.len());
+    let mut last: Option<(usize, usize)> = None;
+    for &(r, c, v) in trip.iter() {
+        if last == Some((r, c)) {
+            if let Some(z) = nzval.last_mut() {
+                *z += v;
+            }
+            continue;
+        }
+        last = Some((r, c));
+        colptr[c + 1] += 1;
+        rowval.push(r);
+        nzval.push(v);
+    }
+    for c in 0..cols {
+        colptr[c + 1] += colptr[c];
+    }
+    CscMatrix::new(rows, cols, colptr, rowval, nzval)
+}
+
+/// Upper Cholesky factor `U` with `M = U'U` (for writing `v'Mv = ||U v||^2`).
+fn upper_factor(m: &DMatrix<f64>, what: &'static str) -> Result<DMatrix<f64>, MpcError> {
+    m.clone()
+        .cholesky()
+        .map(|c| c.l().transpose())
+        .ok_or_else(|| MpcError::Numerical {
+            what,
+            why: "matrix not positive definite".into(),
+        })
+}
+
+impl ConicMpc {
+    /// Build the problem and its clarabel solver (allocates; done once per controller).
+    pub fn new(
+        model: &LinearModel,
+        cost: &QuadraticCost,
+        bounds: &BoxConstraints,
+        terminal: &Terminal,
+        horizon: usize,
+        spec: ConicSpec,
+    ) -> Result<Self, MpcError> {
+        let (n, m) = (model.nx(), model.nu());
+        let nz = horizon * (m + n);
+        let ui = |j: usize, i: usize| j * m + i;
+        let xi = |j: usize, i: usize| horizon * m + (j - 1) * n + i; // j >= 1
+        let a = model.a();
+        let bm = model.b();
+        let mut bl = Builder {
+            trip: Vec::new(),
+            b: Vec::new(),
+            cones: Vec::new(),
+        };
+        // Zero cone: dynamics.
+        let zero_start = bl.row();
+        for j in 0..horizon {
+            for i in 0..n {
+                let mut e: Vec<(usize, f64)> = vec![(xi(j + 1, i), 1.0)];
+                if j > 0 {
+                    for l in 0..n {
+                        e.push((xi(j, l), -a[(i, l)]));
+                    }
+                }
+                for l in 0..m {
+                    e.push((ui(j, l), -bm[(i, l)]));
+                }
+                bl.push_row(&e, 0.0);
+            }
+        }
+        if matches!(terminal, Terminal::Origin) {
+            for i in 0..n {
+                bl.push_row(&[(xi(horizon, i), 1.0)], 0.0);
+            }
+        }
+        let nzero = bl.row() - zero_start;
+        bl.cone(SupportedConeT::ZeroConeT(nzero));
+        // Non-negative cone.
+        let nn_start = bl.row();
+        for j in 0..horizon {
+            for i in 0..m {
+                if bounds.u_max[i].is_finite() {
+                    bl.push_row(&[(ui(j, i), 1.0)], bounds.u_max[i] - SOLVER_MARGIN);
+                }
+                if bounds.u_min[i].is_finite() {
+                    bl.push_row(&[(ui(j, i), -1.0)], -bounds.u_min[i] - SOLVER_MARGIN);
+                }
+            }
+        }
+        for j in 1..=horizon {
+            for i in 0..n {
+                if bounds.x_max[i].is_finite() {
+                    bl.push_row(&[(xi(j, i), 1.0)], bounds.x_max[i] - SOLVER_MARGIN);
+                }
+                if bounds.x_min[i].is_finite() {
+                    bl.push_row(&[(xi(j, i), -1.0)], -bounds.x_min[i] - SOLVER_MARGIN);
+                }
+            }
+        }
+        let set_stages: Vec<usize> = match (terminal.set(), spec.stay_in_set_from) {
+            (None, _) => Vec::new(),
+            (Some(_), None) => vec![horizon],
+            (Some(_), Some(from)) => (from.clamp(1, horizon)..=horizon).collect(),
+        };
+        if let Some(TerminalSet::Polytope { h, b }) = terminal.set() {
+            for &j in &set_stages {
+                for r in 0..h.nrows() {
+                    let e: Vec<(usize, f64)> = (0..n).map(|l| (xi(j, l), h[(r, l)])).collect();
+                    bl.push_row(&e, b[r] * (1.0 - SOLVER_MARGIN) - SOLVER_MARGIN);
+                }
+            }
+        }
+        let nnn = bl.row() - nn_start;
+        if nnn > 0 {
+            bl.cone(SupportedConeT::NonnegativeConeT(nnn));
+        }
+        // Ellipsoid cones.
+        if let Some(TerminalSet::Ellipsoid { p, alpha }) = terminal.set() {
+            let u = upper_factor(p, "terminal ellipsoid factor")?;
+            for &j in &set_stages {
+                bl.push_row(&[], alpha.sqrt() * (1.0 - SOLVER_MARGIN));
+                for r in 0..n {
+                    let e: Vec<(usize, f64)> = (0..n).map(|l| (xi(j, l), -u[(r, l)])).collect();
+                    bl.push_row(&e, 0.0);
+                }
+                bl.cone(SupportedConeT::SecondOrderConeT(n + 1));
+            }
+        }
+        // Decrease cone.
+        let uq = upper_factor(cost.q(), "cost Q factor")?;
+        let ur = upper_factor(cost.r(), "cost R factor")?;
+        let dec_row = if spec.decrease {
+            let r0 = bl.row();
+            bl.push_row(&[], 1.0);
+            bl.push_row(&[], -1.0);
+            for j in 0..horizon {
+                for r in 0..m {
+                    let e: Vec<(usize, f64)> =
+                        (0..m).map(|l| (ui(j, l), -2.0 * ur[(r, l)])).collect();
+                    bl.push_row(&e, 0.0);
+                }
+                if j >= 1 {
+                    for r in 0..n {
+                        let e: Vec<(usize, f64)> =
+                            (0..n).map(|l| (xi(j, l), -2.0 * uq[(r, l)])).collect();
+                        bl.push_row(&e, 0.0);
+                    }
+                }
+            }
+            let size = bl.row() - r0;
+            bl.cone(SupportedConeT::SecondOrderConeT(size));
+            Some(r0)
+        } else {
+            None
+        };
+        // Objective (upper triangle of P).
+        let mut ptrip: Vec<(usize, usize, f64)> = Vec::new();
+        match spec.objective {
+            Objective::Proximity => {
+                for c in 0..horizon * m {
+                    ptrip.push((c, c, 1.0));
+                }
+            }
+            Objective::Cost { cost_stages } => {
+                for j in 0..cost_stages.min(horizon) {
+                    for r in 0..m {
+                        for l in r..m {
+                            ptrip.push((ui(j, r), ui(j, l), 2.0 * cost.r()[(r, l)]));
+                        }
+                    }
+                    if j >= 1 {
+                        for r in 0..n {
+                            for l in r..n {
+                                ptrip.push((xi(j, r), xi(j, l), 2.0 * cost.q()[(r, l)]));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        ptrip.retain(|t| t.2 != 0.0);
+        let pm = csc_from_triplets(nz, nz, &mut ptrip);
+        let rows = bl.row();
+        let am = csc_from_triplets(rows, nz, &mut bl.trip);
+        let q = vec![0.0; nz];
+        let settings = DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            max_iter: spec.max_iter.max(1),
+            ..DefaultSettings::default()
+        };
+        let solver = DefaultSolver::new(&pm, &q, &am, &bl.b, &bl.cones, settings).map_err(|e| {
+            MpcError::Numerical {
+                what: "clarabel set-up",
+                why: format!("{e:?}"),
+            }
+        })?;
+        Ok(Self {
+            solver,
+            n,
+            m,
+            horizon,
+            a: a.clone(),
+            q_cost: cost.q().clone(),
+            b: bl.b,
+            q,
+            dec_row,
+            objective: spec.objective,
+            ax0: vec![0.0; n],
+            #[cfg(test)]
+            a_csc: am.clone(),
+            #[cfg(test)]
+            cones: bl.cones.clone(),
+        })
+    }
+
+    /// Solve for the state `x0`. `guess` (stage-major `N*m`) is the proximity target;
+    /// `bound` the cost-decrease bound on the full cost (ignored without a decrease cone).
+    /// On success the plan is written to `plan_out`.
+    pub fn solve(
+        &mut self,
+        x0: &[f64],
+        guess: &[f64],
+        bound: Option<f64>,
+        plan_out: &mut [f64],
+    ) -> ConicOutcome {
+        let (n, m) = (self.n, self.m);
+        let fail = ConicOutcome {
+            solved: false,
+            iterations: 0,
+            solve_time_s: 0.0,
+            objective: f64::INFINITY,
+        };
+        for (i, out) in self.ax0.iter_mut().enumerate() {
+            *out = x0
+                .iter()
+                .enumerate()
+                .map(|(l, xl)| self.a[(i, l)] * xl)
+                .sum();
+        }
+        self.b[..n].copy_from_slice(&self.ax0);
+        if let Some(r0) = self.dec_row {
+            let c = match bound {
+                Some(c) => c - quad_form(&self.q_cost, x0),
+                None => 1e12,
+            };
+            let c = c - SOLVER_MARGIN * (1.0 + c.abs());
+            if c.is_nan() || c < 0.0 {
+                return fail;
+            }
+            self.b[r0] = c + 1.0;
+            self.b[r0 + 1] = c - 1.0;
+        }
+        if self.solver.update_b(&self.b).is_err() {
+            return fail;
+        }
+        if matches!(self.objective, Objective::Proximity) {
+            for (qi, g) in self.q.iter_mut().zip(guess.iter()) {
+                *qi = -g;
+            }
+            if self.solver.update_q(&self.q).is_err() {
+                return fail;
+            }
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        let solved = matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        );
+        if solved {
+            plan_out[..self.horizon * m].copy_from_slice(&sol.x[..self.horizon * m]);
+        }
+        ConicOutcome {
+            solved,
+            iterations: sol.iterations,
+            solve_time_s: sol.solve_time,
+            objective: sol.obj_val,
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::examples::example1_problem;
+
+    #[test]
+    fn hand_computed_feasible_plan_satisfies_every_row() {
+        // Example 1, classical, x0 = (1, 1): with a_k the first state, a_{k+1} = 2a_k -
+        // 0.96a_{k-1} + u_k, the plan u = (-0.5, -0.2, 0.5, u3, u4) with u3, u4 solving
+        // a_4 = a_5 = 0 by hand is feasible; its slack s = b - Az must lie in the cones.
+        let p = example1_problem(false).unwrap();
+        let spec = ConicSpec {
+            objective: Objective::Cost { cost_stages: 5 },
+            decrease: false,
+            stay_in_set_from: None,
+            max_iter: 100,
+        };
+        let mut s = ConicMpc::new(&p.model, &p.cost, &p.bounds, &p.terminal, 5, spec).unwrap();
+        let mut plan = vec![0.0; 5];
+        let _ = s.solve(&[1.0, 1.0], &[0.0; 5], None, &mut plan);
+        let a1 = 1.04 - 0.5;
+        let a2 = 2.0 * a1 - 0.96 - 0.2;
+        let a3 = 2.0 * a2 - 0.96 * a1 + 0.5;
+        let u = [-0.5, -0.2, 0.5, -(2.0 * a3 - 0.96 * a2), 0.96 * a3];
+        let mut st = vec![0.0; 12];
+        assert!(p.evaluate(&[1.0, 1.0], &u, &mut st).feasible);
+        let mut z: Vec<f64> = u.to_vec();
+        z.extend_from_slice(&st[2..]);
+        let mut r = s.b.clone();
+        let a = &s.a_csc;
+        for (c, zc) in z.iter().enumerate().take(a.n) {
+            for idx in a.colptr[c]..a.colptr[c + 1] {
+                r[a.rowval[idx]] -= a.nzval[idx] * zc;
+            }
+        }
+        assert_eq!(s.cones.len(), 2);
+        assert!(r[..12].iter().all(|v| v.abs() < 1e-12), "zero cone {r:?}");
+        assert!(
+            r[12..].iter().all(|v| *v >= -1e-12),
+            "non-negative cone {r:?}"
+        );
+    }
+}
