@@ -6,7 +6,14 @@ fn main() {
     let mut bad = 0;
     for (path, result) in feasible_scenario::check(&paths) {
         match result {
-            Ok(s) => println!("ok   {}: {} ({} steps, n = {}, m = {})", path.display(), s.name, s.steps, s.state_dim, s.input_dim),
+            Ok(s) => println!(
+                "ok   {}: {} ({} steps, n = {}, m = {})",
+                path.display(),
+                s.name,
+                s.steps,
+                s.state_dim,
+                s.input_dim
+            ),
             Err(e) => {
                 bad += 1;
                 println!("FAIL {e:?}\n     {e}");

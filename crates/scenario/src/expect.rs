@@ -381,7 +381,12 @@ impl SummaryBuilder {
             crate::spec::ModelSpec::Urdf(u) => Some(u.robot.name().to_owned()),
             _ => None,
         };
-        Self::with_names(&scenario.name, scenario.plant.kind.as_str(), robot, scenario.steps)
+        Self::with_names(
+            &scenario.name,
+            scenario.plant.kind.as_str(),
+            robot,
+            scenario.steps,
+        )
     }
 
     /// A builder from plain names (`robot` is `None` for non-robot models).
@@ -578,7 +583,11 @@ mod tests {
         let out = bad.evaluate(&run);
         assert!(!out.passed);
         assert_eq!(out.failed.len(), 3, "{:?}", out.failed);
-        assert!(out.failed.iter().any(|f| f.starts_with("min_counts.recomputed")));
+        assert!(
+            out.failed
+                .iter()
+                .any(|f| f.starts_with("min_counts.recomputed"))
+        );
     }
 
     #[test]

@@ -29,6 +29,10 @@
 //!
 //! The schema, field by field, is documented in `scenarios/README.md`.
 
+// Checks are written `!(a <= b)` on purpose: a NaN must fail them, and
+// `a > b` would let it through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod error;
 mod expect;
 mod locate;
@@ -209,11 +213,7 @@ fn classify(message: &str, at: Location, path_here: String) -> ScenarioError {
         } else {
             format!("{path_here}.{name}")
         };
-        return ScenarioError::UnknownField {
-            at,
-            field,
-            message,
-        };
+        return ScenarioError::UnknownField { at, field, message };
     }
     if message.starts_with("missing field") {
         let name = backticked(&message).unwrap_or("").to_owned();

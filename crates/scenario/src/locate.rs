@@ -63,7 +63,7 @@ impl<'i> Locator<'i> {
             let mut value = v;
             for i in indices {
                 value = match value.get_ref() {
-                    DeValue::Array(items) => items.iter().nth(i)?,
+                    DeValue::Array(items) => items.get(i)?,
                     _ => return None,
                 };
             }

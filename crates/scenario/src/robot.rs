@@ -75,7 +75,14 @@ impl feasible_plant::spec::NominalParameters for RobotNominal<'_> {
         Some((
             inertial.mass,
             [c.x, c.y, c.z],
-            [i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]],
+            [
+                i[(0, 0)],
+                i[(1, 1)],
+                i[(2, 2)],
+                i[(0, 1)],
+                i[(0, 2)],
+                i[(1, 2)],
+            ],
         ))
     }
 

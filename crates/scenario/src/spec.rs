@@ -57,6 +57,8 @@ impl PaperModel {
 }
 
 /// The model the controller predicts with.
+// Built once per run; boxing the robot would only make matching clumsier.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum ModelSpec {
     /// A URDF robot linearized at `target_q`; state `x = (q - q*, qd)`, input `u = tau - g(q*)`.
@@ -325,8 +327,10 @@ impl JointLimits {
             dof,
             self.tau_max.iter().zip(tau_gravity).map(|(e, g)| -e - g),
         );
-        let u_max =
-            DVector::from_iterator(dof, self.tau_max.iter().zip(tau_gravity).map(|(e, g)| e - g));
+        let u_max = DVector::from_iterator(
+            dof,
+            self.tau_max.iter().zip(tau_gravity).map(|(e, g)| e - g),
+        );
         Some(BoxBounds {
             x_min,
             x_max,

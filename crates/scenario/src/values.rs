@@ -234,7 +234,9 @@ impl<'de> Visitor<'de> for CountRangeVisitor {
             }
         }
         if min.is_none() && max.is_none() {
-            return Err(de::Error::custom("a count range needs `min`, `max` or both"));
+            return Err(de::Error::custom(
+                "a count range needs `min`, `max` or both",
+            ));
         }
         let range = CountRange {
             min: min.unwrap_or(0),
@@ -276,9 +278,13 @@ mod tests {
     #[test]
     fn weights_in_three_spellings() {
         let h = holder("w = 2\nv = 1\nc = 3").map_err(|e| e.to_string());
-        assert!(matches!(h, Ok(Holder { w: Weight::Scalar(2.0), v: FlexVec::Scalar(1.0), c }) if c == CountRange { min: 3, max: Some(3) }));
+        assert!(
+            matches!(h, Ok(Holder { w: Weight::Scalar(2.0), v: FlexVec::Scalar(1.0), c }) if c == CountRange { min: 3, max: Some(3) })
+        );
         let h = holder("w = [1, 2.5]\nv = [1, 2]\nc = { min = 1 }").map_err(|e| e.to_string());
-        assert!(matches!(h, Ok(Holder { w: Weight::Diagonal(d), c, .. }) if d == vec![1.0, 2.5] && c.max.is_none() && c.min == 1));
+        assert!(
+            matches!(h, Ok(Holder { w: Weight::Diagonal(d), c, .. }) if d == vec![1.0, 2.5] && c.max.is_none() && c.min == 1)
+        );
         let h = holder("w = [[1, 0], [0, 1]]\nv = []\nc = { max = 2 }").map_err(|e| e.to_string());
         assert!(matches!(h, Ok(Holder { w: Weight::Full(r), .. }) if r.len() == 2));
     }

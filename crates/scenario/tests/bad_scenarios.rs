@@ -43,33 +43,135 @@ const CASES: &[(&str, &str, &str, usize, usize)] = &[
     ("mu_above_one", "OutOfRange", "controller.mu", 16, 6),
     ("horizon_zero", "OutOfRange", "controller.horizon", 15, 11),
     ("dimension_mismatch_ab", "Dimension", "model.B", 9, 5),
-    ("q_not_positive_definite", "NotPositiveDefinite", "controller.Q", 17, 5),
-    ("q_not_symmetric", "NotPositiveDefinite", "controller.Q", 17, 5),
+    (
+        "q_not_positive_definite",
+        "NotPositiveDefinite",
+        "controller.Q",
+        17,
+        5,
+    ),
+    (
+        "q_not_symmetric",
+        "NotPositiveDefinite",
+        "controller.Q",
+        17,
+        5,
+    ),
     ("negative_r", "NotPositiveDefinite", "controller.R", 18, 5),
-    ("x0_outside_constraints", "OutsideConstraints", "model.x0", 10, 6),
+    (
+        "x0_outside_constraints",
+        "OutsideConstraints",
+        "model.x0",
+        10,
+        6,
+    ),
     ("missing_urdf", "MissingFile", "model.urdf", 8, 8),
-    ("unknown_algorithm", "UnknownVariant", "controller.algorithm", 13, 13),
+    (
+        "unknown_algorithm",
+        "UnknownVariant",
+        "controller.algorithm",
+        13,
+        13,
+    ),
     ("negative_dt", "OutOfRange", "controller.dt", 14, 6),
     ("unknown_plant_kind", "UnknownVariant", "plant.kind", 28, 8),
-    ("unknown_terminal_kind", "UnknownVariant", "controller.terminal.kind", 23, 8),
-    ("bad_expect_key", "UnknownField", "expect.enters_terminal_set_within", 31, 1),
+    (
+        "unknown_terminal_kind",
+        "UnknownVariant",
+        "controller.terminal.kind",
+        23,
+        8,
+    ),
+    (
+        "bad_expect_key",
+        "UnknownField",
+        "expect.enters_terminal_set_within",
+        31,
+        1,
+    ),
     ("bad_toml_syntax", "Syntax", "mu", 16, 5),
     ("duplicate_key", "Syntax", "mu", 17, 1),
     ("ragged_matrix", "Dimension", "model.A", 8, 5),
     ("nan_in_matrix", "OutOfRange", "model.A", 8, 5),
-    ("plant_step_not_period", "Inconsistent", "plant.step_s", 29, 10),
-    ("plant_kind_for_wrong_model", "Inconsistent", "plant.kind", 28, 8),
-    ("terminal_box_outside_x", "OutsideConstraints", "controller.terminal.half_widths", 24, 15),
-    ("classical_with_terminal_box", "Inconsistent", "controller.terminal.kind", 23, 8),
-    ("starts_outside_but_inside", "Inconsistent", "model.starts_outside_constraints", 11, 30),
+    (
+        "plant_step_not_period",
+        "Inconsistent",
+        "plant.step_s",
+        29,
+        10,
+    ),
+    (
+        "plant_kind_for_wrong_model",
+        "Inconsistent",
+        "plant.kind",
+        28,
+        8,
+    ),
+    (
+        "terminal_box_outside_x",
+        "OutsideConstraints",
+        "controller.terminal.half_widths",
+        24,
+        15,
+    ),
+    (
+        "classical_with_terminal_box",
+        "Inconsistent",
+        "controller.terminal.kind",
+        23,
+        8,
+    ),
+    (
+        "starts_outside_but_inside",
+        "Inconsistent",
+        "model.starts_outside_constraints",
+        11,
+        30,
+    ),
     ("negative_count", "BadValue", "expect.failures", 33, 12),
-    ("expect_after_end", "Inconsistent", "expect.enters_terminal_set_within_s", 31, 32),
-    ("disturbance_bound_exceeded", "Perturbation", "plant.disturbance[0].bound", 36, 1),
-    ("disturbance_unknown_state", "Inconsistent", "plant.disturbance[0].joint", 32, 1),
-    ("missing_csv", "MissingFile", "plant.disturbance[0].path", 33, 1),
+    (
+        "expect_after_end",
+        "Inconsistent",
+        "expect.enters_terminal_set_within_s",
+        31,
+        32,
+    ),
+    (
+        "disturbance_bound_exceeded",
+        "Perturbation",
+        "plant.disturbance[0].bound",
+        36,
+        1,
+    ),
+    (
+        "disturbance_unknown_state",
+        "Inconsistent",
+        "plant.disturbance[0].joint",
+        32,
+        1,
+    ),
+    (
+        "missing_csv",
+        "MissingFile",
+        "plant.disturbance[0].path",
+        33,
+        1,
+    ),
     ("urdf_wrong_dof", "Dimension", "model.target_q", 9, 12),
-    ("urdf_initial_outside_limits", "OutsideConstraints", "model.initial_q", 10, 13),
-    ("urdf_widened_limit", "OutOfRange", "controller.tau_max", 19, 11),
+    (
+        "urdf_initial_outside_limits",
+        "OutsideConstraints",
+        "model.initial_q",
+        10,
+        13,
+    ),
+    (
+        "urdf_widened_limit",
+        "OutOfRange",
+        "controller.tau_max",
+        19,
+        11,
+    ),
     ("urdf_lock_unknown_joint", "Robot", "model.lock", 11, 8),
 ];
 
@@ -93,8 +195,7 @@ fn each_bad_file_gives_its_error_with_file_line_column_and_field() {
             (got != want_variant).then(|| format!("variant {got}, expected {want_variant}")),
             (e.field() != Some(want_field))
                 .then(|| format!("field {:?}, expected {want_field}", e.field())),
-            (at != Some((line, column)))
-                .then(|| format!("at {at:?}, expected {line}:{column}")),
+            (at != Some((line, column))).then(|| format!("at {at:?}, expected {line}:{column}")),
             (!msg.contains(&file)).then(|| "message lacks the file name".to_owned()),
             (!msg.contains(&format!(":{line}:{column}:")))
                 .then(|| "message lacks line:column".to_owned()),
@@ -125,7 +226,11 @@ fn several_errors_in_one_file_are_all_reported() {
         ]
     );
     let msg = e.to_string();
-    for needle in ["several_errors.toml:15:11", "several_errors.toml:16:6", "several_errors.toml:18:5"] {
+    for needle in [
+        "several_errors.toml:15:11",
+        "several_errors.toml:16:6",
+        "several_errors.toml:18:5",
+    ] {
         assert!(msg.contains(needle), "{needle} missing in\n{msg}");
     }
 }
@@ -157,7 +262,8 @@ fn check_reports_every_file() {
         .iter()
         .map(|f| bad_dir().join(f))
         .chain(std::iter::once(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper/example1-dual-suboptimal.toml"),
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../scenarios/paper/example1-dual-suboptimal.toml"),
         ))
         .collect();
     let results = feasible_scenario::check(&paths);
@@ -170,7 +276,9 @@ fn check_reports_every_file() {
     // A file that cannot be read is an error naming it, not a panic.
     let missing = feasible_scenario::check(&[bad_dir().join("does-not-exist.toml")]);
     match &missing[0].1 {
-        Err(e @ ScenarioError::Read { .. }) => assert!(e.to_string().contains("does-not-exist.toml")),
+        Err(e @ ScenarioError::Read { .. }) => {
+            assert!(e.to_string().contains("does-not-exist.toml"))
+        }
         other => panic!("expected Read, got {other:?}"),
     }
 }

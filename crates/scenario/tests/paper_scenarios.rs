@@ -4,8 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use feasible_scenario::{
-    Algorithm, Constraints, LocalLaw, ModelSpec, PaperModel, PlantKind, Scenario, TerminalSet,
-    load,
+    Algorithm, Constraints, LocalLaw, ModelSpec, PaperModel, PlantKind, Scenario, TerminalSet, load,
 };
 
 fn paper(name: &str) -> PathBuf {
@@ -62,7 +61,10 @@ fn exactly_the_six_paper_files_exist() {
 fn example1_files_have_the_papers_settings() {
     let cases = [
         ("example1-classical-optimal", Algorithm::OptimalClassical),
-        ("example1-classical-suboptimal", Algorithm::SuboptimalClassical),
+        (
+            "example1-classical-suboptimal",
+            Algorithm::SuboptimalClassical,
+        ),
         ("example1-dual-optimal", Algorithm::OptimalDual),
         ("example1-dual-suboptimal", Algorithm::SuboptimalDual),
     ];
@@ -74,7 +76,11 @@ fn example1_files_have_the_papers_settings() {
             panic!("{name}: linear model expected");
         };
         // Paper eq. (18): A = [[2, -0.96], [1, 0]], B = [1, 0]'.
-        assert_eq!(m.a.as_slice(), &[2.0, 1.0, -0.96, 0.0], "{name}: A (column-major)");
+        assert_eq!(
+            m.a.as_slice(),
+            &[2.0, 1.0, -0.96, 0.0],
+            "{name}: A (column-major)"
+        );
         assert_eq!(m.b.as_slice(), &[1.0, 0.0], "{name}: B");
         assert_eq!(m.x0.as_slice(), &[1.0, 1.0], "{name}: x0");
         assert_eq!(s.controller.horizon, 5);

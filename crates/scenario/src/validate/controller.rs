@@ -74,8 +74,20 @@ pub(super) fn validate_controller(
             cx.forbid(&c.q_max, "controller.q_max", why);
             cx.forbid(&c.qd_max, "controller.qd_max", why);
             cx.forbid(&c.tau_max, "controller.tau_max", why);
-            let x = cx.bound_pair(&c.x_min, &c.x_max, n, "controller.x_min", "controller.x_max");
-            let u = cx.bound_pair(&c.u_min, &c.u_max, m, "controller.u_min", "controller.u_max");
+            let x = cx.bound_pair(
+                &c.x_min,
+                &c.x_max,
+                n,
+                "controller.x_min",
+                "controller.x_max",
+            );
+            let u = cx.bound_pair(
+                &c.u_min,
+                &c.u_max,
+                m,
+                "controller.u_min",
+                "controller.u_max",
+            );
             let ((x_min, x_max), (u_min, u_max)) = (x?, u?);
             let b = BoxBounds {
                 x_min: DVector::from_vec(x_min),
@@ -199,17 +211,28 @@ fn joint_limits(
         return None;
     }
     if let Some(i) = (0..dof).find(|&i| !(q_min[i] < q_max[i])) {
-        let span = c.q_max.as_ref().or(c.q_min.as_ref()).map_or(0..0, Spanned::span);
+        let span = c
+            .q_max
+            .as_ref()
+            .or(c.q_min.as_ref())
+            .map_or(0..0, Spanned::span);
         cx.err(
             Kind::Range,
             &span,
             "controller.q_max",
-            format!("joint {i}: q_min = {} is not below q_max = {}", q_min[i], q_max[i]),
+            format!(
+                "joint {i}: q_min = {} is not below q_max = {}",
+                q_min[i], q_max[i]
+            ),
         );
         return None;
     }
     let names = u.robot.joint_names();
-    let joint = |i: usize| names.get(i).map_or(format!("joint {i}"), |n| format!("joint {i} ({n})"));
+    let joint = |i: usize| {
+        names
+            .get(i)
+            .map_or(format!("joint {i}"), |n| format!("joint {i} ({n})"))
+    };
     // The target must lie inside the limits; the initial state too unless declared outside.
     if let Some(i) = (0..dof).find(|&i| !(q_min[i] <= u.target_q[i] && u.target_q[i] <= q_max[i])) {
         cx.err(
@@ -287,7 +310,10 @@ fn validate_terminal(
     let kind = *t.kind.get_ref();
     let kind_span = t.kind.span();
     let local_law = t.local_law.as_ref().map(|l| *l.get_ref());
-    let law_span = t.local_law.as_ref().map_or(kind_span.clone(), Spanned::span);
+    let law_span = t
+        .local_law
+        .as_ref()
+        .map_or(kind_span.clone(), Spanned::span);
     if algorithm == Algorithm::Lqr {
         cx.err(
             Kind::Conflict,
@@ -322,7 +348,11 @@ fn validate_terminal(
         return None;
     }
     if kind != TerminalKind::Box {
-        cx.forbid(&t.half_widths, "controller.terminal.half_widths", "unless kind = \"box\"");
+        cx.forbid(
+            &t.half_widths,
+            "controller.terminal.half_widths",
+            "unless kind = \"box\"",
+        );
     }
     let set = match kind {
         TerminalKind::Origin => {
@@ -381,7 +411,10 @@ fn validate_terminal(
                     Kind::Range,
                     &hw.span(),
                     field,
-                    format!("component {i} = {}; half-widths must be finite and > 0", v[i]),
+                    format!(
+                        "component {i} = {}; half-widths must be finite and > 0",
+                        v[i]
+                    ),
                 );
                 return None;
             }
@@ -410,4 +443,3 @@ fn validate_terminal(
         local_law: local_law.unwrap_or(LocalLaw::Lqr),
     })
 }
-

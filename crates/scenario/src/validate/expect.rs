@@ -17,7 +17,11 @@ pub(super) fn validate_expect(
             r
         }
     };
-    let enters = opt_nonneg(cx, &e.enters_terminal_set_within_s, "expect.enters_terminal_set_within_s");
+    let enters = opt_nonneg(
+        cx,
+        &e.enters_terminal_set_within_s,
+        "expect.enters_terminal_set_within_s",
+    );
     let msv = opt_nonneg(cx, &e.max_state_violation, "expect.max_state_violation");
     let miv = opt_nonneg(cx, &e.max_input_violation, "expect.max_input_violation");
     let recovers = opt_nonneg(cx, &e.recovers_within_s, "expect.recovers_within_s");
@@ -49,7 +53,10 @@ pub(super) fn validate_expect(
                     Kind::Range,
                     &f.span(),
                     "expect.fails_at_s",
-                    format!("{t} s is not a time within the run [0, {}]", duration_s.unwrap_or(f64::NAN)),
+                    format!(
+                        "{t} s is not a time within the run [0, {}]",
+                        duration_s.unwrap_or(f64::NAN)
+                    ),
                 );
                 ok = false;
             }

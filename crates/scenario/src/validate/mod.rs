@@ -30,8 +30,8 @@ use crate::raw::{
 use crate::robot::{RobotFault, RobotInfo, load_robot};
 use crate::spec::{
     Algorithm, BoxBounds, Constraints, ControllerSpec, Fallback, JointLimits, LinearModel,
-    LocalLaw, ModelSpec, PaperModelSpec, PlantKind, PlantSpec, Scenario, TerminalSet,
-    TerminalSpec, UrdfModel,
+    LocalLaw, ModelSpec, PaperModelSpec, PlantKind, PlantSpec, Scenario, TerminalSet, TerminalSpec,
+    UrdfModel,
 };
 use crate::values::{FlexVec, Weight};
 
@@ -199,7 +199,8 @@ impl Ctx<'_> {
             );
             return None;
         }
-        self.finite(values, &v.span(), field).then(|| values.clone())
+        self.finite(values, &v.span(), field)
+            .then(|| values.clone())
     }
 
     /// A finite, rectangular, non-empty matrix.
@@ -261,7 +262,11 @@ impl Ctx<'_> {
                     );
                     return None;
                 }
-                if let Some((i, x)) = d.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x > 0.0)) {
+                if let Some((i, x)) = d
+                    .iter()
+                    .enumerate()
+                    .find(|(_, x)| !(x.is_finite() && **x > 0.0))
+                {
                     self.err(
                         Kind::NotPd,
                         &span,
@@ -279,7 +284,10 @@ impl Ctx<'_> {
                         Kind::Dim,
                         &span,
                         field,
-                        format!("expected {n}x{n}, found {} rows of lengths {shape:?}", rows.len()),
+                        format!(
+                            "expected {n}x{n}, found {} rows of lengths {shape:?}",
+                            rows.len()
+                        ),
                     );
                     return None;
                 }
@@ -336,7 +344,12 @@ impl Ctx<'_> {
             return None;
         };
         if let Some(i) = values.iter().position(|x| x.is_nan()) {
-            self.err(Kind::Range, &v.span(), field, format!("component {i} is NaN"));
+            self.err(
+                Kind::Range,
+                &v.span(),
+                field,
+                format!("component {i} is NaN"),
+            );
             return None;
         }
         Some(values)
@@ -391,7 +404,11 @@ impl Ctx<'_> {
 
 /// Validate a parsed scenario. `file` is the scenario's path (relative paths in it
 /// are resolved against its folder), `src` its text (for positions).
-pub(crate) fn validate(raw: RawScenario, file: &Path, src: &str) -> Result<Scenario, ScenarioError> {
+pub(crate) fn validate(
+    raw: RawScenario,
+    file: &Path,
+    src: &str,
+) -> Result<Scenario, ScenarioError> {
     let mut cx = Ctx {
         file,
         src,
@@ -435,7 +452,10 @@ pub(crate) fn validate(raw: RawScenario, file: &Path, src: &str) -> Result<Scena
                 Kind::Range,
                 &raw.duration_s.span(),
                 "duration_s",
-                format!("{d} s at dt = {} s is {ratio:.0} steps; at most 1e7 are allowed", c.dt),
+                format!(
+                    "{d} s at dt = {} s is {ratio:.0} steps; at most 1e7 are allowed",
+                    c.dt
+                ),
             );
         } else if ratio < 1.0 - 1e-9 {
             cx.err(
@@ -492,4 +512,3 @@ pub(super) struct ModelOut {
     pub target_span: Option<Span>,
     pub starts_outside_span: Option<Span>,
 }
-

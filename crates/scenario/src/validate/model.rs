@@ -2,7 +2,11 @@
 
 use super::*;
 
-pub(super) fn validate_model(cx: &mut Ctx<'_>, raw: &Spanned<RawModel>, dir: &Path) -> Option<ModelOut> {
+pub(super) fn validate_model(
+    cx: &mut Ctx<'_>,
+    raw: &Spanned<RawModel>,
+    dir: &Path,
+) -> Option<ModelOut> {
     let table = raw.span();
     let m = raw.get_ref();
     let starts_outside = m
@@ -37,7 +41,9 @@ pub(super) fn validate_model(cx: &mut Ctx<'_>, raw: &Spanned<RawModel>, dir: &Pa
                             Kind::Bad,
                             &l.span(),
                             &format!("model.lock.{joint}"),
-                            format!("a locked joint's position must be a finite number, got {value}"),
+                            format!(
+                                "a locked joint's position must be a finite number, got {value}"
+                            ),
                         ),
                     }
                 }
@@ -188,18 +194,25 @@ fn forbid_urdf_fields(cx: &mut Ctx<'_>, m: &RawModel, why: &str) {
 }
 
 /// An initial state of `n` finite components (a number is a 1-vector).
-fn flex_state(cx: &mut Ctx<'_>, v: &Spanned<FlexVec>, n: usize, field: &str) -> Option<DVector<f64>> {
+fn flex_state(
+    cx: &mut Ctx<'_>,
+    v: &Spanned<FlexVec>,
+    n: usize,
+    field: &str,
+) -> Option<DVector<f64>> {
     let values = v.get_ref().to_vec();
     if values.len() != n {
         cx.err(
             Kind::Dim,
             &v.span(),
             field,
-            format!("expected {n} values (the model's state dimension), found {}", values.len()),
+            format!(
+                "expected {n} values (the model's state dimension), found {}",
+                values.len()
+            ),
         );
         return None;
     }
     cx.finite(&values, &v.span(), field)
         .then(|| DVector::from_vec(values))
 }
-

@@ -17,12 +17,15 @@ pub(super) fn validate_plant(
     let p = raw.get_ref();
     let kind = *p.kind.get_ref();
     let kind_span = p.kind.span();
-    let compatible = match (&model.spec, kind) {
-        (ModelSpec::Urdf(_), PlantKind::Rapier | PlantKind::Analytic) => true,
-        (ModelSpec::Linear(_), PlantKind::Linear) => true,
-        (ModelSpec::Paper(_), PlantKind::Example2 | PlantKind::Example2Mismatch) => true,
-        _ => false,
-    };
+    let compatible = matches!(
+        (&model.spec, kind),
+        (ModelSpec::Urdf(_), PlantKind::Rapier | PlantKind::Analytic)
+            | (ModelSpec::Linear(_), PlantKind::Linear)
+            | (
+                ModelSpec::Paper(_),
+                PlantKind::Example2 | PlantKind::Example2Mismatch
+            )
+    );
     if !compatible {
         let allowed = match &model.spec {
             ModelSpec::Urdf(_) => "\"rapier\" or \"analytic\"",
@@ -109,7 +112,11 @@ pub(super) fn validate_plant(
                                 Kind::Dim,
                                 &a_raw.span(),
                                 "plant.A",
-                                format!("expected {:?} like model.A, found {:?}", lm.a.shape(), a.shape()),
+                                format!(
+                                    "expected {:?} like model.A, found {:?}",
+                                    lm.a.shape(),
+                                    a.shape()
+                                ),
                             );
                             None
                         } else if b.shape() != lm.b.shape() {
@@ -117,7 +124,11 @@ pub(super) fn validate_plant(
                                 Kind::Dim,
                                 &b_raw.span(),
                                 "plant.B",
-                                format!("expected {:?} like model.B, found {:?}", lm.b.shape(), b.shape()),
+                                format!(
+                                    "expected {:?} like model.B, found {:?}",
+                                    lm.b.shape(),
+                                    b.shape()
+                                ),
                             );
                             None
                         } else {
@@ -129,9 +140,15 @@ pub(super) fn validate_plant(
             }
             (a, b, _) => {
                 let (field, span) = if a.is_none() {
-                    ("plant.A", b.as_ref().map_or(kind_span.clone(), Spanned::span))
+                    (
+                        "plant.A",
+                        b.as_ref().map_or(kind_span.clone(), Spanned::span),
+                    )
                 } else {
-                    ("plant.B", a.as_ref().map_or(kind_span.clone(), Spanned::span))
+                    (
+                        "plant.B",
+                        a.as_ref().map_or(kind_span.clone(), Spanned::span),
+                    )
                 };
                 cx.err(
                     Kind::Missing,
@@ -297,7 +314,10 @@ fn validate_schedules(
     duration_s: Option<f64>,
 ) -> (Option<f64>, Option<Vec<ScheduleSpec>>, f64) {
     let p = raw.get_ref();
-    let theta_m = p.theta_m.as_ref().and_then(|t| cx.nonneg(t, "plant.theta_m"));
+    let theta_m = p
+        .theta_m
+        .as_ref()
+        .and_then(|t| cx.nonneg(t, "plant.theta_m"));
     let schedules: Vec<ScheduleSpec> = p.schedule.iter().map(|s| s.get_ref().clone()).collect();
     if schedules.is_empty() {
         return (theta_m, Some(schedules), 0.0);
@@ -331,9 +351,8 @@ fn validate_schedules(
         Ok(peak) => (theta_m, Some(schedules), peak),
         Err(e) => {
             // Point at the schedule the error names, else at theta_m.
-            let span = schedule_span(&e, p).unwrap_or_else(|| {
-                p.theta_m.as_ref().map_or(first_span.clone(), Spanned::span)
-            });
+            let span = schedule_span(&e, p)
+                .unwrap_or_else(|| p.theta_m.as_ref().map_or(first_span.clone(), Spanned::span));
             cx.spec_error(&span, "plant", e);
             (theta_m, None, 0.0)
         }
