@@ -38,6 +38,10 @@ pub struct SqpOptions {
     pub penalty: f64,
     /// Initial trust-region radius as a fraction of the input range (1 when unbounded).
     pub trust_fraction: f64,
+    /// Improvement budget: convex subproblems minimising the (linearised) full cost after a
+    /// feasible plan was found; a candidate replaces the plan only if it passes every check
+    /// on the model and lowers the full cost (0 = off).
+    pub improve_iterations: usize,
 }
 
 impl Default for SqpOptions {
@@ -47,6 +51,7 @@ impl Default for SqpOptions {
             seeds: vec![-1.0, 1.0, -0.5, 0.5],
             penalty: 1e4,
             trust_fraction: 0.25,
+            improve_iterations: 10,
         }
     }
 }
@@ -170,6 +175,7 @@ impl SqpPlanner {
             }
             let (mut viol, ok) = Self::merit(p, x0, &self.ubar, &mut self.xbar, bound);
             if ok {
+                iters += self.improve(p, x0, bound);
                 out.copy_from_slice(&self.ubar);
                 return (true, iters);
             }
@@ -183,12 +189,14 @@ impl SqpPlanner {
             let delta_max = delta * 8.0;
             for _ in 0..self.opts.max_iterations {
                 iters += 1;
-                let Some(step_norm) = self.subproblem(p, x0, bound, delta) else {
+                let Some(step_norm) = self.subproblem(p, x0, bound, delta, false) else {
                     break;
                 };
                 let (cv, ok) = Self::merit(p, x0, &self.cand, &mut self.cand_x, bound);
                 if ok {
-                    out.copy_from_slice(&self.cand);
+                    self.ubar.copy_from_slice(&self.cand);
+                    iters += self.improve(p, x0, bound);
+                    out.copy_from_slice(&self.ubar);
                     return (true, iters);
                 }
                 if cv < viol - 1e-12 {
@@ -207,13 +215,53 @@ impl SqpPlanner {
         (false, iters)
     }
 
+    /// Improvement phase from the feasible `ubar`: returns the iterations spent; `ubar`
+    /// holds the best plan found (always one that passed every check).
+    fn improve<M: PredictionModel>(
+        &mut self,
+        p: &MpcProblem<M>,
+        x0: &[f64],
+        bound: Option<f64>,
+    ) -> u32 {
+        let mut iters = 0;
+        let mut best = p.evaluate(x0, &self.ubar, &mut self.xbar).full_cost;
+        let mut delta = (0..self.m)
+            .map(|i| {
+                let r = p.bounds.u_max[i] - p.bounds.u_min[i];
+                if r.is_finite() { r } else { 1.0 }
+            })
+            .fold(f64::INFINITY, f64::min)
+            * self.opts.trust_fraction;
+        for _ in 0..self.opts.improve_iterations {
+            iters += 1;
+            let Some(step) = self.subproblem(p, x0, bound, delta, true) else {
+                break;
+            };
+            let e = p.evaluate(x0, &self.cand, &mut self.cand_x);
+            let (_, ok) = Self::merit(p, x0, &self.cand, &mut self.cand_x, bound);
+            if ok && e.full_cost < best - 1e-12 {
+                best = e.full_cost;
+                self.ubar.copy_from_slice(&self.cand);
+                delta *= 2.0;
+            } else {
+                delta *= 0.25;
+            }
+            if step < 1e-9 || delta < 1e-9 {
+                break;
+            }
+        }
+        iters
+    }
+
     /// Build and solve the convex subproblem around `ubar`; writes `cand`. Returns `||du||_inf`.
+    /// `cost_objective`: minimise the linearised full cost instead of `||du||^2`.
     fn subproblem<M: PredictionModel>(
         &mut self,
         p: &MpcProblem<M>,
         x0: &[f64],
         bound: Option<f64>,
         delta: f64,
+        cost_objective: bool,
     ) -> Option<f64> {
         let (n, m, nh) = (self.n, self.m, self.horizon);
         let nd = nh * m;
@@ -346,9 +394,38 @@ impl SqpPlanner {
         }
         let nrows = rows.b.len();
         let a = to_csc(nrows, cols, &mut rows.trip);
-        let mut ptrip: Vec<(usize, usize, f64)> = (0..nd).map(|c| (c, c, 1.0)).collect();
-        let pmat = to_csc(cols, cols, &mut ptrip);
         let mut q = vec![0.0; cols];
+        let mut ptrip: Vec<(usize, usize, f64)>;
+        if cost_objective {
+            // Full cost of (ubar + du, xbar + T du): Hessian 2 (R_j + sum T_j'Q T_j),
+            // gradient 2 (R ubar_j + sum T_j'Q xbar_j); a small proximal term keeps it strict.
+            let mut h = DMatrix::<f64>::identity(nd, nd) * 1e-6;
+            let mut g = nalgebra::DVector::<f64>::zeros(nd);
+            for j in 0..nh {
+                for r in 0..m {
+                    for l in 0..m {
+                        h[(j * m + r, j * m + l)] += 2.0 * p.cost.r()[(r, l)];
+                        g[j * m + r] += 2.0 * p.cost.r()[(r, l)] * self.ubar[j * m + l];
+                    }
+                }
+                if j >= 1 {
+                    let qt = p.cost.q() * &tj[j];
+                    h += 2.0 * tj[j].transpose() * &qt;
+                    let xj = nalgebra::DVector::from_column_slice(&self.xbar[j * n..(j + 1) * n]);
+                    g += 2.0 * tj[j].transpose() * (p.cost.q() * xj);
+                }
+            }
+            ptrip = Vec::new();
+            for c in 0..nd {
+                for r in 0..=c {
+                    ptrip.push((r, c, 0.5 * (h[(r, c)] + h[(c, r)])));
+                }
+                q[c] = g[c];
+            }
+        } else {
+            ptrip = (0..nd).map(|c| (c, c, 1.0)).collect();
+        }
+        let pmat = to_csc(cols, cols, &mut ptrip);
         q[t] = self.opts.penalty;
         let settings = DefaultSettings::<f64> {
             verbose: false,
