@@ -119,3 +119,62 @@ fn four_controllers_keep_constraints_and_reach_origin() {
         }
     }
 }
+
+#[test]
+fn improvement_step_lowers_cost_and_keeps_every_check() {
+    // With an iteration budget the improvement step may replace the plan only by a cheaper
+    // one that passes every check; the closed loop keeps the certificate at every step.
+    let plain = SuboptimalOptions {
+        mu: 1.0,
+        ..SuboptimalOptions::default()
+    };
+    let improving = SuboptimalOptions {
+        improve_iterations: 50,
+        ..plain.clone()
+    };
+    for dual in [false, true] {
+        let mut a =
+            SuboptimalMpc::new_linear(example1_problem(dual).unwrap(), plain.clone()).unwrap();
+        let mut b =
+            SuboptimalMpc::new_linear(example1_problem(dual).unwrap(), improving.clone()).unwrap();
+        let ra = simulate(&mut a, 30);
+        let rb = simulate(&mut b, 30);
+        check_run(
+            if dual {
+                "improved dual-mode"
+            } else {
+                "improved classical"
+            },
+            &rb,
+            dual,
+        );
+        assert!(
+            rb[0].phi <= ra[0].phi + 1e-9,
+            "improved {} vs plain {}",
+            rb[0].phi,
+            ra[0].phi
+        );
+        assert!(rb.iter().any(|r| r.improved));
+        for r in &rb[1..] {
+            assert!(r.certificate && r.violation <= 1e-7, "k={}", r.k);
+        }
+    }
+}
+
+#[test]
+fn infeasible_state_fails_with_the_declared_saturated_fallback() {
+    // x0 = (5, 5) violates ||x||_inf <= 1 after one step whatever |u| <= 0.5 does
+    // (x_1 = (2*5 - 0.96*5 + u, 5)): no feasible plan, so the step reports `failed` and
+    // applies the saturated fallback.
+    let mut c = SuboptimalMpc::new_linear(
+        example1_problem(true).unwrap(),
+        SuboptimalOptions::default(),
+    )
+    .unwrap();
+    let r = c.step(&[5.0, 5.0]).unwrap();
+    assert_eq!(r.mode, Mode::Failed);
+    assert!(r.control[0].abs() <= 0.5);
+    assert!(r.violation > 1.0);
+    // Wrong dimension is an error, not a status.
+    assert!(c.step(&[1.0]).is_err());
+}
