@@ -237,17 +237,16 @@ pub struct TerminalSpec {
     pub local_law: LocalLaw,
 }
 
-/// What the controller applies when no feasible plan exists (mode `failed`).
+/// What the controller applies when no feasible plan exists (mode `failed`);
+/// the same two choices as `feasible_mpc`'s `Fallback`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Fallback {
-    /// The next input of the previous plan (shifted), clipped to `U`.
+    /// The initial guess (shifted previous plan, or local-law rollout) saturated into `U`.
     #[default]
-    ShiftedPlan,
-    /// The local law `h_L(x)`, clipped to `U`.
-    LocalLaw,
-    /// `u = 0` (for a robot: gravity compensation only).
-    Zero,
+    SaturatedGuess,
+    /// The local law `h_L(x)` saturated into `U` (0 for classical MPC).
+    SaturatedLocalLaw,
 }
 
 /// Box bounds in controller coordinates (`x`, `u`); infinite where unbounded.
