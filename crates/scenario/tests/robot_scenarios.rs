@@ -47,6 +47,8 @@ fn every_file_in_scenarios_validates() {
 }
 
 #[test]
+// planar2.urdf writes the rounded 3.14159265; the test compares against that text.
+#[allow(clippy::approx_constant)]
 fn planar2_limits_come_from_the_urdf_and_convert_to_controller_coordinates() {
     let s = load_ok(&scenarios_dir().join("planar2-reach.toml"));
     let ModelSpec::Urdf(u) = &s.model else {
