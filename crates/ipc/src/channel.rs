@@ -1,76 +1,91 @@
-//! The two halves of a stream: an [`Outbox`] (publisher + notifier) and an [`Inbox`]
-//! (subscriber + listener), opened with the same service settings by every role.
+//! The two halves of a stream: an [`Outbox`] (ring writer + notifier) and an [`Inbox`]
+//! (ring reader + listener).
 //!
-//! Per-step paths (`Outbox::send`, `Inbox::try_receive`, `Inbox::wait`) use only
-//! iceoryx2's non-allocating calls: `loan_uninit` / `write_payload` / `send`,
-//! `receive`, `notify`, `Listener::timed_wait`. (`WaitSet` is not used: its
-//! `wait_and_process_once_with_timeout` builds a `Vec` of triggered file descriptors on
-//! every call.) Allocation happens only on setup, on errors, and when the set of
-//! connected ports changes (a peer joins or leaves).
+//! A stream is a ring of `N` slots in shared memory, built on an iceoryx2 *blackboard*
+//! service (`u64` slot keys `0..N`, one `Slot<T>` value each), plus an iceoryx2 *event*
+//! service of the same name that wakes the readers. The single writer puts message
+//! number `i` into slot `i mod N` and notifies; every reader keeps its own cursor and
+//! reads slots in order. A reader that falls more than `N` messages behind finds its
+//! next slot overwritten, skips to the oldest message still there and counts the
+//! difference as lost; the writer never waits for anyone.
+//!
+//! Why not iceoryx2 publish-subscribe: in iceoryx2 0.10 every `Publisher::loan_uninit`
+//! (and so `loan`, `send_copy`, `loan_slice*`) allocates one reference-counted block for
+//! the sample's shared state (`ChunkMutSharedState::new`, 48 bytes, measured with a
+//! counting allocator: one allocation per sample sent). Blackboard updates
+//! (`EntryHandleMut::update_with_copy`) and reads (`EntryHandle::get`), `Notifier::notify`
+//! and `Listener::timed_wait` do not allocate. `WaitSet` is not used either: its wait
+//! builds a `Vec` of triggered file descriptors on every call.
 
 use std::fmt::Debug;
 use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::reader::{EntryHandle, Reader};
+use iceoryx2::port::writer::{EntryHandleMut, Writer};
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 
 use crate::error::{IpcError, iox};
 use crate::run::{Role, RunSpec, Stream};
 
-/// Subscribers per stream: controller, recorder, and one spare (a restarted role whose
-/// dead predecessor is not yet cleaned up).
-const MAX_SUBSCRIBERS: usize = 3;
-/// Publishers per stream: the owner and a restarted owner.
-const MAX_PUBLISHERS: usize = 2;
+/// Readers per stream: two roles plus spares for restarted ones.
+const MAX_READERS: usize = 4;
 /// Nodes per service: three roles, each possibly restarted once.
 const MAX_NODES: usize = 6;
+/// Slot index marking a slot never written.
+const EMPTY: u64 = u64::MAX;
 
-/// Opens (or creates) the publish-subscribe service of `stream`, with settings that do not
-/// depend on the opening role, so every process asks for the same thing.
-///
-/// * safe overflow: a full subscriber buffer drops its oldest sample instead of
-///   blocking the publisher, so a slow recorder never stalls the plant (the recorder
-///   counts the gaps in `seq`);
-/// * history of 1: a subscriber that connects late (a restarted controller) gets the
-///   latest sample.
-pub(crate) fn open_pubsub<T>(
-    node: &Node<ipc::Service>,
-    spec: &RunSpec,
-    stream: Stream,
-) -> Result<PubSubFactory<ipc::Service, T, ()>, IpcError>
-where
-    T: ZeroCopySend + Debug + Copy + 'static,
-{
+/// One ring slot: the writer's running message number and the message.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("feasible::Slot.v1")]
+pub(crate) struct Slot<T: ZeroCopySend + Copy + Debug> {
+    index: u64,
+    msg: T,
+}
+
+/// A message type that can travel on a ring.
+pub(crate) trait Message: ZeroCopySend + Copy + Debug + 'static {
+    /// The value an unwritten slot starts with.
+    fn blank() -> Self;
+}
+
+impl Message for crate::State {
+    fn blank() -> Self {
+        crate::State::zeroed(0, 0.0)
+    }
+}
+
+impl Message for crate::Control {
+    fn blank() -> Self {
+        crate::Control::zeroed(0)
+    }
+}
+
+impl Message for crate::Diagnostics {
+    fn blank() -> Self {
+        crate::Diagnostics::empty(0)
+    }
+}
+
+fn service_name(spec: &RunSpec, stream: Stream) -> Result<(String, ServiceName), IpcError> {
     let name = spec.service_name(stream);
     let service_name = ServiceName::new(&name).map_err(iox("make service name", name.as_str()))?;
-    node.service_builder(&service_name)
-        .publish_subscribe::<T>()
-        .enable_safe_overflow(true)
-        .history_size(1)
-        .subscriber_max_buffer_size(spec.recorder_buffer().max(crate::run::CONTROL_PATH_BUFFER))
-        .subscriber_max_borrowed_samples(2)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .max_publishers(MAX_PUBLISHERS)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(iox("open publish-subscribe service", name.as_str()))
+    Ok((name, service_name))
 }
 
 fn open_event(
     node: &Node<ipc::Service>,
     spec: &RunSpec,
     stream: Stream,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, IpcError> {
-    let name = spec.service_name(stream);
-    let service_name = ServiceName::new(&name).map_err(iox("make service name", name.as_str()))?;
+) -> Result<EventFactory<ipc::Service>, IpcError> {
+    let (name, service_name) = service_name(spec, stream)?;
     node.service_builder(&service_name)
         .event()
-        .max_listeners(2 * MAX_SUBSCRIBERS)
-        .max_notifiers(2 * MAX_PUBLISHERS)
+        .max_listeners(2 * MAX_READERS)
+        .max_notifiers(4)
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(iox("open event service", name.as_str()))
@@ -80,83 +95,112 @@ fn port_name(role: Role) -> Result<PortName, IpcError> {
     PortName::new(role.as_str()).map_err(iox("make port name", role.as_str()))
 }
 
-/// Publishing half of a stream: writes a sample in place, then wakes the listeners.
-#[derive(Debug)]
-pub(crate) struct Outbox<T: ZeroCopySend + Debug + Copy + 'static> {
-    service: String,
-    factory: PubSubFactory<ipc::Service, T, ()>,
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+/// Whether a listener named after `role` is attached to `events`.
+fn has_listener(events: &EventFactory<ipc::Service>, role: Role) -> bool {
+    let mut found = false;
+    events.dynamic_config().list_listeners(|details| {
+        found = details.listener_name.as_str() == role.as_str();
+        if found {
+            CallbackProgression::Stop
+        } else {
+            CallbackProgression::Continue
+        }
+    });
+    found
 }
 
-impl<T: ZeroCopySend + Debug + Copy + 'static> Outbox<T> {
-    /// Opens the stream's services and creates the publisher and notifier of `role`.
+/// Writing half of a stream.
+pub(crate) struct Outbox<T: Message> {
+    service: String,
+    slots: Vec<EntryHandleMut<ipc::Service, u64, Slot<T>>>,
+    next: u64,
+    notifier: Notifier<ipc::Service>,
+    events: EventFactory<ipc::Service>,
+    _writer: Writer<ipc::Service, u64>,
+}
+
+impl<T: Message> Debug for Outbox<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Outbox")
+            .field("service", &self.service)
+            .field("slots", &self.slots.len())
+            .field("next", &self.next)
+            .finish()
+    }
+}
+
+impl<T: Message> Outbox<T> {
+    /// Creates the stream's ring (`spec.recorder_buffer()` slots) and its notifier.
     pub(crate) fn create(
         node: &Node<ipc::Service>,
         spec: &RunSpec,
         stream: Stream,
         role: Role,
     ) -> Result<Self, IpcError> {
-        let service = spec.service_name(stream);
-        let factory = open_pubsub::<T>(node, spec, stream)?;
-        let events = open_event(node, spec, stream)?;
-        let name = port_name(role)?;
-        let publisher = factory
-            .publisher_builder()
-            .name(&name)
-            .max_loaned_samples(1)
+        let (service, name) = service_name(spec, stream)?;
+        let capacity = spec.recorder_buffer() as u64;
+        let blank = Slot {
+            index: EMPTY,
+            msg: T::blank(),
+        };
+        let mut creator = node
+            .service_builder(&name)
+            .blackboard_creator::<u64>()
+            .max_readers(MAX_READERS)
+            .max_nodes(MAX_NODES);
+        for key in 0..capacity {
+            creator = creator.add::<Slot<T>>(key, blank);
+        }
+        let board = creator
             .create()
-            .map_err(iox("create publisher", service.as_str()))?;
+            .map_err(iox("create blackboard (ring) service", service.as_str()))?;
+        let writer = board
+            .writer_builder()
+            .create()
+            .map_err(iox("create writer", service.as_str()))?;
+        let mut slots = Vec::with_capacity(capacity as usize);
+        for key in 0..capacity {
+            slots.push(
+                writer
+                    .entry::<Slot<T>>(&key)
+                    .map_err(iox("get ring slot", service.as_str()))?,
+            );
+        }
+        let events = open_event(node, spec, stream)?;
         let notifier = events
             .notifier_builder()
-            .name(&name)
+            .name(&port_name(role)?)
             .create()
             .map_err(iox("create notifier", service.as_str()))?;
         Ok(Outbox {
             service,
-            factory,
-            publisher,
+            slots,
+            next: 0,
             notifier,
+            events,
+            _writer: writer,
         })
     }
 
-    /// Writes `value` straight into shared memory, delivers it and notifies. No allocation.
-    pub(crate) fn send(&self, value: &T) -> Result<(), IpcError> {
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(iox("loan sample", self.service.as_str()))?;
-        let sample = sample.write_payload(*value);
-        sample
-            .send()
-            .map_err(iox("send sample", self.service.as_str()))?;
+    /// Writes `value` into the next slot and wakes the readers. No allocation.
+    pub(crate) fn send(&mut self, value: &T) -> Result<(), IpcError> {
+        let len = self.slots.len() as u64;
+        if let Some(slot) = self.slots.get((self.next % len.max(1)) as usize) {
+            slot.update_with_copy(Slot {
+                index: self.next,
+                msg: *value,
+            });
+        }
+        self.next += 1;
         self.notifier
             .notify()
             .map_err(iox("notify", self.service.as_str()))?;
         Ok(())
     }
 
-    /// Re-reads the set of subscribers (delivers history to newly connected ones).
-    pub(crate) fn update_connections(&self) -> Result<(), IpcError> {
-        use iceoryx2::port::update_connections::UpdateConnections;
-        self.publisher
-            .update_connections()
-            .map_err(iox("update connections", self.service.as_str()))
-    }
-
-    /// Whether a subscriber created by `role` is connected to this stream.
-    pub(crate) fn has_subscriber(&self, role: Role) -> bool {
-        use iceoryx2::service::port_factory::PortFactory as _;
-        let mut found = false;
-        self.factory.dynamic_config().list_subscribers(|details| {
-            if details.subscriber_name.as_str() == role.as_str() {
-                found = true;
-                CallbackProgression::Stop
-            } else {
-                CallbackProgression::Continue
-            }
-        });
-        found
+    /// Whether a reader of `role` listens on this stream.
+    pub(crate) fn has_reader(&self, role: Role) -> bool {
+        has_listener(&self.events, role)
     }
 
     /// The service name.
@@ -168,66 +212,146 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outbox<T> {
 /// Outcome of one bounded wait on an [`Inbox`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Wake {
-    /// Woken by a notification (or spuriously): look at the subscriber.
+    /// Woken by a notification (or spuriously): look at the ring.
     Notified,
     /// The timeout passed without a notification.
     TimedOut,
-    /// SIGINT/SIGTERM.
+    /// SIGINT/SIGTERM interrupted the wait.
     Terminate,
 }
 
-/// Receiving half of a stream: a subscriber and a listener on the stream's event service.
-#[derive(Debug)]
-pub(crate) struct Inbox<T: ZeroCopySend + Debug + Copy + 'static> {
-    service: String,
-    factory: PubSubFactory<ipc::Service, T, ()>,
-    // Created before the subscriber so that a visible subscriber implies a listener.
-    listener: Listener<ipc::Service>,
-    subscriber: Subscriber<ipc::Service, T, ()>,
+/// The opened ring of an [`Inbox`].
+struct Ring<T: Message> {
+    slots: Vec<EntryHandle<ipc::Service, u64, Slot<T>>>,
+    _reader: Reader<ipc::Service, u64>,
 }
 
-impl<T: ZeroCopySend + Debug + Copy + 'static> Inbox<T> {
-    /// Opens the stream's services and creates the listener and subscriber of `role`.
+/// Reading half of a stream. The ring is opened lazily (it exists once the writer's
+/// role has started), so endpoints can be created in any order.
+pub(crate) struct Inbox<T: Message> {
+    service: String,
+    name: ServiceName,
+    role: Role,
+    ring: Option<Ring<T>>,
+    next: u64,
+    lost: u64,
+    listener: Listener<ipc::Service>,
+    events: EventFactory<ipc::Service>,
+}
+
+impl<T: Message> Debug for Inbox<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Inbox")
+            .field("service", &self.service)
+            .field("open", &self.ring.is_some())
+            .field("next", &self.next)
+            .field("lost", &self.lost)
+            .finish()
+    }
+}
+
+impl<T: Message> Inbox<T> {
+    /// Opens the stream's event service and attaches the listener of `role`.
     pub(crate) fn create(
         node: &Node<ipc::Service>,
         spec: &RunSpec,
         stream: Stream,
         role: Role,
-        buffer: usize,
-        history: usize,
     ) -> Result<Self, IpcError> {
-        let service = spec.service_name(stream);
-        let factory = open_pubsub::<T>(node, spec, stream)?;
+        let (service, name) = service_name(spec, stream)?;
         let events = open_event(node, spec, stream)?;
-        let name = port_name(role)?;
         let listener = events
             .listener_builder()
-            .name(&name)
+            .name(&port_name(role)?)
             .create()
             .map_err(iox("create listener", service.as_str()))?;
-        let subscriber = factory
-            .subscriber_builder()
-            .name(&name)
-            .buffer_size(buffer)
-            .history_request(history)
-            .create()
-            .map_err(iox("create subscriber", service.as_str()))?;
         Ok(Inbox {
             service,
-            factory,
+            name,
+            role,
+            ring: None,
+            next: 0,
+            lost: 0,
             listener,
-            subscriber,
+            events,
         })
     }
 
-    /// Takes the oldest buffered sample, if any (copied out; the shared-memory slot is
-    /// released at once). No allocation.
-    pub(crate) fn try_receive(&self) -> Result<Option<T>, IpcError> {
-        let sample = self
-            .subscriber
-            .receive()
-            .map_err(iox("receive sample", self.service.as_str()))?;
-        Ok(sample.map(|s| *s.payload()))
+    /// Opens the ring if the writer has created it; `Ok(false)` if not yet.
+    /// Allocates (only until it succeeds).
+    pub(crate) fn try_open(&mut self, node: &Node<ipc::Service>) -> Result<bool, IpcError> {
+        if self.ring.is_some() {
+            return Ok(true);
+        }
+        use iceoryx2::service::builder::blackboard::BlackboardOpenError;
+        let board = match node
+            .service_builder(&self.name)
+            .blackboard_opener::<u64>()
+            .max_readers(MAX_READERS)
+            .max_nodes(MAX_NODES)
+            .open()
+        {
+            Ok(board) => board,
+            // Not there yet, or caught half-way through its creation by the writer
+            // (the static config is visible before the ring is initialised): try again
+            // later; the caller's connect timeout bounds the retries.
+            Err(
+                BlackboardOpenError::DoesNotExist
+                | BlackboardOpenError::ServiceInCorruptedState
+                | BlackboardOpenError::IsMarkedForDestruction,
+            ) => return Ok(false),
+            Err(e) => return Err(iox("open blackboard (ring) service", self.service.as_str())(e)),
+        };
+        let reader = board
+            .reader_builder()
+            .name(&port_name(self.role)?)
+            .create()
+            .map_err(iox("create reader", self.service.as_str()))?;
+        let mut count = 0u64;
+        board.list_keys(|_| {
+            count += 1;
+            CallbackProgression::Continue
+        });
+        let mut slots = Vec::with_capacity(count as usize);
+        for key in 0..count {
+            slots.push(
+                reader
+                    .entry::<Slot<T>>(&key)
+                    .map_err(iox("get ring slot", self.service.as_str()))?,
+            );
+        }
+        self.ring = Some(Ring {
+            slots,
+            _reader: reader,
+        });
+        Ok(true)
+    }
+
+    /// The next message in order, if one was written. Skips (and counts in
+    /// [`Inbox::lost`]) messages overwritten before they were read. No allocation.
+    pub(crate) fn try_receive(&mut self) -> Option<T> {
+        let ring = self.ring.as_ref()?;
+        let len = ring.slots.len() as u64;
+        loop {
+            let slot = *ring.slots.get((self.next % len.max(1)) as usize)?.get();
+            if slot.index == EMPTY || slot.index < self.next {
+                return None; // not written yet
+            }
+            if slot.index == self.next {
+                self.next += 1;
+                return Some(slot.msg);
+            }
+            // Overwritten: the writer is at least one lap ahead. The oldest message that
+            // can still be in the ring is `slot.index - len + 1`.
+            let oldest = slot.index.saturating_sub(len - 1).max(self.next + 1);
+            self.lost += oldest - self.next;
+            self.next = oldest;
+        }
+    }
+
+    /// Messages overwritten before this reader got to them.
+    pub(crate) fn lost(&self) -> u64 {
+        self.lost
     }
 
     /// Blocks on the event service (a socket receive, not a spin) for at most `timeout`.
@@ -248,23 +372,43 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inbox<T> {
         }
     }
 
-    /// Whether a publisher created by `role` is connected to this stream.
-    pub(crate) fn has_publisher(&self, role: Role) -> bool {
-        use iceoryx2::service::port_factory::PortFactory as _;
+    /// Whether the writer `role` is there: the ring exists (opened here) and its notifier
+    /// is attached.
+    pub(crate) fn has_writer(
+        &mut self,
+        node: &Node<ipc::Service>,
+        role: Role,
+    ) -> Result<bool, IpcError> {
+        if !self.try_open(node)? {
+            return Ok(false);
+        }
         let mut found = false;
-        self.factory.dynamic_config().list_publishers(|details| {
-            if details.publisher_name.as_str() == role.as_str() {
-                found = true;
+        self.events.dynamic_config().list_notifiers(|details| {
+            found = details.notifier_name.as_str() == role.as_str();
+            if found {
                 CallbackProgression::Stop
             } else {
                 CallbackProgression::Continue
             }
         });
-        found
+        Ok(found)
     }
 
     /// The service name.
     pub(crate) fn service(&self) -> &str {
         &self.service
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    #[test]
+    fn overwrite_arithmetic_skips_to_the_oldest_surviving_message() {
+        // Ring of 8, reader at 3, slot 3 holds message 19 (two laps ahead): the ring holds
+        // 12..=19, so 3..=11 (9 messages) are lost and the reader continues at 12.
+        let (len, next, index) = (8u64, 3u64, 19u64);
+        let oldest = index.saturating_sub(len - 1).max(next + 1);
+        assert_eq!((oldest, oldest - next), (12, 9));
     }
 }

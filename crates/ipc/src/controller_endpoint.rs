@@ -6,7 +6,7 @@ use crate::channel::{Inbox, Outbox, Wake};
 use crate::endpoint::Base;
 use crate::error::{IpcError, MessageError};
 use crate::message::{Control, Diagnostics, State};
-use crate::run::{CONTROL_PATH_BUFFER, CleanupReport, Role, RunSpec, Stream};
+use crate::run::{CleanupReport, Role, RunSpec, Stream};
 
 /// What [`ControllerEndpoint::wait_state`] returns.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,20 +51,12 @@ pub struct ControllerEndpoint {
 
 impl ControllerEndpoint {
     /// Cleans stale resources of dead nodes, creates the node `feasible/<run>/controller`,
-    /// subscribes to the state stream (asking for the latest state as history, so a
-    /// restarted controller picks up the current step) and opens control and diagnostics.
+    /// creates the control and diagnostics rings and attaches to the state stream.
     pub fn create(spec: &RunSpec) -> Result<ControllerEndpoint, IpcError> {
         let base = Base::create(spec, Role::Controller)?;
         let diagnostics = Outbox::create(&base.node, spec, Stream::Diagnostics, Role::Controller)?;
         let control = Outbox::create(&base.node, spec, Stream::Control, Role::Controller)?;
-        let state = Inbox::create(
-            &base.node,
-            spec,
-            Stream::State,
-            Role::Controller,
-            CONTROL_PATH_BUFFER,
-            1,
-        )?;
+        let state = Inbox::create(&base.node, spec, Stream::State, Role::Controller)?;
         Ok(ControllerEndpoint {
             diagnostics,
             control,
@@ -89,10 +81,11 @@ impl ControllerEndpoint {
     pub fn wait_state(&mut self) -> Result<StateEvent, IpcError> {
         let expected = self.last_seq.map_or(0, |s| s + 1);
         if self.last_seq.is_none() {
-            let state = &self.state;
+            let state = &mut self.state;
             let service = state.service().to_owned();
-            self.base
-                .wait_until(Role::Plant, &service, || state.has_publisher(Role::Plant))?;
+            self.base.wait_until(Role::Plant, &service, |node| {
+                state.has_writer(node, Role::Plant)
+            })?;
         }
         let period = self.base.spec.timeouts().period;
         let mut periods = 0u32;
@@ -102,9 +95,9 @@ impl ControllerEndpoint {
                 return Err(self.base.terminated_error());
             }
             let mut newest: Option<State> = None;
-            while let Some(state) = self.state.try_receive()? {
+            while let Some(state) = self.state.try_receive() {
                 if self.last_seq.is_some_and(|last| state.seq <= last) {
-                    continue; // a duplicate from history
+                    continue; // not newer than what was handled
                 }
                 if newest.is_some() {
                     self.stats.states_skipped += 1;

@@ -1,5 +1,6 @@
 //! What every endpoint shares: its node, the peer-liveness check, termination requests.
 
+use std::cell::Cell;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
@@ -14,7 +15,7 @@ pub(crate) struct Base {
     pub(crate) spec: RunSpec,
     pub(crate) role: Role,
     pub(crate) stale: CleanupReport,
-    terminated: bool,
+    terminated: Cell<bool>,
     // Declared last: dropped after the ports that the owning endpoint declares first.
     pub(crate) node: Node<ipc::Service>,
 }
@@ -38,17 +39,17 @@ impl Base {
             spec: spec.clone(),
             role,
             stale,
-            terminated: false,
+            terminated: Cell::new(false),
             node,
         })
     }
 
     /// Whether SIGINT/SIGTERM was received (latched; an atomic load, no allocation).
-    pub(crate) fn termination_requested(&mut self) -> bool {
-        if !self.terminated && SignalHandler::termination_requested() {
-            self.terminated = true;
+    pub(crate) fn termination_requested(&self) -> bool {
+        if !self.terminated.get() && SignalHandler::termination_requested() {
+            self.terminated.set(true);
         }
-        self.terminated
+        self.terminated.get()
     }
 
     /// Error for a termination request.
@@ -67,15 +68,15 @@ impl Base {
     /// Polls `ready` every millisecond until it holds or the connect timeout passes.
     /// Only used at start-up.
     pub(crate) fn wait_until(
-        &mut self,
+        &self,
         role: Role,
         service: &str,
-        mut ready: impl FnMut() -> bool,
+        mut ready: impl FnMut(&Node<ipc::Service>) -> Result<bool, IpcError>,
     ) -> Result<(), IpcError> {
         let timeout = self.spec.timeouts().connect;
         let start = Instant::now();
         loop {
-            if ready() {
+            if ready(&self.node)? {
                 return Ok(());
             }
             if self.termination_requested() {
@@ -96,7 +97,7 @@ impl Base {
     /// Outcome of one elapsed timeout period while waiting for `peer` at step `seq`:
     /// `Ok(())` to keep waiting, or the error that ends the wait.
     pub(crate) fn on_period_elapsed(
-        &mut self,
+        &self,
         peer: Role,
         seq: u64,
         periods: u32,

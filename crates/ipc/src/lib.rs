@@ -6,8 +6,9 @@
 //!
 //! ## Protocol
 //!
-//! Three publish-subscribe streams per run, each paired with an event service of the
-//! same name that wakes the readers:
+//! Three streams per run. Each is a ring of [`RunSpec::recorder_buffer`] slots in shared
+//! memory (an iceoryx2 blackboard service with one slot per key, written by a single
+//! writer) plus an iceoryx2 event service of the same name that wakes the readers:
 //!
 //! ```text
 //! feasible/<run-id>/state        plant      -> controller, recorder   State
@@ -16,41 +17,53 @@
 //! ```
 //!
 //! * **Lockstep** (deterministic, default for tests): the plant publishes state `k`
-//!   ([`PlantEndpoint::exchange`]) and blocks on the control stream's event until the
-//!   control stamped `k` arrives. The controller ([`ControllerEndpoint::wait_state`])
-//!   replies with diagnostics then control for `k` ([`ControllerEndpoint::publish`]).
+//!   ([`PlantEndpoint::exchange`]) and blocks on the control stream's event (a socket
+//!   receive, not a spin) until the control stamped `k` arrives. The controller
+//!   ([`ControllerEndpoint::wait_state`]) replies with diagnostics, then control, for `k`
+//!   ([`ControllerEndpoint::publish`]).
 //! * **Real time**: the plant publishes and polls with the step's deadline
 //!   ([`PlantEndpoint::poll_control`]); late controls and missed deadlines are counted
-//!   and reported as a status ([`ControlPoll`]), the fallback policy is the plant's.
+//!   ([`PlantStats`]) and reported as a status ([`ControlPoll`]); the fallback policy
+//!   (hold, then brake) is the plant's.
 //! * **End of run**: the plant publishes [`State::end_of_run`] ([`PlantEndpoint::finish`]);
 //!   the controller gets [`StateEvent::EndOfRun`], the recorder
-//!   [`RecorderStatus::Finished`]. A controller that must stop sends a control flagged
-//!   [`control_flags::SHUTDOWN`].
+//!   [`RecorderStatus::Finished`] (after everything before it). A controller that must
+//!   stop sends a control flagged [`control_flags::SHUTDOWN`].
 //! * **Bounded waits everywhere** ([`Timeouts`]): after each silent period an endpoint
 //!   checks whether its peer's node is alive. A dead or vanished peer is
-//!   [`IpcError::PeerLost`] (detected within one period of the death); an alive but
-//!   silent one is [`IpcError::Timeout`] after `max_periods`; a peer that never comes is
-//!   [`IpcError::PeerNotConnected`] after the connect timeout. Ctrl-C / SIGTERM is
-//!   latched (iceoryx2's signal handler) and ends every wait with
-//!   [`IpcError::TerminationRequested`].
-//! * **Isolation and cleanup**: every run has its own prefix (`RunSpec::new(run_id)`), so
-//!   parallel runs never collide. Creating an endpoint first removes the resources of
-//!   every dead iceoryx2 node ([`cleanup_stale_resources`]), so shared memory left by a
-//!   crashed run is reclaimed by the next one; [`run_residue`] lists what of a run remains.
-//! * **The recorder is never on the control path**: streams use iceoryx2's safe overflow
-//!   (a full subscriber buffer drops its oldest sample; the publisher never waits), the
-//!   recorder's buffer holds [`RunSpec::recorder_buffer`] samples per stream, and what it
-//!   missed is counted from `seq` gaps ([`RecorderEndpoint::lost`]).
+//!   [`IpcError::PeerLost`] (detected at the end of the first period after the death); an
+//!   alive but silent one is [`IpcError::Timeout`] after `max_periods`; a peer that never
+//!   comes is [`IpcError::PeerNotConnected`] after the connect timeout. Ctrl-C / SIGTERM is
+//!   latched through iceoryx2's signal handler (installed when an endpoint is created) and
+//!   ends every wait with [`IpcError::TerminationRequested`].
+//! * **Isolation and cleanup**: every run has its own service prefix
+//!   (`RunSpec::new(run_id)`), so parallel runs never collide. Creating an endpoint first
+//!   removes the resources of every dead iceoryx2 node ([`cleanup_stale_resources`]), so
+//!   shared memory left by a crashed run is reclaimed by the next one; [`run_residue`]
+//!   lists what of a run remains.
+//! * **The recorder is never on the control path**: writers never wait for readers; a
+//!   recorder that falls more than a ring behind finds the oldest messages overwritten and
+//!   counts them ([`RecorderEndpoint::lost`]).
 //!
 //! ## Allocation
 //!
-//! After setup, the per-step calls (`exchange`, `publish_state`, `poll_control` when the
-//! control is on time, `wait_state`, `publish`, the recorder's `poll` while data flows)
-//! use iceoryx2's `loan_uninit` / `write_payload` / `send`, `receive`, `notify` and
-//! `Listener::timed_wait`, which do not allocate in steady state; the integration test
-//! `tests/no_alloc.rs` counts zero allocations over 1000 round trips on both sides.
-//! iceoryx2's `WaitSet` is avoided because its wait builds a `Vec` per call. Liveness
-//! checks (timeout paths only), errors and peers joining or leaving do allocate.
+//! After setup, the per-step calls (`exchange`, `publish_state`, `wait_control`,
+//! `poll_control` while controls are on time, `wait_state`, `publish`, the recorder's
+//! `poll` while data flows) use only blackboard slot writes/reads
+//! (`EntryHandleMut::update_with_copy`, `EntryHandle::get`), `Notifier::notify` and
+//! `Listener::timed_wait`; the test `tests/no_alloc.rs` counts zero allocations per call
+//! over 1000 lockstep round trips, and `tests/processes.rs` zero on both sides across
+//! real processes. iceoryx2 publish-subscribe is not used because in 0.10 every
+//! `Publisher::loan_uninit` (hence `loan`, `send_copy`) allocates one reference-counted
+//! block per sample; `WaitSet` is not used because its wait builds a `Vec` per call.
+//! Liveness checks (timeout paths only), connecting, and errors do allocate.
+//!
+//! ## Limits
+//!
+//! * One writer per stream: a restarted controller cannot re-create its rings while the
+//!   plant still holds them (restart support is not built yet).
+//! * The ring has no back-pressure by design; lockstep runs never lose messages as long
+//!   as the recorder is less than a ring behind.
 //!
 //! ## Messages
 //!

@@ -10,12 +10,11 @@
 //! one) that is not a valid discriminant would be undefined behaviour as an enum. The
 //! typed views ([`ControlMode`], [`StepStatus`]) are obtained by checked conversion.
 
-// The `ZeroCopySend` derive expands to `unsafe impl ZeroCopySend for ...` (the trait
-// is unsafe because iceoryx2 relies on the type being self-contained and having the
-// same layout in every process). The workspace denies `unsafe_code`; we allow it in
-// this module only, where every type is `#[repr(C)]` and made of `u8`/`u32`/`u64`/`f64`
-// and arrays of them, which is exactly what the trait requires.
-#![allow(unsafe_code)]
+// The `ZeroCopySend` derive expands to an `unsafe impl` (iceoryx2 relies on the type being
+// self-contained with the same layout in every process: `#[repr(C)]`, only `u8`/`u32`/
+// `u64`/`f64` and arrays of them). The workspace's `unsafe_code = "deny"` does not fire
+// on derive output, so no `allow` is needed here; only the test calling the trait's
+// `unsafe fn type_name` opts in.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -511,6 +510,7 @@ impl Diagnostics {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -527,9 +527,10 @@ mod tests {
         assert_eq!(align_of::<State>(), 8);
     }
 
+    // `type_name` is an `unsafe fn` only by trait contract; calling it reads a constant.
+    #[allow(unsafe_code)]
     #[test]
     fn type_names_are_explicit() {
-        // SAFETY-free: `type_name` is an `unsafe fn` only by trait contract.
         let names = unsafe {
             [
                 <State as ZeroCopySend>::type_name(),

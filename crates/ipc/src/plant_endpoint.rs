@@ -6,7 +6,7 @@ use crate::channel::{Inbox, Outbox, Wake};
 use crate::endpoint::Base;
 use crate::error::{IpcError, PeerLoss};
 use crate::message::{Control, State};
-use crate::run::{CONTROL_PATH_BUFFER, CleanupReport, Presence, Role, RunSpec, Stream};
+use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
 
 /// Counters kept by the plant endpoint.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -59,14 +59,7 @@ impl PlantEndpoint {
     pub fn create(spec: &RunSpec) -> Result<PlantEndpoint, IpcError> {
         let base = Base::create(spec, Role::Plant)?;
         let state = Outbox::create(&base.node, spec, Stream::State, Role::Plant)?;
-        let control = Inbox::create(
-            &base.node,
-            spec,
-            Stream::Control,
-            Role::Plant,
-            CONTROL_PATH_BUFFER,
-            0,
-        )?;
+        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Plant)?;
         Ok(PlantEndpoint {
             state,
             control,
@@ -86,10 +79,10 @@ impl PlantEndpoint {
     /// state stream and publishes on the control stream. Called by the first exchange if
     /// not called before.
     pub fn wait_for_controller(&mut self) -> Result<(), IpcError> {
-        let (state, control) = (&self.state, &self.control);
+        let (state, control) = (&self.state, &mut self.control);
         let service = state.service().to_owned();
-        self.base.wait_until(Role::Controller, &service, || {
-            state.has_subscriber(Role::Controller) && control.has_publisher(Role::Controller)
+        self.base.wait_until(Role::Controller, &service, |node| {
+            Ok(state.has_reader(Role::Controller) && control.has_writer(node, Role::Controller)?)
         })?;
         self.connected = true;
         Ok(())
@@ -100,8 +93,8 @@ impl PlantEndpoint {
     pub fn wait_for_recorder(&mut self) -> Result<(), IpcError> {
         let state = &self.state;
         let service = state.service().to_owned();
-        self.base.wait_until(Role::Recorder, &service, || {
-            state.has_subscriber(Role::Recorder)
+        self.base.wait_until(Role::Recorder, &service, |_| {
+            Ok(state.has_reader(Role::Recorder))
         })
     }
 
@@ -133,7 +126,7 @@ impl PlantEndpoint {
             if self.base.termination_requested() {
                 return Err(self.base.terminated_error());
             }
-            while let Some(control) = self.control.try_receive()? {
+            while let Some(control) = self.control.try_receive() {
                 if let Some(found) = self.classify(control, seq)? {
                     return Ok(found);
                 }
@@ -141,8 +134,6 @@ impl PlantEndpoint {
             let now = Instant::now();
             if now >= period_end {
                 periods += 1;
-                // A restarted controller gets the current state from the history.
-                self.state.update_connections()?;
                 self.base
                     .on_period_elapsed(Role::Controller, seq, periods)?;
                 period_end = now + period;
@@ -165,7 +156,7 @@ impl PlantEndpoint {
             if self.base.termination_requested() {
                 return Err(self.base.terminated_error());
             }
-            while let Some(control) = self.control.try_receive()? {
+            while let Some(control) = self.control.try_receive() {
                 if let Some(found) = self.classify(control, seq)? {
                     return Ok(ControlPoll::OnTime(found));
                 }
@@ -192,7 +183,6 @@ impl PlantEndpoint {
             .is_none_or(|t| now.duration_since(t) >= period)
         {
             self.last_liveness_check = Some(now);
-            self.state.update_connections()?;
             if let Presence::Lost(loss) = self.base.presence_of(Role::Controller)? {
                 return Ok(ControlPoll::PeerLost(loss));
             }

@@ -9,6 +9,9 @@ use crate::message::{Control, Diagnostics, State};
 use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
 
 /// One received message, handed to the recorder's callback.
+// Variants differ in size (544 vs 56 bytes), but boxing the large one would allocate per
+// message; a by-value copy into the callback is what we want.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Record {
     /// A plant state (also the end-of-run marker, see [`State::is_end_of_run`]).
@@ -19,12 +22,9 @@ pub enum Record {
     Diagnostics(Diagnostics),
 }
 
-/// Samples the recorder did not see, per stream, from gaps in `seq`.
-///
-/// In lockstep every step carries one message on each stream, so a gap is a sample lost
-/// because the recorder's buffer overflowed (the oldest sample is dropped so the
-/// publisher never waits). In real-time mode control and diagnostics gaps may also be
-/// steps the controller skipped.
+/// Messages the recorder did not see, per stream: overwritten in the stream's ring
+/// (of [`RunSpec::recorder_buffer`] slots) before the recorder read them, because it
+/// fell that far behind. The writers never wait for the recorder.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Lost {
     /// States missing.
@@ -55,71 +55,35 @@ pub enum RecorderStatus {
     Finished,
 }
 
-/// Per-stream gap counter. Runs start at step 0, so anything before the first sample
-/// the recorder sees is lost too (a recorder that joined late).
-#[derive(Debug, Clone, Copy)]
-struct Gaps {
-    next: Option<u64>,
-}
-
-impl Default for Gaps {
-    fn default() -> Self {
-        Gaps { next: Some(0) }
-    }
-}
-
-impl Gaps {
-    fn observe(&mut self, seq: u64, lost: &mut u64) {
-        if let Some(next) = self.next
-            && seq > next
-        {
-            *lost += seq - next;
-        }
-        if self.next.is_none_or(|n| seq >= n) {
-            self.next = Some(seq + 1);
-        }
-    }
-}
-
 /// The recorder role's endpoint. It never sits on the control path: the plant and the
-/// controller never wait for it, and a full recorder buffer drops its oldest sample
-/// (counted in [`RecorderEndpoint::lost`]) instead of blocking them.
+/// controller never wait for it; if it falls more than a ring behind, the oldest
+/// messages are overwritten (counted in [`RecorderEndpoint::lost`]).
 #[derive(Debug)]
 pub struct RecorderEndpoint {
     state: Inbox<State>,
     control: Inbox<Control>,
     diagnostics: Inbox<Diagnostics>,
-    gaps: [Gaps; 3],
-    lost: Lost,
     finished: bool,
     started: bool,
+    seen_states: u64,
     base: Base,
 }
 
 impl RecorderEndpoint {
     /// Cleans stale resources of dead nodes, creates the node `feasible/<run>/recorder`
-    /// and subscribes to the three streams with [`RunSpec::recorder_buffer`] samples each.
+    /// and attaches to the three streams.
     pub fn create(spec: &RunSpec) -> Result<RecorderEndpoint, IpcError> {
         let base = Base::create(spec, Role::Recorder)?;
-        let buffer = spec.recorder_buffer();
-        let state = Inbox::create(&base.node, spec, Stream::State, Role::Recorder, buffer, 0)?;
-        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Recorder, buffer, 0)?;
-        let diagnostics = Inbox::create(
-            &base.node,
-            spec,
-            Stream::Diagnostics,
-            Role::Recorder,
-            buffer,
-            0,
-        )?;
+        let state = Inbox::create(&base.node, spec, Stream::State, Role::Recorder)?;
+        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Recorder)?;
+        let diagnostics = Inbox::create(&base.node, spec, Stream::Diagnostics, Role::Recorder)?;
         Ok(RecorderEndpoint {
             state,
             control,
             diagnostics,
-            gaps: [Gaps::default(); 3],
-            lost: Lost::default(),
             finished: false,
             started: false,
+            seen_states: 0,
             base,
         })
     }
@@ -127,6 +91,26 @@ impl RecorderEndpoint {
     /// Dead nodes cleaned up when this endpoint was created.
     pub fn stale_cleaned(&self) -> CleanupReport {
         self.base.stale
+    }
+
+    /// Waits (bounded by the connect timeout) until the plant's and the controller's
+    /// streams exist and attaches to all three. Call it before the run starts (the plant's
+    /// [`crate::PlantEndpoint::wait_for_recorder`] waits for this endpoint to exist);
+    /// [`RecorderEndpoint::poll`] calls it if it was not called.
+    pub fn connect(&mut self) -> Result<(), IpcError> {
+        if self.started {
+            return Ok(());
+        }
+        let service = self.state.service().to_owned();
+        let (state, control, diagnostics) =
+            (&mut self.state, &mut self.control, &mut self.diagnostics);
+        self.base.wait_until(Role::Plant, &service, |node| {
+            Ok(state.has_writer(node, Role::Plant)?
+                && control.try_open(node)?
+                && diagnostics.try_open(node)?)
+        })?;
+        self.started = true;
+        Ok(())
     }
 
     /// Delivers every waiting message to `sink` (states first, then diagnostics, then
@@ -139,13 +123,7 @@ impl RecorderEndpoint {
         if self.finished {
             return Ok(RecorderStatus::Finished);
         }
-        if !self.started {
-            let state = &self.state;
-            let service = state.service().to_owned();
-            self.base
-                .wait_until(Role::Plant, &service, || state.has_publisher(Role::Plant))?;
-            self.started = true;
-        }
+        self.connect()?;
         let mut received = self.drain(&mut sink)?;
         if received == 0 && !self.finished {
             if self.base.termination_requested() {
@@ -158,7 +136,7 @@ impl RecorderEndpoint {
             }
             received = self.drain(&mut sink)?;
             if received == 0 && !self.finished && start.elapsed() >= period {
-                let expected = self.gaps[0].next.unwrap_or(0);
+                let expected = self.seen_states;
                 if let Presence::Lost(loss) = self.base.presence_of(Role::Plant)? {
                     return Err(IpcError::PeerLost {
                         run_id: self.base.spec.run_id().to_owned(),
@@ -181,22 +159,20 @@ impl RecorderEndpoint {
     fn drain(&mut self, sink: &mut impl FnMut(Record)) -> Result<u64, IpcError> {
         let mut n = 0;
         let mut end = false;
-        while let Some(s) = self.state.try_receive()? {
+        while let Some(s) = self.state.try_receive() {
             if s.is_end_of_run() {
                 end = true;
             } else {
-                self.gaps[0].observe(s.seq, &mut self.lost.states);
+                self.seen_states = s.seq + 1;
             }
             sink(Record::State(s));
             n += 1;
         }
-        while let Some(d) = self.diagnostics.try_receive()? {
-            self.gaps[2].observe(d.seq, &mut self.lost.diagnostics);
+        while let Some(d) = self.diagnostics.try_receive() {
             sink(Record::Diagnostics(d));
             n += 1;
         }
-        while let Some(c) = self.control.try_receive()? {
-            self.gaps[1].observe(c.seq, &mut self.lost.controls);
+        while let Some(c) = self.control.try_receive() {
             sink(Record::Control(c));
             n += 1;
         }
@@ -206,9 +182,13 @@ impl RecorderEndpoint {
         Ok(n)
     }
 
-    /// Samples missed so far (gaps in `seq`).
+    /// Messages missed so far: overwritten in the ring before the recorder read them.
     pub fn lost(&self) -> Lost {
-        self.lost
+        Lost {
+            states: self.state.lost(),
+            controls: self.control.lost(),
+            diagnostics: self.diagnostics.lost(),
+        }
     }
 
     /// The run this endpoint belongs to.

@@ -159,6 +159,7 @@ pub fn measure_round_trips(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

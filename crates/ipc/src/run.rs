@@ -98,11 +98,8 @@ pub struct RunSpec {
     recorder_buffer: usize,
 }
 
-/// Default subscriber buffer of the recorder (samples per stream).
+/// Default ring size of every stream (messages): one second at 1 kHz.
 pub const DEFAULT_RECORDER_BUFFER: usize = 1024;
-
-/// Subscriber buffer of the control-path subscribers (controller's state, plant's control).
-pub(crate) const CONTROL_PATH_BUFFER: usize = 4;
 
 impl RunSpec {
     /// A run with the given id: services `feasible/<run_id>/{state,control,diagnostics}`.
@@ -151,11 +148,10 @@ impl RunSpec {
         self
     }
 
-    /// Sets the recorder's subscriber buffer (samples per stream, at least 1). At plant
-    /// rate `f`, the recorder may fall `buffer / f` seconds behind before samples are lost
-    /// (and counted).
+    /// Sets the ring size of every stream (messages, at least 2). At plant rate `f`, the
+    /// recorder may fall `size / f` seconds behind before messages are lost (and counted).
     pub fn with_recorder_buffer(mut self, samples: usize) -> RunSpec {
-        self.recorder_buffer = samples.max(1);
+        self.recorder_buffer = samples.max(2);
         self
     }
 
@@ -203,7 +199,7 @@ impl RunSpec {
         &self.timeouts
     }
 
-    /// The recorder's subscriber buffer (samples per stream).
+    /// The ring size of every stream (messages).
     pub fn recorder_buffer(&self) -> usize {
         self.recorder_buffer
     }
@@ -332,6 +328,7 @@ pub fn run_residue(spec: &RunSpec) -> Result<Residue, IpcError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

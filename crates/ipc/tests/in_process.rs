@@ -1,5 +1,6 @@
 //! Endpoint behaviour with the roles on threads of one process (same shared-memory path
 //! as between processes; quicker to set up and to script precisely).
+#![allow(clippy::unwrap_used)]
 
 mod common;
 
@@ -106,6 +107,7 @@ fn slow_recorder_loses_samples_but_never_blocks_the_plant() {
     let mut recorder = RecorderEndpoint::create(&spec).unwrap();
     let mut plant = PlantEndpoint::create(&spec).unwrap();
     plant.wait_for_recorder().unwrap();
+    recorder.connect().unwrap();
     // The recorder does not read at all while the plant runs: the plant must finish anyway.
     for k in 0..STEPS {
         let s = State::model(k, 0.0, &[k as f64]).unwrap();
@@ -128,13 +130,14 @@ fn slow_recorder_loses_samples_but_never_blocks_the_plant() {
     {}
     assert!(end);
     let lost = recorder.lost();
-    eprintln!("seen states={states} controls={controls} diagnostics={diagnostics} lost={lost:?}");
     // What was seen plus what was counted lost is every step, on every stream.
     assert_eq!(states + lost.states, STEPS);
     assert_eq!(controls + lost.controls, STEPS);
     assert_eq!(diagnostics + lost.diagnostics, STEPS);
-    // A buffer of 8 cannot hold 100 steps: the loss is reported, not hidden.
-    assert!(lost.states >= STEPS - 8, "{lost:?}");
+    // A ring of 8 holds the last 8 messages: states 93..=99 and the end marker, so the
+    // recorder sees 7 states and has lost 93; controls and diagnostics 92..=99, lost 92.
+    assert_eq!((states, controls, diagnostics), (7, 8, 8));
+    assert_eq!((lost.states, lost.controls, lost.diagnostics), (93, 92, 92));
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! No heap allocation on the per-step exchange after setup, counted by a per-thread
 //! counting global allocator over 1000 lockstep round trips, call by call.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

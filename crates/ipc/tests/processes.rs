@@ -1,5 +1,6 @@
 //! Real separate processes over real iceoryx2 shared memory: the test binary re-executes
 //! itself (`--exact child_entry`) as the controller or the recorder; the test is the plant.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

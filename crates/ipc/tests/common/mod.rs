@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests: a per-thread counting allocator, child-process
 //! roles (the test binary re-executed with `--exact child_entry`), run specs with private
 //! iceoryx2 file prefixes, and residue checks.
+#![allow(clippy::unwrap_used)]
 #![allow(dead_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
