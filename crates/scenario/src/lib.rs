@@ -172,7 +172,15 @@ fn parse(text: &str, path: &Path) -> Result<raw::RawScenario, ScenarioError> {
         let (at, offset) = locate(e.span());
         let locator = Locator::new(text);
         let path_here = locator.path_at(offset);
-        classify(e.message().trim(), at, path_here)
+        let mut err = classify(e.message().trim(), at, path_here);
+        // Inside tagged tables (`[[plant.disturbance]]`) serde reports the table's
+        // position; move an unknown key's error onto the key itself.
+        if let ScenarioError::UnknownField { at, field, .. } = &mut err
+            && let Some(span) = locator.span_of(field)
+        {
+            (at.line, at.column) = line_col(text, span.start);
+        }
+        err
     })
 }
 

@@ -107,6 +107,19 @@ pub struct PaperModelSpec {
     pub x0: DVector<f64>,
 }
 
+impl Scenario {
+    /// The controller's box bounds in controller coordinates. For a robot this
+    /// needs `g(q*)` (`tau_gravity`, from the linearization); for other models
+    /// it is ignored. `None` if `tau_gravity` has the wrong length.
+    pub fn controller_bounds(&self, tau_gravity: &[f64]) -> Option<BoxBounds> {
+        match (&self.controller.constraints, &self.model) {
+            (Constraints::Box(b), _) => Some(b.clone()),
+            (Constraints::Joint(j), ModelSpec::Urdf(u)) => j.to_box(&u.target_q, tau_gravity),
+            (Constraints::Joint(_), _) => None,
+        }
+    }
+}
+
 impl ModelSpec {
     /// State dimension `n`.
     pub fn state_dim(&self) -> usize {

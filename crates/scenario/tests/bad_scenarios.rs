@@ -173,6 +173,42 @@ const CASES: &[(&str, &str, &str, usize, usize)] = &[
         11,
     ),
     ("urdf_lock_unknown_joint", "Robot", "model.lock", 11, 8),
+    (
+        "disturbance_unknown_field",
+        "UnknownField",
+        "plant.disturbance[0].impuls",
+        35,
+        1,
+    ),
+    (
+        "disturbance_unknown_kind",
+        "UnknownVariant",
+        "plant.disturbance[0].kind",
+        31,
+        8,
+    ),
+    (
+        "disturbance_missing_bound",
+        "MissingField",
+        "plant.disturbance[0].bound",
+        30,
+        1,
+    ),
+    ("weight_mixed_shapes", "BadValue", "controller.Q", 17, 5),
+    (
+        "urdf_terminal_box_outside_limits",
+        "OutsideConstraints",
+        "controller.terminal.half_widths",
+        22,
+        15,
+    ),
+    (
+        "count_range_inverted",
+        "BadValue",
+        "expect.failures",
+        33,
+        12,
+    ),
 ];
 
 #[test]

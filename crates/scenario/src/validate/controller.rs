@@ -418,8 +418,16 @@ fn validate_terminal(
                 );
                 return None;
             }
-            // W must lie inside X (the paper's requirement W ⊂ X).
-            if let Some(Constraints::Box(b)) = constraints
+            // W must lie inside X (the paper's requirement W ⊂ X); for a robot X
+            // is the joint limits around the target, x = (q - q*, qd).
+            let state_box = match (constraints, &model.spec) {
+                (Some(Constraints::Box(b)), _) => Some(b.clone()),
+                (Some(Constraints::Joint(j)), ModelSpec::Urdf(u)) => {
+                    j.to_box(&u.target_q, &vec![0.0; u.target_q.len()])
+                }
+                _ => None,
+            };
+            if let Some(b) = &state_box
                 && let Some(i) = (0..n).find(|&i| !(-v[i] >= b.x_min[i] && v[i] <= b.x_max[i]))
             {
                 cx.err(
