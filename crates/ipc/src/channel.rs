@@ -130,7 +130,7 @@ impl<T: Message> Debug for Outbox<T> {
 }
 
 impl<T: Message> Outbox<T> {
-    /// Creates the stream's ring (`spec.recorder_buffer()` slots) and its notifier.
+    /// Creates the stream's ring (`spec.ring_size()` slots) and its notifier.
     pub(crate) fn create(
         node: &Node<ipc::Service>,
         spec: &RunSpec,
@@ -138,7 +138,7 @@ impl<T: Message> Outbox<T> {
         role: Role,
     ) -> Result<Self, IpcError> {
         let (service, name) = service_name(spec, stream)?;
-        let capacity = spec.recorder_buffer() as u64;
+        let capacity = spec.ring_size() as u64;
         let blank = Slot {
             index: EMPTY,
             msg: T::blank(),

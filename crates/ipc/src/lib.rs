@@ -6,7 +6,7 @@
 //!
 //! ## Protocol
 //!
-//! Three streams per run. Each is a ring of [`RunSpec::recorder_buffer`] slots in shared
+//! Three streams per run. Each is a ring of [`RunSpec::ring_size`] slots in shared
 //! memory (an iceoryx2 blackboard service with one slot per key, written by a single
 //! writer) plus an iceoryx2 event service of the same name that wakes the readers:
 //!
@@ -95,6 +95,6 @@ pub use round_trip::{
     RoundTripStats, echo_reply, measure_round_trips, run_echo_controller, time_round_trips,
 };
 pub use run::{
-    CleanupReport, DEFAULT_RECORDER_BUFFER, MAX_RUN_ID_LEN, Residue, Role, RunSpec, Stream,
-    Timeouts, cleanup_stale_resources, run_residue,
+    CleanupReport, DEFAULT_RING_SIZE, MAX_RUN_ID_LEN, Residue, Role, RunSpec, Stream, Timeouts,
+    cleanup_stale_resources, run_residue,
 };

@@ -23,7 +23,7 @@ pub enum Record {
 }
 
 /// Messages the recorder did not see, per stream: overwritten in the stream's ring
-/// (of [`RunSpec::recorder_buffer`] slots) before the recorder read them, because it
+/// (of [`RunSpec::ring_size`] slots) before the recorder read them, because it
 /// fell that far behind. The writers never wait for the recorder.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Lost {

@@ -95,11 +95,11 @@ pub struct RunSpec {
     prefix: String,
     config: Config,
     timeouts: Timeouts,
-    recorder_buffer: usize,
+    ring_size: usize,
 }
 
 /// Default ring size of every stream (messages): one second at 1 kHz.
-pub const DEFAULT_RECORDER_BUFFER: usize = 1024;
+pub const DEFAULT_RING_SIZE: usize = 1024;
 
 impl RunSpec {
     /// A run with the given id: services `feasible/<run_id>/{state,control,diagnostics}`.
@@ -129,7 +129,7 @@ impl RunSpec {
             prefix: format!("feasible/{run_id}"),
             config: Config::default(),
             timeouts: Timeouts::default(),
-            recorder_buffer: DEFAULT_RECORDER_BUFFER,
+            ring_size: DEFAULT_RING_SIZE,
         })
     }
 
@@ -150,8 +150,8 @@ impl RunSpec {
 
     /// Sets the ring size of every stream (messages, at least 2). At plant rate `f`, the
     /// recorder may fall `size / f` seconds behind before messages are lost (and counted).
-    pub fn with_recorder_buffer(mut self, samples: usize) -> RunSpec {
-        self.recorder_buffer = samples.max(2);
+    pub fn with_ring_size(mut self, samples: usize) -> RunSpec {
+        self.ring_size = samples.max(2);
         self
     }
 
@@ -200,8 +200,8 @@ impl RunSpec {
     }
 
     /// The ring size of every stream (messages).
-    pub fn recorder_buffer(&self) -> usize {
-        self.recorder_buffer
+    pub fn ring_size(&self) -> usize {
+        self.ring_size
     }
 }
 

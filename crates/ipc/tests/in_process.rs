@@ -102,7 +102,7 @@ fn on_time_real_time_polls_return_the_matching_control() {
 #[test]
 fn slow_recorder_loses_samples_but_never_blocks_the_plant() {
     const STEPS: u64 = 100;
-    let spec = test_spec("slowrec").with_recorder_buffer(8);
+    let spec = test_spec("slowrec").map(|s| s.with_ring_size(8));
     let controller = spawn_echo(&spec);
     let mut recorder = RecorderEndpoint::create(&spec).unwrap();
     let mut plant = PlantEndpoint::create(&spec).unwrap();
@@ -164,7 +164,7 @@ fn missing_peers_are_errors_within_the_connect_timeout() {
         max_periods: 5,
         connect: Duration::from_millis(100),
     };
-    let spec = test_spec("alone").with_timeouts(quick);
+    let spec = test_spec("alone").map(|s| s.with_timeouts(quick));
     let mut plant = PlantEndpoint::create(&spec).unwrap();
     let err = plant
         .exchange(&State::model(0, 0.0, &[0.0]).unwrap())
@@ -201,7 +201,7 @@ fn alive_but_silent_controller_times_out_after_max_periods() {
         max_periods: 3,
         connect: Duration::from_secs(20),
     };
-    let spec = test_spec("silent").with_timeouts(quick);
+    let spec = test_spec("silent").map(|s| s.with_timeouts(quick));
     // Connected and alive, but never answers.
     let c_spec = spec.clone();
     let (tx, rx) = std::sync::mpsc::channel::<()>();

@@ -7,8 +7,8 @@ mod common;
 use common::*;
 use feasible_ipc::{
     ControlMode, ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record, RecorderEndpoint,
-    RecorderStatus, Role, RoundTripStats, State, StateEvent, cleanup_stale_resources, echo_reply,
-    run_residue,
+    RecorderStatus, Role, RoundTripStats, RunSpec, State, StateEvent, cleanup_stale_resources,
+    echo_reply, run_residue,
 };
 
 #[global_allocator]
@@ -29,7 +29,15 @@ fn child_entry() {
             let mut steps = 0u64;
             let mut allocs_at_warmup = None;
             loop {
-                match endpoint.wait_state().unwrap() {
+                let event = match endpoint.wait_state() {
+                    Ok(event) => event,
+                    Err(IpcError::TerminationRequested { .. }) => {
+                        println!("CHILD terminated=1 steps={steps}");
+                        return; // drops the endpoint: a clean exit
+                    }
+                    Err(e) => panic!("{e}"),
+                };
+                match event {
                     StateEvent::Step(state) => {
                         if state.seq == warmup {
                             allocs_at_warmup = Some(allocations());
@@ -220,11 +228,11 @@ fn killed_controller_is_peer_lost_within_two_periods_and_leaves_no_residue() {
 #[test]
 fn two_parallel_runs_never_see_each_other() {
     const STEPS: u64 = 200;
-    let specs = [test_spec("parA"), test_spec("parB")];
-    let children: Vec<_> = specs.iter().map(|s| spawn_child("echo", s)).collect();
-    let threads: Vec<_> = specs
+    let runs = [test_spec("parA"), test_spec("parB")];
+    let children: Vec<_> = runs.iter().map(|s| spawn_child("echo", s)).collect();
+    let threads: Vec<_> = runs
         .iter()
-        .cloned()
+        .map(|run| RunSpec::clone(run))
         .enumerate()
         .map(|(run, spec)| {
             std::thread::spawn(move || {
@@ -282,4 +290,32 @@ fn stale_resources_of_a_crashed_run_are_cleaned_by_the_next_run() {
     assert!(run_residue(&next).unwrap().is_empty());
     let files = shm_residue(&crashed);
     assert!(files.is_empty(), "files left: {files:?}");
+}
+
+#[test]
+fn ctrl_c_ends_the_controller_cleanly_and_the_plant_sees_it_gone() {
+    let spec = test_spec("sigint");
+    let controller = spawn_child("echo", &spec);
+    let pid = controller.id();
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    for k in 0..10 {
+        assert_eq!(plant.exchange(&state_of(k)).unwrap().seq, k);
+    }
+    // What Ctrl-C sends. The child is blocked waiting for state 10.
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (ok, report) = child_report(controller);
+    assert!(ok, "the controller should exit normally on SIGINT");
+    assert_eq!((get(&report, "terminated"), get(&report, "steps")), (1, 10));
+    // It dropped its node on the way out: the plant finds it gone, within a period.
+    match plant.exchange(&state_of(10)).unwrap_err() {
+        IpcError::PeerLost { loss, periods, .. } => {
+            assert_eq!(loss, PeerLoss::Gone);
+            assert!(periods <= 2);
+        }
+        other => panic!("expected PeerLost, got {other}"),
+    }
 }

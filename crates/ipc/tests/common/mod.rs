@@ -68,15 +68,51 @@ pub fn test_timeouts() -> Timeouts {
     }
 }
 
-/// A unique run id and a private file prefix for one test, so tests never see each other.
-pub fn test_spec(tag: &str) -> RunSpec {
+/// A test's run: a unique run id and a private iceoryx2 file prefix, so tests never see
+/// each other. Dereferences to the [`RunSpec`]. On drop it removes the one file iceoryx2
+/// keeps per file prefix on purpose (see [`shm_residue`]), so private prefixes do not
+/// pile up in /dev/shm.
+pub struct TestRun {
+    spec: RunSpec,
+}
+
+impl std::ops::Deref for TestRun {
+    type Target = RunSpec;
+    fn deref(&self) -> &RunSpec {
+        &self.spec
+    }
+}
+
+impl TestRun {
+    /// Replaces the spec (builder methods consume it).
+    pub fn map(mut self, f: impl FnOnce(RunSpec) -> RunSpec) -> TestRun {
+        self.spec = f(self.spec.clone());
+        self
+    }
+}
+
+impl Drop for TestRun {
+    fn drop(&mut self) {
+        let prefix = file_prefix(self.spec.run_id());
+        for file in files_with_prefix(Path::new("/dev/shm"), &prefix) {
+            if file.ends_with(".global_mgmt") {
+                let _ = std::fs::remove_file(file);
+            }
+        }
+    }
+}
+
+/// A fresh test run tagged `tag`.
+pub fn test_spec(tag: &str) -> TestRun {
     let id = format!("{tag}-{}", RunSpec::unique_id());
     let prefix = file_prefix(&id);
-    RunSpec::new(&id)
-        .unwrap()
-        .with_file_prefix(&prefix)
-        .unwrap()
-        .with_timeouts(test_timeouts())
+    TestRun {
+        spec: RunSpec::new(&id)
+            .unwrap()
+            .with_file_prefix(&prefix)
+            .unwrap()
+            .with_timeouts(test_timeouts()),
+    }
 }
 
 /// The private iceoryx2 file prefix of a run id.
