@@ -16,7 +16,8 @@
 //! Modules: [`model`] (prediction models), [`cost`], [`constraint`], [`lqr`] (DARE and
 //! Lyapunov), [`terminal_set`] (Appendix ellipsoid, boxes, disturbance margins), [`moas`]
 //! (Gilbert–Tan), [`qp`] (clarabel formulation), [`controller`] (Algorithms 1–2, optimal
-//! baselines, LQR), [`report`] (CLI reports and controller builders), [`examples`].
+//! baselines, LQR), [`report`] (CLI reports and controller builders), [`examples`],
+//! [`robot_model`] (adapters for `feasible-model`'s linearisation and nonlinear map).
 //! No I/O.
 
 pub mod bnb;
@@ -30,6 +31,7 @@ pub mod moas;
 pub mod model;
 pub mod qp;
 pub mod report;
+pub mod robot_model;
 pub mod terminal_set;
 
 pub use constraint::{BoxConstraints, Terminal, TerminalSet};
