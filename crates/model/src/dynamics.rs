@@ -77,14 +77,12 @@ impl Robot {
                 *i = i.add(&term.inertia.scale(params.link_mass_scale(term.link)));
             }
         }
-        if let Some(p) = &params.payload {
-            if let Some(placement) = self.placement(p.link) {
-                if let Some(b) = placement.body {
-                    if let Some(i) = ws.inertia.get_mut(b) {
-                        *i = i.add(&placement.body_from_link.act_inertia(&p.spatial()));
-                    }
-                }
-            }
+        if let Some(p) = &params.payload
+            && let Some(placement) = self.placement(p.link)
+            && let Some(b) = placement.body
+            && let Some(i) = ws.inertia.get_mut(b)
+        {
+            *i = i.add(&placement.body_from_link.act_inertia(&p.spatial()));
         }
         Ok(())
     }

@@ -16,8 +16,8 @@ pub struct UrdfError {
     pub source_name: String,
     /// 1-based line of the offending element, when known.
     pub line: Option<usize>,
-    /// What is wrong.
-    pub kind: UrdfErrorKind,
+    /// What is wrong (boxed: keeps `Result<Robot, UrdfError>` small).
+    pub kind: Box<UrdfErrorKind>,
 }
 
 impl UrdfError {
@@ -286,14 +286,20 @@ pub enum UrdfErrorKind {
     },
 }
 
+impl From<UrdfError> for ModelError {
+    fn from(e: UrdfError) -> Self {
+        ModelError::Urdf(Box::new(e))
+    }
+}
+
 /// An ill-posed request on a valid robot: unknown names, wrong lengths, invalid
 /// parameter values, or a numerically singular model.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ModelError {
-    /// The URDF itself is invalid.
+    /// The URDF itself is invalid (e.g. a lock left a moving body massless).
     #[error(transparent)]
-    Urdf(#[from] UrdfError),
+    Urdf(Box<UrdfError>),
     /// No joint of that name.
     #[error("{context}: no joint named '{name}' (joints: {})", known.join(", "))]
     UnknownJoint {

@@ -8,6 +8,7 @@ use nalgebra::DMatrix;
 use crate::error::ModelError;
 
 /// Padé degree thresholds `theta_m` on the 1-norm (Higham 2005, Table 2.3).
+#[allow(clippy::excessive_precision)] // digits as printed in the paper
 const THETA: [(usize, f64); 5] = [
     (3, 1.495_585_217_958_292e-2),
     (5, 2.539_398_330_063_230e-1),

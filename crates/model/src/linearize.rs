@@ -194,6 +194,35 @@ impl DiscreteMap {
         })
     }
 
+    /// The fewest RK4 substeps per sample for which `h = dt / substeps` keeps
+    /// `h |lambda| <= 1/4` for every eigenvalue of the linearization `A_c` at
+    /// `q_target` (classical RK4 is stable to `|h lambda| ~ 2.8`; at 1/4 its
+    /// local error on the fastest mode is below `(1/4)^5 / 120 ~ 1e-5`). Stiff joints (light links with damping, or Coulomb friction
+    /// with a small [`Parameters::friction_velocity`]) need more substeps.
+    pub fn recommended_substeps(
+        robot: &Robot,
+        params: &Parameters,
+        q_target: &[f64],
+        dt: f64,
+    ) -> Result<usize, ModelError> {
+        let lin = robot.linearize(params, q_target, dt)?;
+        let rho = lin
+            .ac
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max);
+        let steps = (4.0 * rho * dt).ceil().max(1.0);
+        if steps.is_finite() && steps < 1e7 {
+            Ok(steps as usize)
+        } else {
+            Err(ModelError::Numerical {
+                what: "recommended_substeps",
+                fault: format!("spectral radius {rho} of A_c is too large"),
+            })
+        }
+    }
+
     /// State dimension `2 * dof`.
     pub fn state_dim(&self) -> usize {
         2 * self.robot.dof()

@@ -11,7 +11,7 @@ use crate::spatial::Inertia;
 
 /// Default regularisation speed of Coulomb friction (rad/s or m/s): the friction
 /// torque is `friction * tanh(qd / friction_velocity)`.
-pub const DEFAULT_FRICTION_VELOCITY: f64 = 0.01;
+pub const DEFAULT_FRICTION_VELOCITY: f64 = 0.1;
 
 /// Standard gravity along world `-z` (m/s²).
 pub const STANDARD_GRAVITY: f64 = 9.81;
@@ -325,13 +325,13 @@ impl Parameters {
                 });
             }
         }
-        if let Some(p) = &self.payload {
-            if p.link >= robot.desc.links.len() {
-                return Err(ModelError::UnknownLink {
-                    context: "payload",
-                    name: format!("#{}", p.link),
-                });
-            }
+        if let Some(p) = &self.payload
+            && p.link >= robot.desc.links.len()
+        {
+            return Err(ModelError::UnknownLink {
+                context: "payload",
+                name: format!("#{}", p.link),
+            });
         }
         Ok(())
     }

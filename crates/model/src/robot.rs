@@ -95,9 +95,9 @@ impl Robot {
         let text = std::fs::read_to_string(path).map_err(|e| UrdfError {
             source_name: source.clone(),
             line: None,
-            kind: UrdfErrorKind::Io {
+            kind: Box::new(UrdfErrorKind::Io {
                 message: e.to_string(),
-            },
+            }),
         })?;
         Self::from_urdf_str_named(&text, &source)
     }
@@ -137,18 +137,18 @@ impl Robot {
             if joint.kind == JointKind::Fixed {
                 return Err(bad("is a fixed joint".into()));
             }
-            if let Some(l) = &joint.limits {
-                if value < l.lower || value > l.upper {
-                    return Err(bad(format!(
-                        "value {value} is outside the limits [{}, {}]",
-                        l.lower, l.upper
-                    )));
-                }
+            if let Some(l) = &joint.limits
+                && (value < l.lower || value > l.upper)
+            {
+                return Err(bad(format!(
+                    "value {value} is outside the limits [{}, {}]",
+                    l.lower, l.upper
+                )));
             }
-            if let Some(prev) = joint.locked {
-                if prev != value {
-                    return Err(bad(format!("already locked at {prev}")));
-                }
+            if let Some(prev) = joint.locked
+                && prev != value
+            {
+                return Err(bad(format!("already locked at {prev}")));
             }
             if let Some(slot) = desc.joints.get_mut(j) {
                 slot.locked = Some(value);
@@ -494,18 +494,18 @@ fn role_of(desc: &Description, j: usize, by_name: &HashMap<String, usize>) -> Ro
     if joint.kind == JointKind::Fixed {
         return Role::Rigid(0.0);
     }
-    if let Some(v) = joint.locked {
-        if joint.mimic.is_none() {
-            return Role::Rigid(v);
-        }
+    if let Some(v) = joint.locked
+        && joint.mimic.is_none()
+    {
+        return Role::Rigid(v);
     }
-    if joint.mimic.is_some() {
-        if let Some((leader, m, o)) = resolve(desc, j, by_name) {
-            return match desc.joints.get(leader).and_then(|l| l.locked) {
-                Some(v) => Role::Rigid(m * v + o),
-                None => Role::Follower(leader, m, o),
-            };
-        }
+    if joint.mimic.is_some()
+        && let Some((leader, m, o)) = resolve(desc, j, by_name)
+    {
+        return match desc.joints.get(leader).and_then(|l| l.locked) {
+            Some(v) => Role::Rigid(m * v + o),
+            None => Role::Follower(leader, m, o),
+        };
     }
     Role::Independent
 }

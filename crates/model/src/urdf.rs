@@ -35,7 +35,7 @@ impl Description {
         UrdfError {
             source_name: self.source_name.clone(),
             line,
-            kind,
+            kind: Box::new(kind),
         }
     }
 }
@@ -45,7 +45,7 @@ pub(crate) fn parse(text: &str, source_name: &str) -> Result<Description, UrdfEr
     let err = |(line, kind): Located| UrdfError {
         source_name: source_name.to_owned(),
         line,
-        kind,
+        kind: Box::new(kind),
     };
     let root = xml::parse(text).map_err(err)?;
     if root.name != "robot" {
@@ -200,10 +200,10 @@ pub(crate) fn parse(text: &str, source_name: &str) -> Result<Description, UrdfEr
             *r = true;
         }
         for &j in child_joints.get(l).map_or(&[][..], Vec::as_slice) {
-            if let Some(joint) = joints.get(j) {
-                if !reached.get(joint.child).copied().unwrap_or(true) {
-                    stack.push(joint.child);
-                }
+            if let Some(joint) = joints.get(j)
+                && !reached.get(joint.child).copied().unwrap_or(true)
+            {
+                stack.push(joint.child);
             }
         }
     }

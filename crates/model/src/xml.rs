@@ -156,15 +156,13 @@ pub(crate) fn parse(text: &str) -> Result<Element, (Option<usize>, UrdfErrorKind
                 };
                 attach(&mut stack, &mut root, el, line)?;
             }
-            Event::Text(t) => {
-                if stack.is_empty() && t.iter().any(|b| !b.is_ascii_whitespace()) {
-                    return Err((
-                        Some(line),
-                        UrdfErrorKind::Xml {
-                            message: "text outside the root element".into(),
-                        },
-                    ));
-                }
+            Event::Text(t) if stack.is_empty() && t.iter().any(|b| !b.is_ascii_whitespace()) => {
+                return Err((
+                    Some(line),
+                    UrdfErrorKind::Xml {
+                        message: "text outside the root element".into(),
+                    },
+                ));
             }
             Event::Eof => break,
             _ => {}

@@ -1,0 +1,7 @@
+<?xml version="1.0"?>
+<!-- malformed on purpose: floating joints are not supported -->
+<robot name="bad">
+  <link name="world"><inertial><origin xyz="0 0 0.1"/><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.005"/></inertial></link>
+  <link name="base"><inertial><origin xyz="0 0 0.1"/><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.005"/></inertial></link>
+  <joint name="j0" type="floating"><origin xyz="0 0 0.2"/><parent link="world"/><child link="base"/></joint>
+</robot>
