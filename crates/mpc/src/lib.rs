@@ -44,5 +44,5 @@ pub use error::MpcError;
 pub use model::{LinearModel, PredictionModel, ScalarPowerModel};
 pub use report::{
     ControllerKind, PaperExample, TerminalDesign, TerminalKind, TerminalSetReport,
-    build_linear_controller, design_terminal, terminal_set_report,
+    build_linear_controller, design_terminal, terminal_set_report, terminal_set_report_linear,
 };

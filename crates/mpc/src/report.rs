@@ -253,6 +253,20 @@ pub fn terminal_set_report(example: PaperExample) -> Result<TerminalSetReport, M
     Ok(design.report)
 }
 
+/// The terminal set of a linear problem `(A, B, Q, R, boxes)`, as printed by the CLI.
+pub fn terminal_set_report_linear(
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    bounds: &BoxConstraints,
+    kind: &TerminalKind,
+) -> Result<TerminalSetReport, MpcError> {
+    let model = LinearModel::new(a, b)?;
+    let cost = QuadraticCost::new(q, r)?;
+    Ok(design_terminal(&model, &cost, bounds, kind, None, None)?.report)
+}
+
 /// Which controller the scenario asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControllerKind {

@@ -101,6 +101,24 @@ fn four_controllers_keep_constraints_and_reach_origin() {
     check_run("optimal dual-mode", &r_od, true);
     check_run("suboptimal classical", &r_sc, false);
     check_run("suboptimal dual-mode", &r_sd, true);
+    // Paper: "||x_3||_2 is considerably less for the suboptimal version than the optimal
+    // version which does not cost x in W". (Our exact optimal dual-mode baseline does not
+    // cost x in W either; the suboptimal plan is the one found at time 0, closest to the
+    // local-law rollout.)
+    let n3 = |r: &[StepReport]| r[3].predicted[0].hypot(r[3].predicted[1]);
+    eprintln!(
+        "||x_3||: optimal dual {:.4}, suboptimal dual {:.4}",
+        n3(&r_od),
+        n3(&r_sd)
+    );
+    assert!(n3(&r_sd) < n3(&r_od));
+    for (name, rs) in [("oc", &r_oc), ("od", &r_od), ("sc", &r_sc), ("sd", &r_sd)] {
+        let total: f64 = rs
+            .iter()
+            .map(|r| r.predicted[0].powi(2) + r.predicted[1].powi(2) + r.control[0].powi(2))
+            .sum();
+        eprintln!("{name}: closed-loop sum x'x + u'u over {steps} steps = {total:.4}");
+    }
     // Nominal suboptimal runs: after the first step, the warm start is always accepted
     // (or the local law inside W), and the certificate holds (Section IV).
     for (name, rs) in [
