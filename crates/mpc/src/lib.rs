@@ -19,6 +19,17 @@
 //! baselines, LQR), [`report`] (CLI reports and controller builders), [`examples`],
 //! [`robot_model`] (adapters for `feasible-model`'s linearisation and nonlinear map).
 //! No I/O.
+//!
+//! ```
+//! use feasible_mpc::{examples, Controller, Mode, SuboptimalMpc, SuboptimalOptions};
+//! // Example 1, Algorithm 2 (dual-mode, W = {||x||_inf <= 0.225}, h_L = -Kx).
+//! let problem = examples::example1_problem(true)?;
+//! let mut ctrl = SuboptimalMpc::new_linear(problem, SuboptimalOptions::default())?;
+//! let report = ctrl.step(&[1.0, 1.0])?;
+//! assert_eq!(report.mode, Mode::Restarted); // time 0: a feasible plan, no decrease to meet
+//! assert!(report.control[0].abs() <= 0.5);
+//! # Ok::<(), feasible_mpc::MpcError>(())
+//! ```
 
 pub mod bnb;
 pub mod constraint;

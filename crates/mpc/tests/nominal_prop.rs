@@ -25,7 +25,7 @@ fn system() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>, Vec<f64>, f64, 
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn nominal_warm_start_always_accepted((n, a, b, x0, mu, term) in system()) {

@@ -15,7 +15,9 @@
 //!
 //! For `x_N = 0` with a linear model, plans are projected onto `x_N = 0` exactly
 //! (minimum-norm correction `du = -Γ'(ΓΓ')^{-1} x_N`, `Γ = [A^{N-1}B .. B]`) before the
-//! check, so rounding in `x_N` does not grow through the shifts of an unstable `A`.
+//! check, so rounding in `x_N` does not grow through the shifts of an unstable `A`. For the
+//! warm start this is done only when `||x_N||_inf <= 1e-9` (rounding), never to absorb a
+//! disturbance.
 
 use nalgebra::DMatrix;
 
@@ -26,6 +28,9 @@ use crate::constraint::Terminal;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::qp::{ConicMpc, ConicSpec, Objective};
+
+/// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
+const WARM_POLISH_LIMIT: f64 = 1e-9;
 
 /// What to apply when no feasible plan exists.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -235,12 +240,17 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         &self.problem
     }
 
-    /// Project `plan` so that `x_N = 0` exactly (linear classical only; allocation-free).
-    fn polish(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64]) {
+    /// Project `plan` so that `x_N = 0` exactly (linear classical only; allocation-free),
+    /// if `||x_N||_inf <= limit` (the warm start uses a rounding-level limit so that a
+    /// disturbance is never silently absorbed into a "warm start").
+    fn polish(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64], limit: f64) {
         let Some(g) = &self.polish else { return };
         let (n, nh) = (self.problem.nx(), self.problem.horizon);
         crate::model::rollout(&self.problem.model, x0, plan, states);
         let x_n = &states[nh * n..(nh + 1) * n];
+        if x_n.iter().any(|v| v.abs() > limit) {
+            return;
+        }
         let rows = g.nrows();
         let gs = g.as_slice();
         for (r, v) in plan.iter_mut().enumerate().take(rows) {
@@ -269,10 +279,16 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         }
     }
 
-    fn accept_work(&mut self, x: &[f64], bound: Option<f64>, tol: f64) -> Option<PlanEval> {
+    fn accept_work(
+        &mut self,
+        x: &[f64],
+        bound: Option<f64>,
+        tol: f64,
+        polish_limit: f64,
+    ) -> Option<PlanEval> {
         let mut work = std::mem::take(&mut self.work);
         let mut ws = std::mem::take(&mut self.work_states);
-        self.polish(x, &mut work, &mut ws);
+        self.polish(x, &mut work, &mut ws, polish_limit);
         let e = self.problem.evaluate(x, &work, &mut ws);
         self.work = work;
         self.work_states = ws;
@@ -351,7 +367,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         let mut outcome: Option<(Mode, PlanEval)> = None;
         if self.has_prev {
             self.work.copy_from_slice(&self.guess);
-            if let Some(e) = self.accept_work(x, bound, tol) {
+            if let Some(e) = self.accept_work(x, bound, tol, WARM_POLISH_LIMIT) {
                 outcome = Some((Mode::WarmStart, e));
             }
         }
@@ -359,7 +375,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             let (found, it, t) = self.plan_search(x, bound);
             iters += it;
             time += t;
-            if found && let Some(e) = self.accept_work(x, bound, tol) {
+            if found && let Some(e) = self.accept_work(x, bound, tol, f64::INFINITY) {
                 outcome = Some((Mode::Recomputed, e));
             }
         }
@@ -367,7 +383,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             let (found, it, t) = self.plan_search(x, None);
             iters += it;
             time += t;
-            if found && let Some(e) = self.accept_work(x, None, tol) {
+            if found && let Some(e) = self.accept_work(x, None, tol, f64::INFINITY) {
                 outcome = Some((Mode::Restarted, e));
             }
         }
@@ -406,7 +422,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             time += o.solve_time_s;
             let better = o.solved
                 && self
-                    .accept_work(x, b, tol)
+                    .accept_work(x, b, tol, f64::INFINITY)
                     .filter(|e| e.phi < eval.phi)
                     .map(|e| eval = e)
                     .is_some();
