@@ -10,8 +10,14 @@ use crate::error::{MpcError, check_len};
 /// own units). The conic solver works on constraints tightened by [`SOLVER_MARGIN`] so that
 /// its solutions pass checks at this tolerance.
 pub const CHECK_TOL: f64 = 1e-7;
-/// Tightening applied to constraints handed to the numerical solvers.
+/// Tightening applied to box/terminal constraints handed to the numerical solvers. Zero:
+/// Example 1's `x0 = (1, 1)` lies on the boundary of the classical feasible set (the
+/// largest uniform slack of its constraints is 0, checked by LP), so any tightening makes
+/// it infeasible; solver output is instead checked at [`CHECK_TOL`].
 pub const SOLVER_MARGIN: f64 = 0.0;
+/// Relative tightening of the cost-decrease bound handed to the solvers, so that their
+/// plans meet the bound exactly when rolled out and checked.
+pub const DECREASE_MARGIN: f64 = 1e-7;
 /// Tolerance on the terminal equality `x_N = 0` (infinity norm).
 pub const ORIGIN_TOL: f64 = 1e-7;
 

@@ -21,7 +21,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::DMatrix;
 
-use crate::constraint::{BoxConstraints, SOLVER_MARGIN, Terminal, TerminalSet};
+use crate::constraint::{BoxConstraints, DECREASE_MARGIN, SOLVER_MARGIN, Terminal, TerminalSet};
 use crate::cost::{QuadraticCost, quad_form};
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
@@ -367,7 +367,7 @@ impl ConicMpc {
                 Some(c) => c - quad_form(&self.q_cost, x0),
                 None => 1e12,
             };
-            let c = c - SOLVER_MARGIN * (1.0 + c.abs());
+            let c = c - DECREASE_MARGIN * (1.0 + c.abs());
             if c.is_nan() || c < 0.0 {
                 return fail;
             }

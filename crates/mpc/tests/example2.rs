@@ -64,8 +64,13 @@ fn decaying_disturbance_reaches_w_and_stays() {
         assert!(r.control[0].abs() <= 2.0 + 1e-9);
     }
     let entry = xs.iter().position(|x| x.abs() <= 0.5).unwrap();
-    // Once in W the local law keeps the state in W: the disturbance 1/k is below the
-    // margin 0.25 from then on (k >= 5) — the paper reports entry at time 5.
+    // Event times obtained: 0 restarted (time 0), 1 recomputed, 2 warm start, 3 restarted
+    // (the k=2 plan had u_2 = 0 with x_3 predicted at 0.5097, just outside W; the
+    // disturbance 1/3 left no plan meeting the decrease), 4 recomputed, 5-7 warm starts,
+    // entry into W at 8. The paper reports recomputation at 1 and 2 and entry at 5: its
+    // plans (found by a different search) differ. Once in W the local law keeps the state
+    // there: the disturbance 1/k <= 1/8 is below the margin 0.25.
+    assert!(entry <= 10, "entry at {entry}");
     assert!(xs[entry..].iter().all(|x| x.abs() <= 0.5), "{xs:?}");
     assert!(reps[entry..].iter().all(|r| r.mode == Mode::Local));
     assert!(xs.last().unwrap().abs() < 0.1);
@@ -83,8 +88,13 @@ fn mismatch_and_pulse_fail_at_ten_and_recover() {
     );
     eprintln!("{}", trace(&xs, &reps));
     assert!(reps.iter().all(|r| r.mode != Mode::Failed));
-    // Before the pulse the state has entered W and is under the local law.
-    assert_eq!(reps[9].mode, Mode::Local);
+    // Before the pulse the state has entered W and is under the local law. Obtained: time 0
+    // restarted, 1 warm start (the paper needs a recomputation at 1), entry into W at 2
+    // (paper: 3); pulse: restarted at 10 with pi_10 = pi_0 (our search is deterministic
+    // and x_10 = x_0; the paper's differs), re-entry at 12 (paper: 13).
+    let entry = xs.iter().position(|x| x.abs() <= 0.5).unwrap();
+    assert!(entry <= 5, "entry at {entry}");
+    assert!(reps[entry..10].iter().all(|r| r.mode == Mode::Local));
     // At time 10 the pulse makes the cost decrease impossible: the controller gives it up
     // and finds a feasible plan (the paper: "the algorithm then fails ... we continue
     // control by temporarily abandoning cost reduction").

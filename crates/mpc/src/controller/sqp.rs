@@ -22,7 +22,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 use nalgebra::DMatrix;
 
 use super::plan::MpcProblem;
-use crate::constraint::{SOLVER_MARGIN, Terminal, TerminalSet};
+use crate::constraint::{DECREASE_MARGIN, SOLVER_MARGIN, Terminal, TerminalSet};
 use crate::cost::quad_form;
 use crate::model::PredictionModel;
 
@@ -367,7 +367,7 @@ impl SqpPlanner {
         }
         if let Some(bnd) = bound {
             let c = bnd - quad_form(p.cost.q(), x0);
-            let c = c - SOLVER_MARGIN * (1.0 + c.abs());
+            let c = c - DECREASE_MARGIN * (1.0 + c.abs());
             let uq = p.cost.q().clone().cholesky()?.l().transpose();
             let ur = p.cost.r().clone().cholesky()?.l().transpose();
             let r0 = rows.b.len();
