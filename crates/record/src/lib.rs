@@ -1,1 +1,111 @@
-//! feasible-record (placeholder, being built).
+//! Rerun recordings of closed-loop runs.
+//!
+//! The problem: a reviewer must be able to open one file and see what the controller did
+//! at every step — the state against its constraints, the applied input, the disturbance
+//! and plant parameters, the cost `phi` and whether the certificate
+//! `phi(x_k, pi_k) <= phi(x_{k-1}, pi_{k-1}) - mu L(x_{k-1}, u_{k-1})` held (the decrease
+//! against `mu L`), how far the state is from the terminal set `x' P x <= alpha`, which
+//! mode each step took — and, for a robot, watch the arm move towards the target. The file
+//! must stay readable when the run is stopped early (Ctrl-C, a killed process).
+//!
+//! [`Recorder`] writes such a file in rerun's `.rrd` format from plain samples
+//! ([`RunMeta`], [`RobotVisual`], [`StepSample`]: slices and strings, no controller or
+//! plant types). [`read_recording`] reads one back with rerun's own decoder and returns the
+//! entity paths, row counts and the scalar and text series.
+//!
+//! The writer uses rerun's data crates directly (`re_chunk`, `re_sdk_types`,
+//! `re_log_encoding`) instead of the `rerun` SDK: it builds one chunk per entity every
+//! few steps and writes it synchronously, so there is no batcher thread, no gRPC stack
+//! and what has been flushed is on disk.
+//!
+//! # Timelines
+//!
+//! * `step` (sequence): the control step index `k`.
+//! * `sim_time` (duration): the simulated time `t`.
+//!
+//! # Entity paths
+//!
+//! `<joint>`, `<state>`, `<input>`, `<d>`, `<param>`, `<link>` are the names from
+//! [`RunMeta`] / [`RobotVisual`] (escaped by rerun where needed; build lookup keys with
+//! [`entity`]).
+//!
+//! | path | archetype | when |
+//! | --- | --- | --- |
+//! | `/__properties` | `RecordingInfo` (name = scenario, start time) | static |
+//! | `/run` | `TextDocument` (markdown: scenario, description, robot, `mu`, names) | static |
+//! | `/state/q/<joint>` | `Scalars` joint position | per step |
+//! | `/state/qd/<joint>` | `Scalars` joint velocity | per step |
+//! | `/state/x/<state>` | `Scalars` controller state | per step |
+//! | `/control/u/<input>` | `Scalars` applied input | per step |
+//! | `/disturbance/<d>` | `Scalars` disturbance actually applied | per step |
+//! | `/parameters/<param>` | `Scalars` plant parameter `alpha(t)` | per step |
+//! | `<series>/lower`, `<series>/upper` | `Scalars` constant limit lines of the four series above | first step, every flush, last step |
+//! | `/cost/phi` | `Scalars` plan cost | per step (when given) |
+//! | `/cost/decrease` | `Scalars` achieved decrease | per step (when given) |
+//! | `/cost/mu_l` | `Scalars` required decrease `mu L` | per step (when given) |
+//! | `/terminal/level` | `Scalars` `x' P x / alpha` (inside when `<= 1`) | per step (when given) |
+//! | `/terminal/boundary` | `Scalars` the constant 1 | like the limit lines |
+//! | `/mode/code`, `/mode/text` | `Scalars` (caller's code), `TextLog` (mode word) | per step |
+//! | `/status/code`, `/status/text` | `Scalars`, `TextLog` step status | per step (when given) |
+//! | `/solver/time_us` | `Scalars` solve time in µs | per step (when given) |
+//! | `/events` | `TextLog` with level | [`Recorder::log_event`] |
+//! | `/robot` | `ViewCoordinates` right-handed, z up | static |
+//! | `/robot/links/<link>` | `Transform3D` `world_from_link` | per step |
+//! | `/robot/links/<link>/visual/<i>` | `Transform3D` `link_from_visual` + `Boxes3D` / `Cylinders3D` / `Ellipsoids3D` / `Points3D` (mesh marker, labelled) | static |
+//! | `/robot/skeleton` | `LineStrips3D` parent origin → child origin | per step |
+//! | `/robot/target/<link>` (+ `/visual/<i>`) | `Transform3D` + translucent wireframe shapes | static |
+//! | `/robot/target/skeleton` | `LineStrips3D` | static |
+//!
+//! Every scalar entity also has a static `SeriesLines` with its legend name.
+//!
+//! # Durability
+//!
+//! Rows are buffered per entity and written every [`RecorderOptions::flush_every_steps`]
+//! steps (default 10), on every event, on [`Recorder::flush`] and on [`Recorder::finish`],
+//! which also writes rerun's end-of-stream footer and syncs the file. A process killed
+//! without `finish` leaves a file without footer that decodes (in the viewer and in
+//! [`read_recording`]) up to the last flush; a message cut in the middle is dropped.
+//!
+//! # Example
+//!
+//! ```
+//! # fn main() -> Result<(), feasible_record::RecordError> {
+//! use feasible_record::{read_recording, entity, Recorder, RunMeta, StepSample};
+//! let dir = std::env::temp_dir().join(format!("feasible-record-doc-{}", std::process::id()));
+//! let path = dir.join("doc.rrd");
+//! let meta = RunMeta {
+//!     scenario: "doc".into(),
+//!     state_names: vec!["x1".into()],
+//!     input_names: vec!["u".into()],
+//!     ..RunMeta::default()
+//! };
+//! let mut rec = Recorder::create(&path, &meta)?;
+//! for k in 0..3u32 {
+//!     let x = [0.5f64.powi(k as i32)];
+//!     rec.log_step(&StepSample { k: k.into(), t: 0.1 * f64::from(k), x: &x, u: &[0.0],
+//!                                mode: "local", ..StepSample::default() })?;
+//! }
+//! rec.finish()?;
+//! let summary = read_recording(&path)?;
+//! assert_eq!(summary.scalar_series(&entity(&["state", "x", "x1"])).map(|s| s.len()), Some(3));
+//! # std::fs::remove_dir_all(&dir).ok();
+//! # Ok(())
+//! # }
+//! ```
+
+mod error;
+mod reader;
+mod recorder;
+
+mod sample;
+mod schema;
+
+pub use error::RecordError;
+pub use reader::{EntitySummary, RecordingSummary, read_recording};
+pub use recorder::{Recorder, RecorderOptions};
+pub use sample::{
+    EventLevel, Interval, LinkPose, LinkVisual, RobotVisual, RunMeta, Shape, StepSample, Visual,
+};
+pub use schema::{
+    DEFAULT_DIR, TIMELINE_SIM_TIME, TIMELINE_STEP, default_path, entity, utc_timestamp,
+};

@@ -1,0 +1,115 @@
+//! Where things are logged: timeline names, entity paths, the default file name.
+//!
+//! See the crate documentation for the full table.
+
+use std::path::PathBuf;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use re_log_types::{EntityPath, EntityPathPart};
+
+/// Sequence timeline holding the control step index `k`.
+pub const TIMELINE_STEP: &str = "step";
+/// Duration timeline holding the simulated time `t`.
+pub const TIMELINE_SIM_TIME: &str = "sim_time";
+
+/// Folder of the default recording path.
+pub const DEFAULT_DIR: &str = "recordings";
+
+/// The entity path string (rerun's escaped display form, leading `/`) for the given parts,
+/// e.g. `entity(&["state", "q", "shoulder"]) == "/state/q/shoulder"`.
+///
+/// Use it to look series up in a [`crate::RecordingSummary`].
+pub fn entity(parts: &[&str]) -> String {
+    entity_path(parts).to_string()
+}
+
+/// The rerun entity path for the given unescaped parts.
+pub(crate) fn entity_path(parts: &[&str]) -> EntityPath {
+    EntityPath::new(parts.iter().map(|p| EntityPathPart::new(*p)).collect())
+}
+
+/// `recordings/<scenario>-<UTC timestamp>.rrd`, e.g.
+/// `recordings/arm7-reach-20261212T081500Z.rrd`. Characters other than ASCII letters,
+/// digits, `-`, `_`, `.` in the scenario name become `-`.
+pub fn default_path(scenario: &str) -> PathBuf {
+    let stamp = utc_timestamp(SystemTime::now());
+    let name: String = scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    let name = if name.is_empty() { "run".into() } else { name };
+    PathBuf::from(DEFAULT_DIR).join(format!("{name}-{stamp}.rrd"))
+}
+
+/// Formats a time as `YYYYMMDDTHHMMSSZ` in UTC (times before 1970 clamp to the epoch).
+pub fn utc_timestamp(time: SystemTime) -> String {
+    let secs = time
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let days = secs / 86_400;
+    let rem = secs % 86_400;
+    let (y, m, d) = civil_from_days(days);
+    format!(
+        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        (rem % 3600) / 60,
+        rem % 60
+    )
+}
+
+/// Gregorian date of the day `days` after 1970-01-01 (H. Hinnant's `civil_from_days`).
+fn civil_from_days(days: u64) -> (u64, u64, u64) {
+    let z = days + 719_468;
+    let era = z / 146_097;
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    (if m <= 2 { y + 1 } else { y }, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    fn at(secs: u64) -> String {
+        utc_timestamp(UNIX_EPOCH + Duration::from_secs(secs))
+    }
+
+    #[test]
+    fn timestamps_match_known_dates() {
+        // Reference values from `date -u -d @SECS +%Y%m%dT%H%M%SZ` (GNU date, independent).
+        assert_eq!(at(0), "19700101T000000Z");
+        assert_eq!(at(951_782_400), "20000229T000000Z"); // leap day of a /400 year
+        assert_eq!(at(4_107_542_399), "21000228T235959Z"); // 2100 is not a leap year
+        assert_eq!(at(4_107_542_400), "21000301T000000Z");
+        assert_eq!(at(1_797_063_300), "20261212T081500Z");
+    }
+
+    #[test]
+    fn default_path_sanitises_the_scenario_name() {
+        let p = default_path("arm 7/reach");
+        let s = p.to_string_lossy();
+        assert!(s.starts_with("recordings/arm-7-reach-"), "{s}");
+        assert!(s.ends_with("Z.rrd"), "{s}");
+        // "recordings/" + name + "-" + 16-char stamp + ".rrd"
+        assert_eq!(s.len(), "recordings/arm-7-reach-".len() + 16 + 4);
+    }
+
+    #[test]
+    fn entity_paths_escape_odd_names() {
+        assert_eq!(entity(&["state", "q", "shoulder"]), "/state/q/shoulder");
+        assert_ne!(entity(&["state", "q", "a/b"]), "/state/q/a/b");
+    }
+}
