@@ -25,4 +25,12 @@ pub mod signal;
 pub use paper::{PaperModel, PaperPlant};
 pub use plant::Plant;
 pub use signal::Signal;
+pub mod analytic;
 pub mod rapier_plant;
+mod robot_core;
+
+pub use analytic::AnalyticPlant;
+pub use robot_core::PlantConfig;
+mod rapier_robot;
+
+pub use rapier_robot::RapierPlant;

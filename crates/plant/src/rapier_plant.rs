@@ -55,8 +55,16 @@ pub struct JointDesc {
     pub axis: Vector3<f64>,
     /// Position limits `(lower, upper)`, `None` for continuous/unlimited.
     pub limits: Option<(f64, f64)>,
-    /// Index of this joint's coordinate in the plant state (`None` for fixed joints).
-    pub dof: Option<usize>,
+    /// For a moving joint: `(state dof, multiplier, offset)` with
+    /// `q_joint = multiplier * q[dof] + offset` (1, 0 for an independent joint).
+    pub coord: Option<(usize, f64, f64)>,
+    /// Whether this joint is an independent coordinate (torque input, state output).
+    pub independent: bool,
+    /// For a mimic follower: `(description index of the leader joint's child body, multiplier, offset)`.
+    pub mimic_of: Option<(usize, f64, f64)>,
+    /// Caller's key for this joint (the URDF joint index), passed back by
+    /// [`RapierWorld::set_damping_friction`].
+    pub key: usize,
 }
 
 /// One rigid body of a multibody description (a URDF link).
@@ -148,17 +156,25 @@ struct DofSlot {
     parent: RigidBodyHandle,
     /// Axis in the child link frame.
     axis_child: Vector,
+    coord: (usize, f64, f64),
+    key: usize,
 }
 
 /// The rapier world of a multibody description, stepped one substep at a time.
 pub struct RapierWorld {
     world: PhysicsWorld,
     bodies: Vec<RigidBodyHandle>,
-    dofs: Vec<DofSlot>,
+    /// Every moving joint (independent and mimic followers), description order.
+    moving: Vec<DofSlot>,
+    /// Index into `moving` of each state dof.
+    dofs: Vec<usize>,
     /// Multibody joint handle of any moving joint (all links share one multibody).
     any_joint: Option<MultibodyJointHandle>,
     q: Vec<f64>,
     qd: Vec<f64>,
+    /// `(link id, assembly id)` of each moving joint.
+    assembly: Vec<(usize, usize)>,
+    disp: Vec<f64>,
 }
 
 impl std::fmt::Debug for RapierWorld {
@@ -166,6 +182,7 @@ impl std::fmt::Debug for RapierWorld {
         f.debug_struct("RapierWorld")
             .field("bodies", &self.bodies.len())
             .field("dofs", &self.dofs.len())
+            .field("moving", &self.moving.len())
             .finish()
     }
 }
@@ -182,7 +199,7 @@ fn config_err(field: impl Into<String>, reason: impl Into<String>) -> PlantError
 
 impl RapierWorld {
     /// Builds the world: bodies in description order (parents before children),
-    /// dof count `ndof`, initial joint positions `q0` and velocities `qd0`.
+    /// `ndof` state coordinates, initial joint positions `q0` and velocities `qd0`.
     pub fn new(
         desc: &[BodyDesc],
         ndof: usize,
@@ -201,8 +218,10 @@ impl RapierWorld {
         world.integration_parameters.dt = config.step_s;
         world.integration_parameters.num_solver_iterations = 1;
         let mut bodies = Vec::with_capacity(desc.len());
-        let mut dofs: Vec<Option<DofSlot>> = vec![None; ndof];
+        let mut moving = Vec::new();
+        let mut dofs: Vec<Option<usize>> = vec![None; ndof];
         let mut any_joint = None;
+        let mut couplings = Vec::new();
         // World poses at q = 0 (the multibody is then moved to q0 through its coordinates).
         let mut world_from_link: Vec<nalgebra::Isometry3<f64>> = Vec::with_capacity(desc.len());
         for (i, b) in desc.iter().enumerate() {
@@ -259,7 +278,10 @@ impl RapierWorld {
                 .local_frame1(to_pose(&frame1))
                 .local_frame2(to_pose(&frame2))
                 .contacts_enabled(false);
-            if let (Some((lo, hi)), true) = (j.limits, j.kind != JointDescKind::Fixed) {
+            if let (Some((lo, hi)), true) = (j.limits, j.kind != JointDescKind::Fixed)
+                && lo.is_finite()
+                && hi.is_finite()
+            {
                 jb = jb.limits(limit_axis, [lo, hi]);
             }
             let jh = world
@@ -271,52 +293,126 @@ impl RapierWorld {
                         "rapier refused the multibody joint (loop or second parent)",
                     )
                 })?;
-            if let Some(d) = j.dof {
-                if j.kind == JointDescKind::Fixed {
-                    return Err(config_err(
-                        format!("joint `{}`", j.name),
-                        "a fixed joint has no dof",
-                    ));
-                }
-                let slot = dofs.get_mut(d).ok_or_else(|| {
-                    config_err(format!("joint `{}`", j.name), format!("dof {d} >= {ndof}"))
-                })?;
-                *slot = Some(DofSlot {
-                    kind: j.kind,
-                    child: handle,
-                    parent,
-                    axis_child: to_vec(&axis),
-                });
-                any_joint = Some(jh);
+            if j.kind == JointDescKind::Fixed {
+                continue;
             }
+            let coord = j.coord.ok_or_else(|| {
+                config_err(
+                    format!("joint `{}`", j.name),
+                    "a moving joint needs a coordinate",
+                )
+            })?;
+            if coord.0 >= ndof {
+                return Err(config_err(
+                    format!("joint `{}`", j.name),
+                    format!("dof {} >= {ndof}", coord.0),
+                ));
+            }
+            if j.independent {
+                let slot = dofs
+                    .get_mut(coord.0)
+                    .ok_or_else(|| config_err(format!("joint `{}`", j.name), "dof out of range"))?;
+                *slot = Some(moving.len());
+            }
+            if let Some((leader, mult, offset)) = j.mimic_of {
+                couplings.push((leader, handle, j.kind, mult, offset));
+            }
+            moving.push(DofSlot {
+                kind: j.kind,
+                child: handle,
+                parent,
+                axis_child: to_vec(&axis),
+                coord,
+                key: j.key,
+            });
+            any_joint = Some(jh);
         }
         let dofs = dofs
             .into_iter()
             .enumerate()
             .map(|(i, s)| s.ok_or_else(|| config_err("dofs", format!("no joint for dof {i}"))))
             .collect::<Result<Vec<_>, _>>()?;
+        // Mimic couplings, now that link ids are final.
+        for (leader_index, follower, fk, mult, offset) in couplings {
+            let axis = |k: JointDescKind| if k == JointDescKind::Revolute { 3 } else { 0 };
+            let lk = desc
+                .get(leader_index)
+                .and_then(|b| b.joint.as_ref())
+                .map_or(JointDescKind::Fixed, |j| j.kind);
+            let leader = bodies
+                .get(leader_index)
+                .copied()
+                .ok_or_else(|| config_err("mimic", "leader body out of range"))?;
+            if lk == JointDescKind::Fixed {
+                return Err(config_err("mimic", "the leader of a mimic joint must move"));
+            }
+            let (Some(l1), Some(l2)) = (
+                world.multibody_joints.rigid_body_link(leader).copied(),
+                world.multibody_joints.rigid_body_link(follower).copied(),
+            ) else {
+                return Err(config_err(
+                    "mimic",
+                    "coupled joints are not in the multibody",
+                ));
+            };
+            if let Some(mb) = world.multibody_joints.get_multibody_mut(l1.multibody) {
+                mb.add_dof_coupling(MultibodyDofCoupling {
+                    link1: l1.id,
+                    dof1: 0,
+                    axis1: axis(lk),
+                    link2: l2.id,
+                    dof2: 0,
+                    axis2: axis(fk),
+                    coeff: mult,
+                    offset,
+                });
+            }
+        }
         let mut w = RapierWorld {
             world,
             bodies,
+            moving,
             dofs,
             any_joint,
             q: vec![0.0; ndof],
             qd: vec![0.0; ndof],
+            assembly: Vec::new(),
+            disp: Vec::new(),
         };
-        w.set_damping_friction(&vec![0.0; ndof], &vec![0.0; ndof])?;
+        // Resolve the root type (fixed base: no root dofs) so assembly ids are final.
+        if let Some((mb, _)) = w
+            .any_joint
+            .and_then(|jh| w.world.multibody_joints.get_mut(jh))
+        {
+            mb.forward_kinematics(&w.world.bodies, true);
+        }
+        w.refresh_assembly()?;
+        w.set_damping_friction(|_| (0.0, 0.0));
         w.set_state(q0, qd0)?;
         Ok(w)
     }
 
-    fn dof_location(&self, i: usize) -> Option<(usize, usize)> {
-        let slot = self.dofs.get(i)?;
-        let link = self.world.multibody_joints.rigid_body_link(slot.child)?;
-        let mb = self.world.multibody_joints.get_multibody(link.multibody)?;
-        let l = mb.link(link.id)?;
-        Some((link.id, l.assembly_id()))
+    fn refresh_assembly(&mut self) -> Result<(), PlantError> {
+        self.assembly.clear();
+        for slot in &self.moving {
+            let loc = (|| {
+                let link = self.world.multibody_joints.rigid_body_link(slot.child)?;
+                let mb = self.world.multibody_joints.get_multibody(link.multibody)?;
+                let l = mb.link(link.id)?;
+                Some((link.id, l.assembly_id()))
+            })()
+            .ok_or_else(|| config_err("multibody", "a moving joint lost its multibody link"))?;
+            self.assembly.push(loc);
+        }
+        let n = self
+            .any_joint
+            .and_then(|jh| self.world.multibody_joints.get(jh))
+            .map_or(0, |(mb, _)| mb.ndofs());
+        self.disp = vec![0.0; n];
+        Ok(())
     }
 
-    /// Sets joint positions and velocities (Robot joint order).
+    /// Sets joint positions and velocities (state dof order); mimic followers follow.
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<(), PlantError> {
         let n = self.dofs.len();
         if q.len() != n || qd.len() != n {
@@ -329,74 +425,62 @@ impl RapierWorld {
         let Some(jh) = self.any_joint else {
             return Ok(());
         };
-        let mut disp = Vec::new();
-        let mut vel_set = Vec::with_capacity(n);
-        for i in 0..n {
-            let (_, assembly) = self
-                .dof_location(i)
-                .ok_or_else(|| config_err("dofs", format!("dof {i} lost its multibody link")))?;
-            vel_set.push(assembly);
-        }
-        self.read_state();
-        {
-            let (mb, _) = self
-                .world
-                .multibody_joints
-                .get_mut(jh)
-                .ok_or_else(|| config_err("multibody", "missing"))?;
-            disp.resize(mb.ndofs(), 0.0);
-            for (i, &a) in vel_set.iter().enumerate() {
-                if let (Some(d), Some(&target), Some(&now)) =
-                    (disp.get_mut(a), q.get(i), self.q.get(i))
-                {
-                    *d = target - now;
+        let Some((mb, _)) = self.world.multibody_joints.get_mut(jh) else {
+            return Err(config_err("multibody", "missing"));
+        };
+        self.disp.iter_mut().for_each(|d| *d = 0.0);
+        for (slot, &(link_id, a)) in self.moving.iter().zip(&self.assembly) {
+            let (dof, mult, offset) = slot.coord;
+            let target = mult * q.get(dof).copied().unwrap_or(0.0) + offset;
+            let now = mb.link(link_id).map_or(0.0, |l| {
+                let c = l.joint().coords();
+                if slot.kind == JointDescKind::Revolute {
+                    c[3]
+                } else {
+                    c[0]
                 }
-            }
-            mb.apply_displacements(&disp);
-            let mut v = mb.generalized_velocity_mut();
-            v.fill(0.0);
-            for (i, &a) in vel_set.iter().enumerate() {
-                if let (Some(slot), Some(&target)) = (v.get_mut(a), qd.get(i)) {
-                    *slot = target;
-                }
+            });
+            if let Some(d) = self.disp.get_mut(a) {
+                *d = target - now;
             }
         }
-        if let Some((mb, _)) = self.world.multibody_joints.get_mut(jh) {
-            mb.forward_kinematics(&self.world.bodies, false);
-            mb.update_rigid_bodies(&mut self.world.bodies, true);
+        mb.apply_displacements(&self.disp);
+        let mut v = mb.generalized_velocity_mut();
+        v.fill(0.0);
+        for (slot, &(_, a)) in self.moving.iter().zip(&self.assembly) {
+            let (dof, mult, _) = slot.coord;
+            if let Some(vel) = v.get_mut(a) {
+                *vel = mult * qd.get(dof).copied().unwrap_or(0.0);
+            }
         }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
         self.read_state();
         Ok(())
     }
 
-    /// Sets per-dof viscous damping and dry friction (Robot joint order).
-    pub fn set_damping_friction(
-        &mut self,
-        damping: &[f64],
-        friction: &[f64],
-    ) -> Result<(), PlantError> {
-        let Some(jh) = self.any_joint else {
-            return Ok(());
+    /// Sets viscous damping and dry friction of every moving joint from its key.
+    pub fn set_damping_friction(&mut self, mut of_key: impl FnMut(usize) -> (f64, f64)) {
+        let Some(jh) = self.any_joint else { return };
+        let Some((mb, _)) = self.world.multibody_joints.get_mut(jh) else {
+            return;
         };
-        let locs: Vec<Option<(usize, usize)>> =
-            (0..self.dofs.len()).map(|i| self.dof_location(i)).collect();
-        let (mb, _) = self
-            .world
-            .multibody_joints
-            .get_mut(jh)
-            .ok_or_else(|| config_err("multibody", "missing"))?;
         mb.damping_mut().fill(0.0);
         mb.frictions_mut().fill(0.0);
-        for (i, loc) in locs.iter().enumerate() {
-            let Some((_, a)) = loc else { continue };
-            if let (Some(d), Some(&v)) = (mb.damping_mut().get_mut(*a), damping.get(i)) {
-                *d = v;
+        for (slot, &(_, a)) in self.moving.iter().zip(&self.assembly) {
+            let (d, f) = of_key(slot.key);
+            if let Some(x) = mb.damping_mut().get_mut(a) {
+                *x = d;
             }
-            if let (Some(d), Some(&v)) = (mb.frictions_mut().get_mut(*a), friction.get(i)) {
-                *d = v;
+            if let Some(x) = mb.frictions_mut().get_mut(a) {
+                *x = f;
             }
         }
-        Ok(())
+    }
+
+    /// Sets the integration step (s) of the next rapier steps.
+    pub fn set_step(&mut self, step_s: f64) {
+        self.world.integration_parameters.dt = step_s;
     }
 
     /// Replaces the mass properties of body `index` (description order).
@@ -416,8 +500,8 @@ impl RapierWorld {
         }
     }
 
-    /// One rapier step of `step_s` holding joint forces `tau` and external
-    /// wrenches `(body, force, torque, world point)` (world frame).
+    /// One rapier step of `step_s` holding joint forces `tau` (state dof order)
+    /// and external wrenches `(body, force, torque, world point)` (world frame).
     pub fn substep(
         &mut self,
         tau: &[f64],
@@ -429,7 +513,10 @@ impl RapierWorld {
                 rb.reset_torques(false);
             }
         }
-        for (slot, &t) in self.dofs.iter().zip(tau) {
+        for (&m, &t) in self.dofs.iter().zip(tau) {
+            let Some(slot) = self.moving.get(m) else {
+                continue;
+            };
             let (axis_w, point) = match self.world.bodies.get(slot.child) {
                 Some(child) => (
                     child.position().rotation * slot.axis_child,
@@ -476,17 +563,19 @@ impl RapierWorld {
         let Some((mb, _)) = self.world.multibody_joints.get(jh) else {
             return;
         };
-        for (i, slot) in self.dofs.iter().enumerate() {
-            let Some(link_id) = self.world.multibody_joints.rigid_body_link(slot.child) else {
+        for (i, &m) in self.dofs.iter().enumerate() {
+            let (Some(slot), Some(&(link_id, a))) = (self.moving.get(m), self.assembly.get(m))
+            else {
                 continue;
             };
-            let Some(link) = mb.link(link_id.id) else {
+            let Some(link) = mb.link(link_id) else {
                 continue;
             };
             let coords = link.joint().coords();
-            let (qi, a) = match slot.kind {
-                JointDescKind::Revolute => (coords[3], link.assembly_id()),
-                _ => (coords[0], link.assembly_id()),
+            let qi = if slot.kind == JointDescKind::Revolute {
+                coords[3]
+            } else {
+                coords[0]
             };
             if let Some(q) = self.q.get_mut(i) {
                 *q = qi;
@@ -497,12 +586,12 @@ impl RapierWorld {
         }
     }
 
-    /// Joint positions (Robot joint order).
+    /// Joint positions (state dof order).
     pub fn q(&self) -> &[f64] {
         &self.q
     }
 
-    /// Joint velocities (Robot joint order).
+    /// Joint velocities (state dof order).
     pub fn qd(&self) -> &[f64] {
         &self.qd
     }
@@ -574,7 +663,10 @@ mod tests {
                 parent_from_joint: nalgebra::Isometry3::translation(x, 0.0, 0.0),
                 axis: Vector3::y(),
                 limits: None,
-                dof: Some(dof),
+                coord: Some((dof, 1.0, 0.0)),
+                independent: true,
+                mimic_of: None,
+                key: dof,
             };
             vec![
                 BodyDesc {

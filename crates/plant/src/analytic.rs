@@ -1,0 +1,250 @@
+//! [`AnalyticPlant`]: the project's own rigid-body dynamics (`feasible-model`,
+//! RNEA/CRBA forward dynamics) integrated with classical RK4 at the plant step,
+//! under the same parameter schedules and disturbances as the rapier plant.
+//!
+//! Joint position limits act as inelastic stops: after a step that crosses a
+//! limit the coordinate is put back on it and a joint-space impulse along that
+//! coordinate removes the velocity into the stop, `qd+ = qd - M^-1 e_i lambda`
+//! (so the impulse reaches the other joints through the coupled inertia, as a
+//! physical stop does; rapier treats limits as unilateral constraints too).
+
+use feasible_model::Robot;
+
+use crate::error::PlantError;
+use crate::plant::{Plant, check_advance, check_state};
+use crate::robot_core::{PlantConfig, RobotCore};
+
+const PLANT: &str = "analytic";
+
+/// The robot integrated with RK4 on the project's own dynamics.
+#[derive(Debug)]
+pub struct AnalyticPlant {
+    core: RobotCore,
+    /// `[q..., qd...]`.
+    x: Vec<f64>,
+    x0: Vec<f64>,
+    k: u64,
+    t: f64,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    // RK4 scratch.
+    xs: Vec<f64>,
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    tau: Vec<f64>,
+    m: nalgebra::DMatrix<f64>,
+    col: Vec<f64>,
+}
+
+impl AnalyticPlant {
+    /// Builds the plant at `(q0, qd0)` (Robot joint order).
+    pub fn new(
+        robot: &Robot,
+        config: &PlantConfig,
+        q0: &[f64],
+        qd0: &[f64],
+    ) -> Result<Self, PlantError> {
+        let core = RobotCore::new(PLANT, robot, config)?;
+        let n = robot.dof();
+        check_state(PLANT, q0, n, 0.0)?;
+        check_state(PLANT, qd0, n, 0.0)?;
+        let mut x = Vec::with_capacity(2 * n);
+        x.extend_from_slice(q0);
+        x.extend_from_slice(qd0);
+        Ok(AnalyticPlant {
+            core,
+            x0: x.clone(),
+            x,
+            k: 0,
+            t: 0.0,
+            lower: robot.position_lower(),
+            upper: robot.position_upper(),
+            xs: vec![0.0; 2 * n],
+            k1: vec![0.0; 2 * n],
+            k2: vec![0.0; 2 * n],
+            k3: vec![0.0; 2 * n],
+            k4: vec![0.0; 2 * n],
+            tau: vec![0.0; n],
+            m: nalgebra::DMatrix::zeros(n, n),
+            col: vec![0.0; n],
+        })
+    }
+
+    /// The robot this plant simulates.
+    pub fn robot(&self) -> &Robot {
+        &self.core.robot
+    }
+
+    /// The current parameters `alpha(t)`.
+    pub fn parameters(&self) -> &feasible_model::Parameters {
+        self.core.params()
+    }
+
+    /// `dx/dt = (qd, qdd)` at `x` with torque `tau`, into `out`.
+    fn rhs(
+        core: &mut RobotCore,
+        tau: &[f64],
+        x: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), PlantError> {
+        let n = tau.len();
+        let (q, qd) = x.split_at(n);
+        let (dq, dqd) = out.split_at_mut(n);
+        dq.copy_from_slice(qd);
+        core.forward_dynamics(q, qd, tau, dqd)
+    }
+
+    fn rk4(&mut self, h: f64) -> Result<(), PlantError> {
+        let core = &mut self.core;
+        Self::rhs(core, &self.tau, &self.x, &mut self.k1)?;
+        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k1) {
+            *s = x + 0.5 * h * k;
+        }
+        Self::rhs(core, &self.tau, &self.xs, &mut self.k2)?;
+        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k2) {
+            *s = x + 0.5 * h * k;
+        }
+        Self::rhs(core, &self.tau, &self.xs, &mut self.k3)?;
+        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k3) {
+            *s = x + h * k;
+        }
+        Self::rhs(core, &self.tau, &self.xs, &mut self.k4)?;
+        for (i, x) in self.x.iter_mut().enumerate() {
+            let (a, b, c, d) = (self.k1[i], self.k2[i], self.k3[i], self.k4[i]);
+            *x += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
+        }
+        Ok(())
+    }
+
+    fn apply_limits(&mut self) -> Result<(), PlantError> {
+        let n = self.tau.len();
+        let outside =
+            |q: f64, qd: f64, lo: f64, hi: f64| (q <= lo && qd < 0.0) || (q >= hi && qd > 0.0);
+        let mut any = false;
+        for i in 0..n {
+            let (lo, hi) = (self.lower[i], self.upper[i]);
+            if self.x[i] < lo || self.x[i] > hi {
+                self.x[i] = self.x[i].clamp(lo, hi);
+                any = true;
+            }
+        }
+        if !any {
+            return Ok(());
+        }
+        let (q, qd) = self.x.split_at_mut(n);
+        self.core.mass_matrix(q, &mut self.m)?;
+        crate::robot_core::cholesky_factor(&mut self.m).map_err(|reason| PlantError::Dynamics {
+            plant: PLANT,
+            reason: reason.into(),
+        })?;
+        // Projected Gauss-Seidel over the active stops (a few sweeps suffice for
+        // the handful of joints that can touch a stop at once).
+        for _ in 0..8 {
+            let mut active = false;
+            for i in 0..n {
+                if !outside(q[i], qd[i], self.lower[i], self.upper[i]) {
+                    continue;
+                }
+                active = true;
+                self.col.iter_mut().for_each(|c| *c = 0.0);
+                if let Some(c) = self.col.get_mut(i) {
+                    *c = 1.0;
+                }
+                crate::robot_core::cholesky_solve_factored(&self.m, &mut self.col).map_err(
+                    |reason| PlantError::Dynamics {
+                        plant: PLANT,
+                        reason: reason.into(),
+                    },
+                )?;
+                let minv_ii = self.col[i];
+                if minv_ii > 0.0 {
+                    let lambda = qd[i] / minv_ii;
+                    for (v, c) in qd.iter_mut().zip(&self.col) {
+                        *v -= lambda * c;
+                    }
+                    qd[i] = 0.0;
+                }
+            }
+            if !active {
+                break;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Plant for AnalyticPlant {
+    fn name(&self) -> &'static str {
+        PLANT
+    }
+
+    fn state_dim(&self) -> usize {
+        self.x.len()
+    }
+
+    fn input_dim(&self) -> usize {
+        self.tau.len()
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn step_index(&self) -> u64 {
+        self.k
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn advance(&mut self, u: &[f64], period_s: f64) -> Result<(), PlantError> {
+        let n = self.tau.len();
+        check_advance(PLANT, u, n, period_s)?;
+        let (steps, h) = self.core.substeps(period_s);
+        self.core.begin_period();
+        let t_start = self.t;
+        for s in 0..steps {
+            let t0 = t_start + s as f64 * h;
+            let t1 = t_start + (s + 1) as f64 * h;
+            if self.core.update_parameters(t0)? {
+                let (q, qd) = self.x.split_at_mut(n);
+                self.core.remap_velocity(q, qd)?;
+            }
+            self.core.disturbance(self.k, t0, t1, &self.x[..n])?;
+            for ((t, &ui), &d) in self.tau.iter_mut().zip(u).zip(&self.core.tau_d) {
+                *t = ui + d;
+            }
+            self.rk4(t1 - t0)?;
+            self.apply_limits()?;
+            self.core.accumulate((t1 - t0) / period_s);
+            check_state(PLANT, &self.x, 2 * n, t1)?;
+        }
+        self.t = t_start + period_s;
+        self.k += 1;
+        Ok(())
+    }
+
+    fn applied_disturbance(&self) -> &[f64] {
+        &self.core.applied
+    }
+
+    fn parameter_names(&self) -> &[String] {
+        &self.core.names
+    }
+
+    fn parameter_values(&self) -> &[f64] {
+        &self.core.values
+    }
+
+    fn reset(&mut self, x0: &[f64]) -> Result<(), PlantError> {
+        check_state(PLANT, x0, self.x.len(), 0.0)?;
+        self.x.copy_from_slice(x0);
+        self.x0.copy_from_slice(x0);
+        self.t = 0.0;
+        self.k = 0;
+        self.core.restart()
+    }
+}
