@@ -54,7 +54,8 @@ pub fn certified_max(
     tol: f64,
     max_boxes: usize,
 ) -> CertifiedMax {
-    let n = lo.len();
+    let n = lo.len().min(hi.len());
+    let (lo, hi) = (&lo[..n], &hi[..n]);
     let mut grad = vec![0.0; n];
     let mut centre = vec![0.0; n];
     let mut best = f64::NEG_INFINITY;

@@ -167,7 +167,7 @@ impl TerminalSet {
                     for (j, xj) in x.iter().enumerate().take(h.ncols()) {
                         s += hs[r + j * rows] * xj;
                     }
-                    worst = worst.max(s / b[r]);
+                    worst = worst.max(s / b.get(r).copied().unwrap_or(f64::NAN));
                 }
                 worst.max(0.0)
             }

@@ -91,6 +91,8 @@ pub fn maximal_output_admissible_set(
 ) -> Result<Moas, MpcError> {
     let n = f.nrows();
     let m = k.nrows();
+    crate::error::check_len("maximal_output_admissible_set F columns", f.ncols(), n)?;
+    crate::error::check_len("maximal_output_admissible_set K columns", k.ncols(), n)?;
     bounds.validate(n, m)?;
     let mut c_rows: Vec<Vec<f64>> = Vec::new();
     let mut d: Vec<f64> = Vec::new();

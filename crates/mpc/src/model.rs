@@ -215,18 +215,24 @@ impl PredictionModel for ScalarPowerModel {
 }
 
 /// Roll a plan out on a model: `states[0] = x0`, `states[j+1] = f(states[j], plan[j])`.
-/// `plan` is stage-major (`N*nu`), `states` is `(N+1)*nx`. Allocation-free.
+/// `plan` is stage-major (`N*nu`), `states` is `(N+1)*nx`. Allocation-free. Returns
+/// `false` (and fills `states` with NaN) when the lengths do not fit.
 pub fn rollout<M: PredictionModel + ?Sized>(
     model: &M,
     x0: &[f64],
     plan: &[f64],
     states: &mut [f64],
-) {
+) -> bool {
     let (n, m) = (model.nx(), model.nu());
     let horizon = plan.len() / m.max(1);
+    if x0.len() != n || plan.len() != horizon * m || states.len() != (horizon + 1) * n {
+        states.iter_mut().for_each(|v| *v = f64::NAN);
+        return false;
+    }
     states[..n].copy_from_slice(x0);
     for j in 0..horizon {
         let (done, rest) = states.split_at_mut((j + 1) * n);
         model.step(&done[j * n..], &plan[j * m..(j + 1) * m], &mut rest[..n]);
     }
+    true
 }

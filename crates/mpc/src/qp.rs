@@ -164,6 +164,16 @@ impl ConicMpc {
         spec: ConicSpec,
     ) -> Result<Self, MpcError> {
         let (n, m) = (model.nx(), model.nu());
+        if horizon == 0 {
+            return Err(MpcError::Invalid {
+                what: "ConicMpc horizon",
+                why: "must be >= 1".into(),
+            });
+        }
+        crate::error::check_len("ConicMpc cost Q", cost.q().nrows(), n)?;
+        crate::error::check_len("ConicMpc cost R", cost.r().nrows(), m)?;
+        bounds.validate(n, m)?;
+        terminal.validate(n, m)?;
         let nz = horizon * (m + n);
         let ui = |j: usize, i: usize| j * m + i;
         let xi = |j: usize, i: usize| horizon * m + (j - 1) * n + i; // j >= 1
@@ -354,6 +364,9 @@ impl ConicMpc {
             solve_time_s: 0.0,
             objective: f64::INFINITY,
         };
+        if x0.len() != n || guess.len() != self.horizon * m || plan_out.len() != self.horizon * m {
+            return fail;
+        }
         for (i, out) in self.ax0.iter_mut().enumerate() {
             *out = x0
                 .iter()

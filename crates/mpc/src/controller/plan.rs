@@ -71,7 +71,15 @@ impl<M: PredictionModel> MpcProblem<M> {
     pub fn evaluate(&self, x0: &[f64], plan: &[f64], states: &mut [f64]) -> PlanEval {
         let (n, m) = (self.nx(), self.nu());
         let nh = self.horizon;
-        rollout(&self.model, x0, plan, states);
+        if plan.len() != nh * m || !rollout(&self.model, x0, plan, states) {
+            return PlanEval {
+                feasible: false,
+                violation: f64::INFINITY,
+                phi: f64::NAN,
+                full_cost: f64::NAN,
+                terminal_level: f64::NAN,
+            };
+        }
         let mut violation: f64 = 0.0;
         let mut phi = 0.0;
         let mut full = 0.0;
@@ -109,6 +117,13 @@ impl<M: PredictionModel> MpcProblem<M> {
     /// input box: writes the plan and the states (allocation-free).
     pub fn local_law_plan(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64]) {
         let (n, m) = (self.nx(), self.nu());
+        if x0.len() != n || plan.len() != self.horizon * m || states.len() != (self.horizon + 1) * n
+        {
+            plan.iter_mut()
+                .chain(states.iter_mut())
+                .for_each(|v| *v = f64::NAN);
+            return;
+        }
         states[..n].copy_from_slice(x0);
         for j in 0..self.horizon {
             let (done, rest) = states.split_at_mut((j + 1) * n);

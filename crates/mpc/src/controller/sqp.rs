@@ -267,7 +267,9 @@ impl SqpPlanner {
         let nd = nh * m;
         let t = nd; // slack column
         let cols = nd + 1;
-        crate::model::rollout(&p.model, x0, &self.ubar, &mut self.xbar);
+        if !crate::model::rollout(&p.model, x0, &self.ubar, &mut self.xbar) {
+            return None;
+        }
         // Sensitivities T_j (n x nd): dx_j = T_j du.
         let mut tj: Vec<DMatrix<f64>> = vec![DMatrix::zeros(n, nd); nh + 1];
         for j in 0..nh {

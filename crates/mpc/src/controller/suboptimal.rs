@@ -246,7 +246,9 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
     fn polish(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64], limit: f64) {
         let Some(g) = &self.polish else { return };
         let (n, nh) = (self.problem.nx(), self.problem.horizon);
-        crate::model::rollout(&self.problem.model, x0, plan, states);
+        if !crate::model::rollout(&self.problem.model, x0, plan, states) {
+            return;
+        }
         let x_n = &states[nh * n..(nh + 1) * n];
         if x_n.iter().any(|v| v.abs() > limit) {
             return;
