@@ -291,7 +291,7 @@ pub fn build_linear_controller(
     terminal: &TerminalKind,
     kind: ControllerKind,
     opts: SuboptimalOptions,
-) -> Result<(Box<dyn Controller>, TerminalSetReport), MpcError> {
+) -> Result<(Box<dyn Controller + Send>, TerminalSetReport), MpcError> {
     let model = LinearModel::new(a, b)?;
     let cost = QuadraticCost::new(q, r)?;
     let design = design_terminal(&model, &cost, &bounds, terminal, None, None)?;
@@ -309,7 +309,7 @@ pub fn build_linear_controller(
         terminal: design.terminal,
         horizon,
     };
-    let ctrl: Box<dyn Controller> = match kind {
+    let ctrl: Box<dyn Controller + Send> = match kind {
         ControllerKind::Suboptimal => Box::new(SuboptimalMpc::new_linear(problem, opts)?),
         ControllerKind::Optimal(d) => {
             Box::new(OptimalMpc::new(problem, d, opts.max_solver_iterations)?)
@@ -319,7 +319,7 @@ pub fn build_linear_controller(
     Ok((ctrl, design.report))
 }
 
-fn unreachable_lqr() -> Result<Box<dyn Controller>, MpcError> {
+fn unreachable_lqr() -> Result<Box<dyn Controller + Send>, MpcError> {
     Err(MpcError::Invalid {
         what: "ControllerKind",
         why: "internal: LQR handled above".into(),

@@ -118,3 +118,29 @@ fn maximal_admissible_set_contains_the_invariant_box_and_is_invariant() {
     assert!(d.report.disturbance_margin.iter().all(|v| *v >= 0.0));
     assert!(h.nrows() >= 4 && b.len() == h.nrows());
 }
+
+#[test]
+fn controllers_can_move_to_another_thread() {
+    // The controller role may run on its own thread: the types are Send.
+    fn is_send<T: Send>() {}
+    is_send::<feasible_mpc::SuboptimalMpc<feasible_mpc::LinearModel>>();
+    is_send::<feasible_mpc::SuboptimalMpc<ScalarPowerModel>>();
+    is_send::<feasible_mpc::OptimalMpc>();
+    is_send::<feasible_mpc::LqrController>();
+}
+
+#[test]
+fn print_paper_reports() {
+    // Not an assertion of numbers beyond the other tests: prints the CLI JSON (--nocapture).
+    for e in [
+        PaperExample::Example1,
+        PaperExample::Example2,
+        PaperExample::Example2Mismatch,
+    ] {
+        let r = terminal_set_report(e).unwrap();
+        let s = serde_json::to_string(&r).unwrap();
+        assert!(s.starts_with('{'));
+        eprintln!("{s}");
+    }
+    assert!(PaperExample::from_name("example3").is_err());
+}
