@@ -148,8 +148,9 @@ pub fn maximal_output_admissible_set(
             }
         }
         if redundant {
+            let (h_rows, h_b) = remove_redundant(h_rows, h_b, &mut lps);
             let h = DMatrix::from_fn(h_rows.len(), n, |i, j| h_rows[i][j]);
-            let hb = DVector::from_vec(h_b.clone());
+            let hb = DVector::from_vec(h_b);
             let margin = moas_margin(f, &h, &hb, &mut lps);
             return Ok(Moas {
                 set: TerminalSet::Polytope { h, b: hb },
@@ -167,6 +168,32 @@ pub fn maximal_output_admissible_set(
         what: "maximal output admissible set",
         why: format!("not finitely determined within t = {max_t}"),
     })
+}
+
+/// Drop rows implied by the others (one LP per row; a row is kept when its LP does not
+/// prove it redundant).
+fn remove_redundant(
+    mut rows: Vec<Vec<f64>>,
+    mut b: Vec<f64>,
+    lps: &mut usize,
+) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let mut i = 0;
+    while i < rows.len() && rows.len() > 1 {
+        let n = rows[i].len();
+        let others: Vec<usize> = (0..rows.len()).filter(|&r| r != i).collect();
+        let g = DMatrix::from_fn(others.len(), n, |r, j| rows[others[r]][j]);
+        let h: Vec<f64> = others.iter().map(|&r| b[r]).collect();
+        *lps += 1;
+        let redundant =
+            matches!(lp_max(&rows[i], &g, &h), LpResult::Optimal(v) if v <= b[i] + 1e-9);
+        if redundant {
+            rows.remove(i);
+            b.remove(i);
+        } else {
+            i += 1;
+        }
+    }
+    (rows, b)
 }
 
 fn moas_margin(f: &DMatrix<f64>, h: &DMatrix<f64>, hb: &DVector<f64>, lps: &mut usize) -> Vec<f64> {

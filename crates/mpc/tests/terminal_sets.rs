@@ -102,6 +102,7 @@ fn maximal_admissible_set_contains_the_invariant_box_and_is_invariant() {
         None,
     )
     .unwrap();
+    eprintln!("{}", d.report.verified);
     let set = d.terminal.set().unwrap().clone();
     for v in [
         [0.225, 0.225],
@@ -143,4 +144,30 @@ fn print_paper_reports() {
         eprintln!("{s}");
     }
     assert!(PaperExample::from_name("example3").is_err());
+}
+
+#[test]
+fn maximal_admissible_set_of_a_stable_scalar_loop_is_the_tightest_interval() {
+    // x+ = 0.5 x + u, K = 0.25 (u = -Kx), F = 0.25; X = [-1, 1], U = [-0.1, 0.1]:
+    // |Kx| <= 0.1 gives |x| <= 0.4, X gives |x| <= 1, and F^t shrinks both, so
+    // O_inf = {|x| <= 0.4}: two rows after redundancy removal.
+    use feasible_mpc::moas::maximal_output_admissible_set;
+    use nalgebra::DMatrix;
+    let f = DMatrix::from_element(1, 1, 0.25);
+    let k = DMatrix::from_element(1, 1, 0.25);
+    let b = BoxConstraints::symmetric(&[0.1], &[1.0]);
+    let m = maximal_output_admissible_set(&f, &k, &b, 50).unwrap();
+    let TerminalSet::Polytope { h, b: hb } = &m.set else {
+        panic!()
+    };
+    assert_eq!(h.nrows(), 2);
+    for r in 0..2 {
+        assert!((hb[r] / h[(r, 0)].abs() - 0.4).abs() < 1e-12);
+    }
+    // Margin: max over O_inf of |F x| = 0.1, so a disturbance up to 0.3 keeps it invariant.
+    assert!(
+        (m.disturbance_margin[0] - 0.3).abs() < 1e-6,
+        "{:?}",
+        m.disturbance_margin
+    );
 }
