@@ -151,13 +151,49 @@ impl<T: Message> Outbox<T> {
         for key in 0..capacity {
             creator = creator.add::<Slot<T>>(key, blank);
         }
-        let board = creator
-            .create()
-            .map_err(iox("create blackboard (ring) service", service.as_str()))?;
-        let writer = board
-            .writer_builder()
-            .create()
-            .map_err(iox("create writer", service.as_str()))?;
+        use iceoryx2::service::builder::blackboard::BlackboardCreateError;
+        // A restarted writer (e.g. a controller started again after a crash) finds its ring
+        // still held by the readers: it takes it over once the dead writer has been cleaned
+        // up (endpoint creation does that first), continuing the message numbers.
+        let (board, resumed) = match creator.create() {
+            Ok(board) => (board, false),
+            Err(BlackboardCreateError::AlreadyExists) => (
+                node.service_builder(&name)
+                    .blackboard_opener::<u64>()
+                    .max_readers(MAX_READERS)
+                    .max_nodes(MAX_NODES)
+                    .open()
+                    .map_err(iox(
+                        "open existing blackboard (ring) service",
+                        service.as_str(),
+                    ))?,
+                true,
+            ),
+            Err(e) => return Err(iox("create blackboard (ring) service", service.as_str())(e)),
+        };
+        let next = if resumed {
+            let reader = board
+                .reader_builder()
+                .create()
+                .map_err(iox("create reader", service.as_str()))?;
+            let mut newest: Option<u64> = None;
+            for key in 0..capacity {
+                let slot = *reader
+                    .entry::<Slot<T>>(&key)
+                    .map_err(iox("get ring slot", service.as_str()))?
+                    .get();
+                if slot.index != EMPTY && newest.is_none_or(|n| slot.index > n) {
+                    newest = Some(slot.index);
+                }
+            }
+            newest.map_or(0, |n| n + 1)
+        } else {
+            0
+        };
+        let writer = board.writer_builder().create().map_err(iox(
+            "create writer (is another writer of this stream alive?)",
+            service.as_str(),
+        ))?;
         let mut slots = Vec::with_capacity(capacity as usize);
         for key in 0..capacity {
             slots.push(
@@ -175,7 +211,7 @@ impl<T: Message> Outbox<T> {
         Ok(Outbox {
             service,
             slots,
-            next: 0,
+            next,
             notifier,
             events,
             _writer: writer,
@@ -235,7 +271,7 @@ pub(crate) struct Inbox<T: Message> {
     ring: Option<Ring<T>>,
     next: u64,
     lost: u64,
-    listener: Listener<ipc::Service>,
+    listener: Option<Listener<ipc::Service>>,
     events: EventFactory<ipc::Service>,
 }
 
@@ -251,30 +287,45 @@ impl<T: Message> Debug for Inbox<T> {
 }
 
 impl<T: Message> Inbox<T> {
-    /// Opens the stream's event service and attaches the listener of `role`.
+    /// Opens the stream's event service; attaches the listener of `role` now if `listen`
+    /// (else call [`Inbox::listen`] later: peers take a visible listener as "ready").
     pub(crate) fn create(
         node: &Node<ipc::Service>,
         spec: &RunSpec,
         stream: Stream,
         role: Role,
+        listen: bool,
     ) -> Result<Self, IpcError> {
         let (service, name) = service_name(spec, stream)?;
         let events = open_event(node, spec, stream)?;
-        let listener = events
-            .listener_builder()
-            .name(&port_name(role)?)
-            .create()
-            .map_err(iox("create listener", service.as_str()))?;
-        Ok(Inbox {
+        let mut inbox = Inbox {
             service,
             name,
             role,
             ring: None,
             next: 0,
             lost: 0,
-            listener,
+            listener: None,
             events,
-        })
+        };
+        if listen {
+            inbox.listen()?;
+        }
+        Ok(inbox)
+    }
+
+    /// Attaches the listener (named after the role) if not yet attached.
+    pub(crate) fn listen(&mut self) -> Result<(), IpcError> {
+        if self.listener.is_none() {
+            self.listener = Some(
+                self.events
+                    .listener_builder()
+                    .name(&port_name(self.role)?)
+                    .create()
+                    .map_err(iox("create listener", self.service.as_str()))?,
+            );
+        }
+        Ok(())
     }
 
     /// Opens the ring if the writer has created it; `Ok(false)` if not yet.
@@ -358,11 +409,18 @@ impl<T: Message> Inbox<T> {
     /// No allocation.
     pub(crate) fn wait(&self, timeout: Duration) -> Result<Wake, IpcError> {
         use iceoryx2::port::listener::ListenerWaitError;
+        let Some(listener) = self.listener.as_ref() else {
+            return Err(IpcError::Iceoryx {
+                what: "wait on listener",
+                service: self.service.clone(),
+                detail: "no listener attached (endpoint not connected)".to_owned(),
+            });
+        };
         let mut notified = false;
         let result = if timeout.is_zero() {
-            self.listener.try_wait(|_| notified = true)
+            listener.try_wait(|_| notified = true)
         } else {
-            self.listener.timed_wait(|_| notified = true, timeout)
+            listener.timed_wait(|_| notified = true, timeout)
         };
         match result {
             Ok(_) if notified => Ok(Wake::Notified),

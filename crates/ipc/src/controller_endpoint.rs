@@ -56,7 +56,7 @@ impl ControllerEndpoint {
         let base = Base::create(spec, Role::Controller)?;
         let diagnostics = Outbox::create(&base.node, spec, Stream::Diagnostics, Role::Controller)?;
         let control = Outbox::create(&base.node, spec, Stream::Control, Role::Controller)?;
-        let state = Inbox::create(&base.node, spec, Stream::State, Role::Controller)?;
+        let state = Inbox::create(&base.node, spec, Stream::State, Role::Controller, true)?;
         Ok(ControllerEndpoint {
             diagnostics,
             control,

@@ -60,8 +60,12 @@
 //!
 //! ## Limits
 //!
-//! * One writer per stream: a restarted controller cannot re-create its rings while the
-//!   plant still holds them (restart support is not built yet).
+//! * One writer per stream. A writer started again after its predecessor *exited*
+//!   (e.g. a controller restarted after Ctrl-C) takes over the rings the readers still
+//!   hold and continues their numbering. After a *crash* it cannot: iceoryx2 0.10 keeps
+//!   each blackboard entry's producer flag set when the writer dies, so the new writer
+//!   gets `HandleAlreadyExists` until the readers also let go of the ring (restart after
+//!   a crash is not supported yet; it needs a fresh ring generation).
 //! * The ring has no back-pressure by design; lockstep runs never lose messages as long
 //!   as the recorder is less than a ring behind.
 //!

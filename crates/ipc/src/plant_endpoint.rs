@@ -59,7 +59,7 @@ impl PlantEndpoint {
     pub fn create(spec: &RunSpec) -> Result<PlantEndpoint, IpcError> {
         let base = Base::create(spec, Role::Plant)?;
         let state = Outbox::create(&base.node, spec, Stream::State, Role::Plant)?;
-        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Plant)?;
+        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Plant, true)?;
         Ok(PlantEndpoint {
             state,
             control,

@@ -74,9 +74,13 @@ impl RecorderEndpoint {
     /// and attaches to the three streams.
     pub fn create(spec: &RunSpec) -> Result<RecorderEndpoint, IpcError> {
         let base = Base::create(spec, Role::Recorder)?;
-        let state = Inbox::create(&base.node, spec, Stream::State, Role::Recorder)?;
-        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Recorder)?;
-        let diagnostics = Inbox::create(&base.node, spec, Stream::Diagnostics, Role::Recorder)?;
+        // The state listener is attached only once all three rings are open (`connect`):
+        // the plant's `wait_for_recorder` takes that listener as the sign the recorder is
+        // ready, so no ring can vanish (a short run's controller exiting) before it is open.
+        let state = Inbox::create(&base.node, spec, Stream::State, Role::Recorder, false)?;
+        let control = Inbox::create(&base.node, spec, Stream::Control, Role::Recorder, false)?;
+        let diagnostics =
+            Inbox::create(&base.node, spec, Stream::Diagnostics, Role::Recorder, false)?;
         Ok(RecorderEndpoint {
             state,
             control,
@@ -94,9 +98,9 @@ impl RecorderEndpoint {
     }
 
     /// Waits (bounded by the connect timeout) until the plant's and the controller's
-    /// streams exist and attaches to all three. Call it before the run starts (the plant's
-    /// [`crate::PlantEndpoint::wait_for_recorder`] waits for this endpoint to exist);
-    /// [`RecorderEndpoint::poll`] calls it if it was not called.
+    /// streams exist and attaches to all three; only then does the plant's
+    /// [`crate::PlantEndpoint::wait_for_recorder`] see the recorder. [`RecorderEndpoint::poll`]
+    /// calls it if it was not called.
     pub fn connect(&mut self) -> Result<(), IpcError> {
         if self.started {
             return Ok(());
@@ -106,9 +110,10 @@ impl RecorderEndpoint {
             (&mut self.state, &mut self.control, &mut self.diagnostics);
         self.base.wait_until(Role::Plant, &service, |node| {
             Ok(state.has_writer(node, Role::Plant)?
-                && control.try_open(node)?
-                && diagnostics.try_open(node)?)
+                && control.has_writer(node, Role::Controller)?
+                && diagnostics.has_writer(node, Role::Controller)?)
         })?;
+        self.state.listen()?;
         self.started = true;
         Ok(())
     }

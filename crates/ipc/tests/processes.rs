@@ -319,3 +319,41 @@ fn ctrl_c_ends_the_controller_cleanly_and_the_plant_sees_it_gone() {
         other => panic!("expected PeerLost, got {other}"),
     }
 }
+
+#[test]
+fn a_controller_restarted_after_a_clean_exit_picks_up_the_current_step() {
+    let spec = test_spec("restart");
+    let first = spawn_child("echo", &spec);
+    let pid = first.id();
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    for k in 0..10 {
+        assert_eq!(plant.exchange(&state_of(k)).unwrap().seq, k);
+    }
+    // Ctrl-C: the first controller exits cleanly, releasing its rings' writer slots.
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(child_report(first).0);
+    assert!(matches!(
+        plant.exchange(&state_of(10)).unwrap_err(),
+        IpcError::PeerLost { .. }
+    ));
+    // A new controller process takes over the control rings (the plant still holds them),
+    // continues their numbering and answers the state that is waiting (step 10).
+    let second = spawn_child("echo", &spec);
+    plant.wait_for_controller().unwrap();
+    let c = plant.wait_control(10).unwrap();
+    assert_eq!(c, echo_reply(&state_of(10)).0);
+    for k in 11..20 {
+        assert_eq!(
+            plant.exchange(&state_of(k)).unwrap(),
+            echo_reply(&state_of(k)).0
+        );
+    }
+    plant.finish(20, 0.02).unwrap();
+    let (ok, report) = child_report(second);
+    assert!(ok);
+    assert_eq!(get(&report, "steps"), 10);
+}
