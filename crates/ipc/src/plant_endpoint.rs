@@ -88,8 +88,10 @@ impl PlantEndpoint {
         Ok(())
     }
 
-    /// Waits (bounded by the connect timeout) until the recorder subscribes to the state
-    /// stream, so it sees step 0. The plant never waits for the recorder after this.
+    /// Waits (bounded by the connect timeout) until the recorder has attached to all three
+    /// streams ([`crate::RecorderEndpoint::connect`], which needs the controller to be up),
+    /// so it sees step 0 and no stream can vanish before it opened it. The plant never
+    /// waits for the recorder after this.
     pub fn wait_for_recorder(&mut self) -> Result<(), IpcError> {
         let state = &self.state;
         let service = state.service().to_owned();

@@ -106,8 +106,8 @@ fn slow_recorder_loses_samples_but_never_blocks_the_plant() {
     let controller = spawn_echo(&spec);
     let mut recorder = RecorderEndpoint::create(&spec).unwrap();
     let mut plant = PlantEndpoint::create(&spec).unwrap();
-    plant.wait_for_recorder().unwrap();
     recorder.connect().unwrap();
+    plant.wait_for_recorder().unwrap();
     // The recorder does not read at all while the plant runs: the plant must finish anyway.
     for k in 0..STEPS {
         let s = State::model(k, 0.0, &[k as f64]).unwrap();
