@@ -232,3 +232,118 @@ impl Plant for PaperPlant {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{DecayingDisturbance, PulseDisturbance};
+
+    fn decaying() -> DisturbanceSpec {
+        DisturbanceSpec::Decaying(DecayingDisturbance {
+            joint: Some("0".into()),
+            link: None,
+            force: None,
+            torque: None,
+            point: None,
+            bound: 1.0,
+            scale: 1.0,
+        })
+    }
+
+    #[test]
+    fn example2_adds_p_k_plus_1_equal_one_over_k_plus_1() {
+        // Eq. (20): x_{k+1} = x_k^2 + u_k^3 + 1/(k+1); by hand from x_0 = 0.5, u = 0:
+        // x_1 = 0.25 + 1 = 1.25, x_2 = 1.5625 + 0.5 = 2.0625.
+        let mut p = PaperPlant::new(PaperModel::Example2, &[0.5], &[decaying()], Path::new("."))
+            .expect("plant");
+        p.advance(&[0.0], 1.0).expect("step");
+        assert_eq!(p.state(), &[1.25]);
+        assert_eq!(p.applied_disturbance(), &[1.0]);
+        p.advance(&[0.0], 1.0).expect("step");
+        assert_eq!(p.state(), &[2.0625]);
+        assert_eq!(p.applied_disturbance(), &[0.5]);
+        assert_eq!((p.step_index(), p.time()), (2, 2.0));
+        // u enters cubed: from x = 0, u = -1: x+ = -1 + 1/3.
+        p.reset(&[0.0]).expect("reset");
+        p.advance(&[0.0], 1.0).expect("step");
+        p.advance(&[0.0], 1.0).expect("step");
+        p.reset(&[0.0]).expect("reset");
+        p.advance(&[-1.0], 1.0).expect("step");
+        assert_eq!(p.state(), &[0.0]);
+    }
+
+    #[test]
+    fn mismatch_pulse_p10_shows_in_x10_only() {
+        // Eq. (21) with p_10 = 1: the pulse over [9, 10) is added in x_10.
+        let pulse = DisturbanceSpec::Pulse(PulseDisturbance {
+            joint: Some("0".into()),
+            link: None,
+            force: None,
+            torque: None,
+            point: None,
+            bound: 1.0,
+            start_s: 9.0,
+            duration_s: 1.0,
+            impulse: 1.0,
+        });
+        let mut p = PaperPlant::new(
+            PaperModel::Example2Mismatch,
+            &[0.0],
+            &[pulse],
+            Path::new("."),
+        )
+        .expect("plant");
+        for k in 0..12 {
+            p.advance(&[0.0], 1.0).expect("step");
+            // x^3 + 0.5 u^3 with x = 0, u = 0 stays 0 except for the pulse: x_10 = 1, x_11 = 1.
+            let expected = if k + 1 >= 10 { 1.0 } else { 0.0 };
+            assert_eq!(p.state(), &[expected], "x_{}", k + 1);
+        }
+        let mut q = PaperPlant::new(PaperModel::Example2Mismatch, &[0.5], &[], Path::new("."))
+            .expect("plant");
+        q.advance(&[1.0], 1.0).expect("step");
+        assert_eq!(q.state(), &[0.125 + 0.5]);
+    }
+
+    #[test]
+    fn linear_plant_matches_the_paper_example_1_matrices() {
+        // A = [[2, -0.96], [1, 0]], B = [1, 0]': from x = (1, 1), u = 0.5:
+        // x+ = (2 - 0.96 + 0.5, 1) = (1.54, 1).
+        let a = DMatrix::from_row_slice(2, 2, &[2.0, -0.96, 1.0, 0.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
+        let mut p = PaperPlant::new(
+            PaperModel::Linear { a, b },
+            &[1.0, 1.0],
+            &[],
+            Path::new("."),
+        )
+        .expect("plant");
+        p.advance(&[0.5], 1.0).expect("step");
+        assert!((p.state()[0] - 1.54).abs() < 1e-15 && p.state()[1] == 1.0);
+        assert_eq!((p.name(), p.input_dim(), p.state_dim()), ("linear", 1, 2));
+        let bad = PaperPlant::new(
+            PaperModel::Linear {
+                a: DMatrix::zeros(2, 3),
+                b: DMatrix::zeros(2, 1),
+            },
+            &[0.0, 0.0],
+            &[],
+            Path::new("."),
+        );
+        assert!(bad.is_err());
+    }
+
+    #[test]
+    fn link_or_bad_index_targets_are_rejected() {
+        let mut d = decaying();
+        if let DisturbanceSpec::Decaying(x) = &mut d {
+            x.joint = Some("3".into());
+        }
+        let err = PaperPlant::new(PaperModel::Example2, &[0.0], &[d], Path::new("."))
+            .expect_err("index out of range");
+        assert!(
+            err.to_string().contains("plant.disturbance[0].joint"),
+            "{err}"
+        );
+    }
+}

@@ -160,13 +160,10 @@ impl Signal {
                     .find(|(_, v)| v.abs() > bound * (1.0 + 1e-12))
                 {
                     return Err(SpecError::Csv {
+                        line: seq.lines.get(i).copied().unwrap_or(i + 1),
                         file: path,
-                        line: i + 1,
                         column: 1,
-                        reason: format!(
-                            "value {v} of data row {} exceeds the declared bound {bound}",
-                            i + 1
-                        ),
+                        reason: format!("value {v} exceeds the declared bound {bound}"),
                     });
                 }
                 SignalKind::Sequence(seq)
@@ -318,5 +315,127 @@ impl Signal {
                 acc / h
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{PulseDisturbance, RandomDisturbance, SinusoidDisturbance};
+
+    fn joint() -> Option<String> {
+        Some("j".into())
+    }
+
+    #[test]
+    fn pulse_mean_integrates_to_the_impulse_on_any_grid() {
+        let spec = DisturbanceSpec::Pulse(PulseDisturbance {
+            joint: joint(),
+            link: None,
+            force: None,
+            torque: None,
+            point: None,
+            bound: 100.0,
+            start_s: 0.01234,
+            duration_s: 0.0071,
+            impulse: 0.3,
+        });
+        let mut s = Signal::from_spec(&spec, Path::new(".")).expect("signal");
+        for h in [1e-4, 3.3e-4, 1e-3] {
+            let n = (0.05 / h) as usize;
+            let total: f64 = (0..n)
+                .map(|i| s.mean(0, i as f64 * h, (i + 1) as f64 * h) * h)
+                .sum();
+            assert!((total - 0.3).abs() < 1e-12, "h = {h}: {total}");
+        }
+    }
+
+    #[test]
+    fn sinusoid_mean_is_the_exact_average() {
+        let spec = DisturbanceSpec::Sinusoid(SinusoidDisturbance {
+            joint: joint(),
+            link: None,
+            force: None,
+            torque: None,
+            point: None,
+            bound: 3.0,
+            amplitude: 2.0,
+            frequency_hz: 1.0,
+            phase_rad: 0.0,
+            offset: 1.0,
+            start_s: 0.0,
+        });
+        let mut s = Signal::from_spec(&spec, Path::new(".")).expect("signal");
+        // Over a full period the sinusoid averages to its offset; over the first
+        // quarter, 1 + 2 * (1 - cos(pi/2)) / (2 pi * 0.25) = 1 + 4/pi.
+        assert!((s.mean(0, 0.0, 1.0) - 1.0).abs() < 1e-12);
+        assert!((s.mean(0, 0.0, 0.25) - (1.0 + 4.0 / std::f64::consts::PI)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn random_stays_within_its_bound_and_repeats_with_its_seed() {
+        let spec = |bw: Option<f64>| {
+            DisturbanceSpec::Random(RandomDisturbance {
+                joint: joint(),
+                link: None,
+                force: None,
+                torque: None,
+                point: None,
+                bound: 0.5,
+                amplitude: 0.5,
+                seed: 7,
+                sample_period_s: 1e-3,
+                bandwidth_hz: bw,
+            })
+        };
+        for bw in [None, Some(5.0)] {
+            let mut a = Signal::from_spec(&spec(bw), Path::new(".")).expect("signal");
+            let mut b = Signal::from_spec(&spec(bw), Path::new(".")).expect("signal");
+            let xs: Vec<f64> = (0..5000).map(|i| a.at(0, i as f64 * 1e-3)).collect();
+            let ys: Vec<f64> = (0..5000).map(|i| b.at(0, i as f64 * 1e-3)).collect();
+            assert_eq!(xs, ys);
+            assert!(xs.iter().all(|v| v.abs() <= 0.5));
+            let peak = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            // Unfiltered uniform samples come close to the bound; the filtered signal is smaller.
+            if bw.is_none() {
+                assert!(peak > 0.49, "{peak}");
+            } else {
+                assert!(peak < 0.45, "{peak}");
+            }
+            // Asking for the past restarts the generator and gives the same values.
+            assert_eq!(a.at(0, 0.0), xs[0]);
+            assert_eq!(a.at(0, 0.010), xs[10]);
+        }
+    }
+
+    #[test]
+    fn csv_sequence_holds_values_and_checks_the_bound() {
+        let dir = std::env::temp_dir().join(format!("feasible-plant-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        std::fs::write(dir.join("d.csv"), "t_s,value\n0.1,1.0\n0.3,-2.0\n").expect("write");
+        let spec = |bound: f64| {
+            DisturbanceSpec::Csv(crate::spec::CsvDisturbance {
+                joint: joint(),
+                link: None,
+                force: None,
+                torque: None,
+                point: None,
+                bound,
+                path: "d.csv".into(),
+            })
+        };
+        let mut s = Signal::from_spec(&spec(2.0), &dir).expect("signal");
+        assert_eq!(
+            (s.at(0, 0.05), s.at(0, 0.1), s.at(0, 0.29), s.at(0, 5.0)),
+            (0.0, 1.0, 1.0, -2.0)
+        );
+        // Mean over [0, 0.4): 0.2 * 1 + 0.1 * (-2) = 0 over 0.4 s.
+        assert!(s.mean(0, 0.0, 0.4).abs() < 1e-15);
+        let err = Signal::from_spec(&spec(1.5), &dir).expect_err("bound");
+        assert!(
+            err.to_string().contains("d.csv:3:1: value -2 exceeds"),
+            "{err}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -79,37 +79,6 @@ fn mass_matrix(robot: &Robot, params: &Parameters, q: &[f64]) -> DMatrix<f64> {
     m
 }
 
-/// A smooth torque sequence around gravity compensation at `q0`: `g(q0) + M(q0) a(t)`
-/// with `a_i(t) = amp_i w_i^2 cos(w_i t)`, the acceleration of
-/// `q_i = q0_i + amp_i (1 - cos(w_i t))` (no mean velocity, so no drift).
-fn torque_at(g0: &[f64], m0: &DMatrix<f64>, amp: &[f64], t: f64, acc: &mut [f64], out: &mut [f64]) {
-    for (i, a) in acc.iter_mut().enumerate() {
-        let w = std::f64::consts::TAU * (0.3 + 0.07 * i as f64);
-        *a = amp[i] * w * w * (w * t).cos();
-    }
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = g0[i] + (0..acc.len()).map(|j| m0[(i, j)] * acc[j]).sum::<f64>();
-    }
-}
-
-/// A configuration away from the limits, and the acceleration amplitude per
-/// coordinate (rad/s^2 or m/s^2).
-fn start_and_amplitude(robot: &Robot) -> (Vec<f64>, Vec<f64>) {
-    let n = robot.dof();
-    let mut q0 = Vec::with_capacity(n);
-    let mut amp = Vec::with_capacity(n);
-    for (i, l) in robot.limits().iter().enumerate() {
-        if robot.is_revolute(i) {
-            q0.push(0.3 * ((i % 3) as f64 - 1.0));
-            amp.push(0.1);
-        } else {
-            q0.push(0.5 * (l.lower + l.upper));
-            amp.push(0.1 * (l.upper - l.lower));
-        }
-    }
-    (q0, amp)
-}
-
 #[test]
 fn rapier_and_analytic_agree_on_arm7() {
     // Criterion (issue 5): state error below 1e-3 over 2 s at 1 kHz.
@@ -210,4 +179,325 @@ fn rapier_and_analytic_agree_on_arm7() {
         "the test must move the arm: {max_excursion}"
     );
     assert!(max_err < 1e-3, "state error {max_err}");
+}
+
+/// `(kinetic + potential)` energy of a robot state under `params`.
+fn energy(robot: &Robot, params: &Parameters, x: &[f64]) -> f64 {
+    let n = robot.dof();
+    let mut ws = DynamicsWorkspace::new(robot);
+    let (q, qd) = x.split_at(n);
+    robot
+        .kinetic_energy(params, q, qd, &mut ws)
+        .expect("kinetic")
+        + robot
+            .potential_energy(params, q, &mut ws)
+            .expect("potential")
+}
+
+fn lossless_params(robot: &Robot) -> Parameters {
+    let mut p = robot.nominal_parameters();
+    p.clear_damping_and_friction();
+    p
+}
+
+/// Unforced, undamped swing of planar2 from rest, 1 s at 1 kHz: returns the
+/// largest energy deviation relative to the largest kinetic energy of the swing.
+fn energy_drift(make: Factory) -> f64 {
+    let robot = load("planar2.urdf");
+    let config = PlantConfig {
+        schedules: lossless(&robot),
+        ..PlantConfig::default()
+    };
+    let params = lossless_params(&robot);
+    // 0.37 rad and 0.3 rad from the hanging pose: a swing well inside the limits.
+    let q0 = [-1.2, 0.3];
+    let mut plant = make(&robot, &config, &q0, &[0.0, 0.0]);
+    let e0 = energy(&robot, &params, plant.state());
+    let mut ws = DynamicsWorkspace::new(&robot);
+    let (mut de, mut ke_max) = (0.0f64, 0.0f64);
+    for _ in 0..1000 {
+        plant.advance(&[0.0, 0.0], 1e-3).expect("step");
+        let x = plant.state();
+        de = de.max((energy(&robot, &params, x) - e0).abs());
+        ke_max = ke_max.max(
+            robot
+                .kinetic_energy(&params, &x[..2], &x[2..], &mut ws)
+                .expect("ke"),
+        );
+    }
+    assert!(ke_max > 0.5, "the arm must swing: KE max {ke_max} J");
+    de / ke_max
+}
+
+#[test]
+fn unforced_undamped_swing_conserves_energy() {
+    // Tolerances: RK4 at h = 100 us has a local energy error O(h^5) per step;
+    // over 1 s that stays far below 1e-6 of the swing's kinetic energy.
+    // rapier's semi-implicit (symplectic) Euler has a bounded O(h) energy
+    // oscillation without drift: for a pendulum of frequency w the relative
+    // amplitude is about w h / 2 (here w ~ 5 rad/s, h = 1e-4: ~3e-4); we allow 2e-3.
+    for (name, make) in ROBOT_PLANTS {
+        let drift = energy_drift(make);
+        let tol = if name == "analytic" { 1e-6 } else { 2e-3 };
+        println!(
+            "{name}: max |E(t) - E(0)| / KE_max over a 1 s swing = {drift:.3e} (tolerance {tol:.0e})"
+        );
+        assert!(drift < tol, "{name}: energy drift {drift}");
+    }
+}
+
+#[test]
+fn payload_step_changes_gravity_torque_by_m_g_l() {
+    // planar2 stretched along +x (q = 0): a payload of m = 1.5 kg at the end of
+    // the forearm (0.4 m past the elbow, 0.9 m past the shoulder) adds
+    // m g 0.9 to the shoulder's and m g 0.4 to the elbow's holding torque.
+    let robot = load("planar2.urdf");
+    let (m, g) = (1.5, 9.81);
+    let expected = [m * g * 0.9, m * g * 0.4];
+    let q0 = [0.0, 0.0];
+    let nominal = robot.nominal_parameters();
+    let g_nominal = gravity(&robot, &nominal, &q0);
+    for (name, make) in ROBOT_PLANTS {
+        let config = PlantConfig {
+            schedules: vec![ScheduleSpec::Payload {
+                link: "fore_link".into(),
+                mass_kg: m,
+                com_m: [0.4, 0.0, 0.0],
+                inertia: [0.0; 6],
+                profile: Envelope::Step {
+                    at_s: 0.0,
+                    from: 0.0,
+                    to: 1.0,
+                },
+            }],
+            ..PlantConfig::default()
+        };
+        let mut plant = make(&robot, &config, &q0, &[0.0, 0.0]);
+        // Hold with the nominal gravity torque for T = 1 ms; the missing holding
+        // torque shows as the momentum change: delta_g = -M(q) qd(T) / T.
+        let period = 1e-3;
+        plant.advance(&g_nominal, period).expect("step");
+        let mut with_payload = nominal.clone();
+        with_payload
+            .set_payload(&robot, "fore_link", m, [0.4, 0.0, 0.0], [[0.0; 3]; 3])
+            .expect("payload");
+        let x = plant.state();
+        let mm = mass_matrix(&robot, &with_payload, &x[..2]);
+        for i in 0..2 {
+            let p: f64 = (0..2).map(|j| mm[(i, j)] * x[2 + j]).sum();
+            let measured = -p / period;
+            println!(
+                "{name}: joint {i} gravity torque change {measured:.5} N m, m g l = {:.5}",
+                expected[i]
+            );
+            // First order in T: the arm moves by ~qdd T^2 / 2 in the window (3e-4 relative).
+            assert!(
+                (measured - expected[i]).abs() < 2e-3 * expected[i],
+                "{name} joint {i}: {measured} vs {}",
+                expected[i]
+            );
+        }
+        let names = plant.parameter_names();
+        let mass = names
+            .iter()
+            .position(|n| n.ends_with("mass_kg"))
+            .and_then(|i| plant.parameter_values().get(i).copied());
+        assert_eq!(mass, Some(m), "{name} reports the payload mass: {names:?}");
+    }
+}
+
+fn pulse_on(
+    joint: Option<&str>,
+    link: Option<&str>,
+    impulse: f64,
+    start: f64,
+    dur: f64,
+) -> DisturbanceSpec {
+    DisturbanceSpec::Pulse(PulseDisturbance {
+        joint: joint.map(str::to_string),
+        link: link.map(str::to_string),
+        force: link.map(|_| [0.0, 0.0, 1.0]),
+        torque: None,
+        point: link.map(|_| [0.4, 0.0, 0.0]),
+        bound: impulse / dur,
+        start_s: start,
+        duration_s: dur,
+        impulse,
+    })
+}
+
+#[test]
+fn known_impulse_changes_momentum_by_that_impulse() {
+    // Zero gravity, no damping, from rest: the generalized momentum M(q) qd
+    // at the end of a short push equals the push's joint-space impulse, up to
+    // the velocity-squared term (1/2) qd' (dM/dq) qd integrated over the push
+    // (2.65 ms, J = 0.02: about 2e-4 of J).
+    const J: f64 = 0.02;
+    let robot = load("planar2.urdf");
+    let params = {
+        let mut p = lossless_params(&robot);
+        p.set_gravity([0.0; 3]).expect("gravity");
+        p
+    };
+    let q0 = [0.3, -0.4];
+    // Joint pulse of J N m s on the elbow, starting mid-step (the plant
+    // applies each substep's exact mean, so the impulse is delivered exactly)
+    // and ending at 13 ms; link pulse of J N s along +z at the forearm's end, whose joint-space
+    // impulse is J^T F: (x_end - x_joint) * F_z for each joint axis -y.
+    let cases: [(&str, DisturbanceSpec); 2] = [
+        ("joint", pulse_on(Some("elbow"), None, J, 0.01035, 0.00265)),
+        (
+            "link",
+            pulse_on(None, Some("fore_link"), J, 0.01035, 0.00265),
+        ),
+    ];
+    for (name, make) in ROBOT_PLANTS {
+        for (case, d) in &cases {
+            let config = PlantConfig {
+                gravity: [0.0; 3],
+                schedules: lossless(&robot),
+                disturbances: vec![d.clone()],
+                ..PlantConfig::default()
+            };
+            let mut plant = make(&robot, &config, &q0, &[0.0, 0.0]);
+            let mut reported = [0.0; 2];
+            for _ in 0..13 {
+                plant.advance(&[0.0, 0.0], 1e-3).expect("step");
+                for (r, a) in reported.iter_mut().zip(plant.applied_disturbance()) {
+                    *r += a * 1e-3;
+                }
+            }
+            let x = plant.state();
+            let mm = mass_matrix(&robot, &params, &x[..2]);
+            let p: Vec<f64> = (0..2)
+                .map(|i| (0..2).map(|j| mm[(i, j)] * x[2 + j]).sum())
+                .collect();
+            let expected = if *case == "joint" {
+                [0.0, J]
+            } else {
+                // Forearm end at q0 (x measured along the arm from each axis).
+                let (c1, c12) = (q0[0].cos(), (q0[0] + q0[1]).cos());
+                [J * (0.5 * c1 + 0.4 * c12), J * 0.4 * c12]
+            };
+            println!(
+                "{name}/{case}: momentum {p:.7?}, reported impulse {reported:.7?}, expected {expected:.7?}"
+            );
+            for i in 0..2 {
+                assert!(
+                    (p[i] - expected[i]).abs() < 1e-3 * J,
+                    "{name}/{case} momentum {p:?} vs {expected:?}"
+                );
+                // The reported disturbance is J^T F at the substep's start configuration.
+                assert!(
+                    (reported[i] - expected[i]).abs() < 1e-3 * J,
+                    "{name}/{case} reported {reported:?} vs {expected:?}"
+                );
+            }
+        }
+    }
+}
+
+fn busy_config() -> PlantConfig {
+    PlantConfig {
+        disturbances: vec![
+            DisturbanceSpec::Random(RandomDisturbance {
+                joint: Some("joint2".into()),
+                link: None,
+                force: None,
+                torque: None,
+                point: None,
+                bound: 2.0,
+                amplitude: 2.0,
+                seed: 42,
+                sample_period_s: 0.002,
+                bandwidth_hz: Some(20.0),
+            }),
+            pulse_on(None, Some("hand"), 0.2, 0.05, 0.01),
+        ],
+        schedules: vec![ScheduleSpec::Payload {
+            link: "hand".into(),
+            mass_kg: 1.0,
+            com_m: [0.0, 0.0, 0.05],
+            inertia: [1e-3, 1e-3, 1e-3, 0.0, 0.0, 0.0],
+            profile: Envelope::Ramp {
+                start_s: 0.02,
+                end_s: 0.08,
+                from: 0.0,
+                to: 1.0,
+            },
+        }],
+        ..PlantConfig::default()
+    }
+}
+
+fn run_bits(plant: &mut dyn Plant, u: &[f64], steps: usize) -> Vec<u64> {
+    let mut bits = Vec::new();
+    for _ in 0..steps {
+        plant.advance(u, 1e-3).expect("step");
+        bits.extend(plant.state().iter().map(|v| v.to_bits()));
+        bits.extend(plant.applied_disturbance().iter().map(|v| v.to_bits()));
+        bits.extend(plant.parameter_values().iter().map(|v| v.to_bits()));
+    }
+    bits
+}
+
+#[test]
+fn identical_runs_are_bit_identical() {
+    let robot = load("arm7.urdf");
+    let q0 = vec![0.0, -1.7, 0.0, 0.0, 0.0, -1.5, 0.0, 0.02];
+    let qd0 = vec![0.0; robot.dof()];
+    let u = gravity(&robot, &robot.nominal_parameters(), &q0);
+    let config = busy_config();
+    for (name, make) in ROBOT_PLANTS {
+        let mut a = make(&robot, &config, &q0, &qd0);
+        let mut b = make(&robot, &config, &q0, &qd0);
+        let ra = run_bits(a.as_mut(), &u, 100);
+        let rb = run_bits(b.as_mut(), &u, 100);
+        assert!(ra == rb, "{name}: two fresh runs differ");
+        let mut x0 = q0.clone();
+        x0.extend_from_slice(&qd0);
+        a.reset(&x0).expect("reset");
+        let rc = run_bits(a.as_mut(), &u, 100);
+        let same_after_reset = ra == rc;
+        println!(
+            "{name}: fresh runs bit-identical; rerun after reset() identical: {same_after_reset}"
+        );
+        assert!(same_after_reset, "{name}: a run after reset() differs");
+    }
+    // The paper plants.
+    let d = vec![DisturbanceSpec::Decaying(DecayingDisturbance {
+        joint: Some("0".into()),
+        link: None,
+        force: None,
+        torque: None,
+        point: None,
+        bound: 1.0,
+        scale: 1.0,
+    })];
+    let mut a = PaperPlant::new(PaperModel::Example2, &[3.0], &d, Path::new(".")).expect("plant");
+    let mut b = PaperPlant::new(PaperModel::Example2, &[3.0], &d, Path::new(".")).expect("plant");
+    assert!(run_bits(&mut a, &[-1.0], 5) == run_bits(&mut b, &[-1.0], 5));
+}
+
+#[test]
+fn non_finite_input_is_an_error_and_leaves_the_state() {
+    let robot = load("planar2.urdf");
+    for (name, make) in ROBOT_PLANTS {
+        let mut plant = make(&robot, &PlantConfig::default(), &[0.1, 0.2], &[0.0, 0.0]);
+        let before = plant.state().to_vec();
+        let err = plant
+            .advance(&[f64::NAN, 0.0], 1e-3)
+            .expect_err("NaN rejected");
+        assert!(err.to_string().contains("u[0]"), "{name}: {err}");
+        assert!(plant.advance(&[0.0], 1e-3).is_err(), "{name}: wrong length");
+        assert!(
+            plant.advance(&[0.0, 0.0], 0.0).is_err(),
+            "{name}: zero period"
+        );
+        assert_eq!(plant.state(), &before[..], "{name}");
+        assert_eq!(plant.step_index(), 0);
+    }
+    let mut p = PaperPlant::new(PaperModel::Example2, &[3.0], &[], Path::new(".")).expect("plant");
+    assert!(p.advance(&[f64::INFINITY], 1.0).is_err());
+    assert_eq!(p.state(), &[3.0]);
 }

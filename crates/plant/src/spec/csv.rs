@@ -13,6 +13,8 @@ pub struct CsvSequence {
     pub times_s: Vec<f64>,
     /// Row values.
     pub values: Vec<f64>,
+    /// 1-based file line of each row (for error messages).
+    pub lines: Vec<usize>,
 }
 
 /// Reads and parses a CSV sequence file.
@@ -36,6 +38,7 @@ pub fn parse_csv_sequence(text: &str, file: &Path) -> Result<CsvSequence, SpecEr
     };
     let mut times_s = Vec::new();
     let mut values = Vec::new();
+    let mut lines = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
         let content = raw.split('#').next().unwrap_or("");
@@ -86,6 +89,7 @@ pub fn parse_csv_sequence(text: &str, file: &Path) -> Result<CsvSequence, SpecEr
         }
         times_s.push(nums[0]);
         values.push(nums[1]);
+        lines.push(line_no);
     }
     if times_s.is_empty() {
         return Err(err(1, 1, "no data rows".into()));
@@ -94,6 +98,7 @@ pub fn parse_csv_sequence(text: &str, file: &Path) -> Result<CsvSequence, SpecEr
         file: file.to_path_buf(),
         times_s,
         values,
+        lines,
     })
 }
 
