@@ -4,7 +4,8 @@
 Loads each test URDF (crates/model/tests/urdf/*.urdf and robots/*.urdf) in
 Pinocchio, evaluates at fixed pseudo-random configurations
 
-  * the mass matrix M (crba), the gravity vector g (computeGeneralizedGravity),
+  * the mass matrix M (crba), the gravity vector g (computeGeneralizedGravity)
+    and its derivative dg/dq (computeGeneralizedGravityDerivatives),
   * the Coriolis/centrifugal effort C(q, qd) qd = nonLinearEffects - g,
   * inverse dynamics (rnea) and forward dynamics (aba, or M^-1 (tau - nle) for
     robots with mimic joints),
@@ -21,7 +22,7 @@ Conventions matched to feasible-model:
     (cos q, sin q), velocities are the same;
   * mimic joints: the model is built with every moving joint independent and
     reduced by the mimic Jacobian G (q_full = G q + offset):
-    M = G' M_full G, g = G' g_full, C qd = G' c_full(G qd), tau = G' rnea_full.
+    M = G' M_full G, g = G' g_full, dg/dq = G' dg_full G, C qd = G' c_full(G qd), tau = G' rnea_full.
     Where Pinocchio's own mimic support (buildModelFromUrdf(..., mimic=True))
     runs, it is used as a cross-check and the largest difference is stored;
   * locking: `arm7_locked` is Pinocchio's buildReducedModel with both finger
@@ -168,6 +169,7 @@ def fixture_for(urdf, fname, lock=None):
         v, a = G @ qd, G @ qdd
         M = G.T @ sym(pin.crba(model, data, q)) @ G
         g = G.T @ pin.computeGeneralizedGravity(model, data, q)
+        dg = G.T @ pin.computeGeneralizedGravityDerivatives(model, data, q) @ G
         nle = G.T @ pin.nonLinearEffects(model, data, q, v)
         c = nle - g
         tau_id = G.T @ pin.rnea(model, data, q, v, a)
@@ -203,6 +205,7 @@ def fixture_for(urdf, fname, lock=None):
                 "tau": tau.tolist(),
                 "mass_matrix": M.tolist(),
                 "gravity": g.tolist(),
+                "gravity_jacobian": dg.tolist(),
                 "coriolis": c.tolist(),
                 "rnea": tau_id.tolist(),
                 "aba": qdd_fd.tolist(),

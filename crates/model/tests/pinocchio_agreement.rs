@@ -1,5 +1,5 @@
 //! Agreement with Pinocchio (an independent, well-established rigid-body
-//! library): M, g, C(q, qd) qd, RNEA, forward dynamics and link poses at fixed
+//! library): M, g, dg/dq, C(q, qd) qd, RNEA, forward dynamics and link poses at fixed
 //! pseudo-random configurations, from fixtures written by
 //! tools/pinocchio/generate.py (see that script for the conventions matched).
 //! Required: relative error <= 1e-8 (norm-wise per quantity).
@@ -24,6 +24,7 @@ struct Sample {
     tau: Vec<f64>,
     mass_matrix: Vec<Vec<f64>>,
     gravity: Vec<f64>,
+    gravity_jacobian: Vec<Vec<f64>>,
     coriolis: Vec<f64>,
     rnea: Vec<f64>,
     aba: Vec<f64>,
@@ -117,6 +118,17 @@ fn check(name: &str) -> f64 {
             }
         }
         record("mass matrix", &got, &want);
+        robot
+            .gravity_jacobian(&params, &q, &mut ws, &mut m)
+            .expect("dg/dq");
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        for (a, &i) in perm.iter().enumerate() {
+            for (b, &j) in perm.iter().enumerate() {
+                got.push(m[(i, j)]);
+                want.push(sample.gravity_jacobian[a][b]);
+            }
+        }
+        record("gravity jacobian", &got, &want);
         robot
             .gravity_torque(&params, &q, &mut ws, &mut v)
             .expect("g");
