@@ -457,16 +457,3 @@ impl<T: Message> Inbox<T> {
         &self.service
     }
 }
-
-#[cfg(test)]
-#[allow(clippy::unwrap_used)]
-mod tests {
-    #[test]
-    fn overwrite_arithmetic_skips_to_the_oldest_surviving_message() {
-        // Ring of 8, reader at 3, slot 3 holds message 19 (two laps ahead): the ring holds
-        // 12..=19, so 3..=11 (9 messages) are lost and the reader continues at 12.
-        let (len, next, index) = (8u64, 3u64, 19u64);
-        let oldest = index.saturating_sub(len - 1).max(next + 1);
-        assert_eq!((oldest, oldest - next), (12, 9));
-    }
-}

@@ -357,3 +357,40 @@ fn a_controller_restarted_after_a_clean_exit_picks_up_the_current_step() {
     assert!(ok);
     assert_eq!(get(&report, "steps"), 10);
 }
+
+#[test]
+fn real_time_plant_sees_a_killed_controller_as_a_status_on_the_next_miss() {
+    let spec = test_spec("rtkill");
+    let mut controller = spawn_child("echo", &spec);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let step = std::time::Duration::from_millis(20);
+    for k in 0..10 {
+        plant.publish_state(&state_of(k)).unwrap();
+        // A generous deadline: only the status matters here, not the timing.
+        let poll = plant
+            .poll_control(
+                k,
+                std::time::Instant::now() + std::time::Duration::from_secs(5),
+            )
+            .unwrap();
+        assert_eq!(
+            poll,
+            feasible_ipc::ControlPoll::OnTime(echo_reply(&state_of(k)).0)
+        );
+    }
+    controller.kill().unwrap();
+    controller.wait().unwrap();
+    plant.publish_state(&state_of(10)).unwrap();
+    // The first missed deadline checks liveness (none was checked before): a status, so
+    // the plant can apply its fallback and keep its own clock.
+    match plant
+        .poll_control(10, std::time::Instant::now() + step)
+        .unwrap()
+    {
+        feasible_ipc::ControlPoll::PeerLost(loss) => {
+            assert!(matches!(loss, PeerLoss::Died | PeerLoss::Gone));
+        }
+        other => panic!("expected PeerLost, got {other:?}"),
+    }
+    assert_eq!(plant.stats().deadline_misses, 1);
+}
