@@ -501,3 +501,127 @@ fn non_finite_input_is_an_error_and_leaves_the_state() {
     assert!(p.advance(&[f64::INFINITY], 1.0).is_err());
     assert_eq!(p.state(), &[3.0]);
 }
+
+#[test]
+fn payload_picked_up_in_motion_conserves_momentum_and_plants_agree() {
+    // The paper's model carries (dB/dt) qd: across a step of alpha the
+    // generalized momentum B(q, alpha) qd is continuous (an inelastic capture).
+    let robot = load("planar2.urdf");
+    let (m, at) = (1.0, 0.0305);
+    let config = PlantConfig {
+        schedules: vec![ScheduleSpec::Payload {
+            link: "fore_link".into(),
+            mass_kg: m,
+            com_m: [0.4, 0.0, 0.0],
+            inertia: [0.0; 6],
+            profile: Envelope::Step {
+                at_s: at,
+                from: 0.0,
+                to: 1.0,
+            },
+        }],
+        ..PlantConfig::default()
+    };
+    let nominal = robot.nominal_parameters();
+    let mut loaded = nominal.clone();
+    loaded
+        .set_payload(&robot, "fore_link", m, [0.4, 0.0, 0.0], [[0.0; 3]; 3])
+        .expect("payload");
+    let q0 = [-1.0, 0.5];
+    let qd0 = [1.5, -1.0];
+    let mut states = Vec::new();
+    for (name, make) in ROBOT_PLANTS {
+        let mut plant = make(&robot, &config, &q0, &qd0);
+        let u = [0.0, 0.0];
+        let mut before = Vec::new();
+        for k in 0..60 {
+            if k == 30 {
+                before = plant.state().to_vec();
+            }
+            plant.advance(&u, 1e-3).expect("step");
+            if k == 30 {
+                // The period [30, 31) ms contains the pick-up at 30.5 ms:
+                // momentum just before it (nominal M) vs just after (loaded M),
+                // up to the 1 ms of unloaded/loaded motion around it.
+                let after = plant.state();
+                let p_before: Vec<f64> = {
+                    let mm = mass_matrix(&robot, &nominal, &before[..2]);
+                    (0..2)
+                        .map(|i| (0..2).map(|j| mm[(i, j)] * before[2 + j]).sum())
+                        .collect()
+                };
+                let p_after: Vec<f64> = {
+                    let mm = mass_matrix(&robot, &loaded, &after[..2]);
+                    (0..2)
+                        .map(|i| (0..2).map(|j| mm[(i, j)] * after[2 + j]).sum())
+                        .collect()
+                };
+                // Had the plant kept the velocity, the momentum would have jumped
+                // by (M_loaded - M_nominal) qd; the 1 ms window around the step adds
+                // only gravity's and Coriolis' impulse (a few percent of that).
+                let dm = mass_matrix(&robot, &loaded, &before[..2])
+                    - mass_matrix(&robot, &nominal, &before[..2]);
+                let jump: f64 = (0..2)
+                    .map(|i| {
+                        (0..2)
+                            .map(|j| dm[(i, j)] * before[2 + j])
+                            .sum::<f64>()
+                            .powi(2)
+                    })
+                    .sum::<f64>()
+                    .sqrt();
+                let change: f64 = (0..2)
+                    .map(|i| (p_after[i] - p_before[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                println!(
+                    "{name}: momentum before pick-up {p_before:.4?}, after {p_after:.4?} (|change| {change:.4} vs {jump:.4} had qd been kept); shoulder speed {:.4} -> {:.4}",
+                    before[2], after[2]
+                );
+                assert!(
+                    change < 0.1 * jump,
+                    "{name}: momentum not continuous: {change} vs {jump}"
+                );
+            }
+        }
+        states.push(plant.state().to_vec());
+    }
+    let err = states[0]
+        .iter()
+        .zip(&states[1])
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    println!("rapier vs analytic 30 ms after the pick-up: max state difference {err:.3e}");
+    assert!(err < 1e-3, "{err}");
+}
+
+#[test]
+fn rapier_link_poses_match_the_model_kinematics() {
+    // Frames (URDF origins, axes, fixed joints) and the mimic finger: rapier's
+    // bodies vs the model's forward kinematics at rapier's own coordinates.
+    let robot = load("arm7.urdf");
+    let n = robot.dof();
+    let q0 = vec![0.3, -1.0, 0.5, 0.8, -0.4, 0.6, 0.2, 0.015];
+    let mut plant =
+        RapierPlant::new(&robot, &PlantConfig::default(), &q0, &vec![0.0; n]).expect("rapier");
+    let u = gravity(&robot, &robot.nominal_parameters(), &q0);
+    for _ in 0..50 {
+        plant.advance(&u, 1e-3).expect("step");
+    }
+    let q = plant.state()[..n].to_vec();
+    let mut ws = DynamicsWorkspace::new(&robot);
+    let mut poses = vec![nalgebra::Isometry3::identity(); robot.links().len()];
+    robot.world_from_links(&q, &mut ws, &mut poses).expect("fk");
+    let mut worst: f64 = 0.0;
+    for (l, link) in robot.links().iter().enumerate() {
+        let r = plant.world_from_link(l).expect("body");
+        let dp = (r.translation.vector - poses[l].translation.vector).norm();
+        let dr = r.rotation.angle_to(&poses[l].rotation);
+        assert!(
+            dp < 1e-6 && dr < 1e-6,
+            "link {}: {dp} m, {dr} rad",
+            link.name
+        );
+        worst = worst.max(dp).max(dr);
+    }
+    println!("rapier vs model link poses on arm7 (incl. the mimic finger): worst {worst:.2e}");
+}
