@@ -39,11 +39,13 @@
 //! ```
 
 mod cholesky;
+mod coriolis;
 mod dynamics;
 mod error;
 pub mod expm;
 mod gravity_derivative;
 mod inspect;
+mod jacobian;
 mod joint;
 mod linearize;
 mod link;

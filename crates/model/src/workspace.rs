@@ -31,6 +31,8 @@ pub struct DynamicsWorkspace {
     pub(crate) m_red: DMatrix<f64>,
     pub(crate) dg_full: DMatrix<f64>,
     pub(crate) tmp: Vec<f64>,
+    pub(crate) tmp_b: Vec<f64>,
+    pub(crate) tmp_c: Vec<f64>,
     /// Gravity derivative: joint axes and origins in the world, subtree mass and
     /// first moment (world).
     pub(crate) axis_world: Vec<Vector3<f64>>,
@@ -62,6 +64,8 @@ impl DynamicsWorkspace {
             m_red: DMatrix::zeros(n, n),
             dg_full: DMatrix::zeros(nb, nb),
             tmp: vec![0.0; n],
+            tmp_b: vec![0.0; n],
+            tmp_c: vec![0.0; n],
             axis_world: vec![Vector3::zeros(); nb],
             origin_world: vec![Vector3::zeros(); nb],
             sub_mass: vec![0.0; nb],

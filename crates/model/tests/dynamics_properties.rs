@@ -109,12 +109,39 @@ fn mdot_minus_two_c_is_skew_symmetric() {
                         .sum();
                 }
             }
+            // The library's exact Christoffel C (polarization of C qd) equals it.
+            let mut c_lib = DMatrix::zeros(n, n);
+            robot
+                .coriolis_matrix(&params, &q, &qd, &mut ws, &mut c_lib)
+                .expect("C matrix");
+            let ec = (&c_lib - &c).amax() / c.amax().max(1e-9);
+            assert!(
+                ec < 1e-6,
+                "{file}: C matrix vs Christoffel of FD M: {ec:.2e}"
+            );
+            let nlib = &mdot - &c_lib * 2.0;
+            let skew_lib = (&nlib + nlib.transpose()).norm() / mdot.norm().max(1e-9);
+            assert!(
+                skew_lib < 1e-6,
+                "{file}: library C: |N + N'| / |Mdot| = {skew_lib:.2e}"
+            );
             let nmat = &mdot - &c * 2.0;
             let skew_err = (&nmat + nmat.transpose()).norm() / mdot.norm().max(1e-9);
             assert!(
                 skew_err < 1e-6,
                 "{file}: |N + N'| / |Mdot| = {skew_err:.2e}"
             );
+            let cqd_lib = &c_lib * nalgebra::DVector::from_column_slice(&qd);
+            let mut direct = vec![0.0; n];
+            robot
+                .coriolis_torque(&params, &q, &qd, &mut ws, &mut direct)
+                .expect("C qd");
+            for k in 0..n {
+                assert!(
+                    (cqd_lib[k] - direct[k]).abs() < 1e-12 * cqd_lib.amax().max(1.0),
+                    "{file}: C(q,qd) qd"
+                );
+            }
             let cqd = &c * nalgebra::DVector::from_column_slice(&qd);
             let mut ours = vec![0.0; n];
             robot
@@ -183,6 +210,58 @@ fn gravity_jacobian_matches_finite_differences_and_is_symmetric() {
             assert!(err < 1e-7, "{file}: dg/dq vs finite differences {err:.2e}");
             let asym = (&k - k.transpose()).amax() / scale;
             assert!(asym < 1e-12, "{file}: dg/dq asymmetry {asym:.2e}");
+        }
+    }
+}
+
+#[test]
+fn link_jacobian_matches_finite_differences_of_forward_kinematics() {
+    // J qd is the world velocity of the point: compare with central differences
+    // of its position and of the link rotation (omega = vee(dR/dt R')).
+    let mut rng = Rng(17);
+    for file in ROBOTS {
+        let robot = load(file);
+        let n = robot.dof();
+        let mut ws = DynamicsWorkspace::new(&robot);
+        let link = robot.links().len() - 1;
+        let point = [0.03, -0.02, 0.05];
+        for _ in 0..3 {
+            let q = rng.config(&robot);
+            let qd = rng.vec(n, 1.0);
+            let mut jac = DMatrix::zeros(6, n);
+            robot
+                .link_jacobian(&q, link, point, &mut ws, &mut jac)
+                .expect("J");
+            let twist = &jac * nalgebra::DVector::from_column_slice(&qd);
+            let h = 1e-6;
+            let at = |s: f64, ws: &mut DynamicsWorkspace| {
+                let qs: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + s * b).collect();
+                robot.world_from_link(&qs, link, ws).expect("fk")
+            };
+            let (pp, pm) = (at(h, &mut ws), at(-h, &mut ws));
+            let p = nalgebra::Point3::from(point);
+            let v = ((pp * p) - (pm * p)) / (2.0 * h);
+            let rdot = (pp.rotation.to_rotation_matrix().into_inner()
+                - pm.rotation.to_rotation_matrix().into_inner())
+                / (2.0 * h);
+            let r = at(0.0, &mut ws).rotation.to_rotation_matrix().into_inner();
+            let w = rdot * r.transpose();
+            let omega = nalgebra::Vector3::new(w[(2, 1)], w[(0, 2)], w[(1, 0)]);
+            let scale = twist.amax().max(1e-6);
+            for k in 0..3 {
+                assert!(
+                    (twist[k] - omega[k]).abs() < 1e-7 * scale,
+                    "{file}: omega[{k}] {} vs {}",
+                    twist[k],
+                    omega[k]
+                );
+                assert!(
+                    (twist[3 + k] - v[k]).abs() < 1e-7 * scale,
+                    "{file}: v[{k}] {} vs {}",
+                    twist[3 + k],
+                    v[k]
+                );
+            }
         }
     }
 }

@@ -68,6 +68,8 @@ fn dynamics_and_discrete_map_do_not_allocate() {
         let mut out = vec![0.0; n];
         let mut m = DMatrix::zeros(n, n);
         let mut k = DMatrix::zeros(n, n);
+        let mut jac = DMatrix::<f64>::zeros(6, n);
+        let last = robot.links().len() - 1;
         let mut poses = vec![Isometry3::identity(); robot.links().len()];
         let mut map = DiscreteMap::new(&robot, &params, &q, 0.01, 4).expect("map");
         let x = rng.vec(2 * n, 0.01);
@@ -95,6 +97,12 @@ fn dynamics_and_discrete_map_do_not_allocate() {
             robot
                 .gravity_jacobian(&params, &q, &mut ws, &mut k)
                 .expect("dg");
+            robot
+                .coriolis_matrix(&params, &q, &qd, &mut ws, &mut k)
+                .expect("C");
+            robot
+                .link_jacobian(&q, last, [0.0, 0.0, 0.1], &mut ws, &mut jac)
+                .expect("J");
             robot.world_from_links(&q, &mut ws, &mut poses).expect("fk");
             map.step(&x, &u, &mut x_next).expect("step");
         }
