@@ -18,8 +18,12 @@
 //!   and mimic joints; fixed joints merged; [`Robot::lock`] turns joints rigid).
 //!   Errors are [`UrdfError`]s naming the file, line, element and fault.
 //! * Dynamics ([`Robot::rnea`], [`Robot::mass_matrix`], [`Robot::gravity_torque`],
-//!   [`Robot::coriolis_torque`], [`Robot::forward_dynamics`], ...) run on a
-//!   reusable [`DynamicsWorkspace`] and do not allocate.
+//!   [`Robot::coriolis_torque`], [`Robot::coriolis_matrix`],
+//!   [`Robot::forward_dynamics`], [`Robot::friction_torque`],
+//!   [`Robot::gravity_jacobian`]) and kinematics ([`Robot::world_from_link`],
+//!   [`Robot::link_jacobian`]) run on a reusable [`DynamicsWorkspace`] and do not
+//!   allocate. Mimic joints are folded in by their constant Jacobian `G`
+//!   (`M = G' M_full G`, `tau = G' tau_full`).
 //! * [`Robot::linearize`] gives, at an equilibrium `(q*, 0)`, the continuous
 //!   `A_c, B_c` of `x = (q - q*, qd)`, `u = tau - g(q*)` (gravity derivative
 //!   computed analytically) and the exact zero-order-hold `A, B`;

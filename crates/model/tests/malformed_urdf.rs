@@ -37,7 +37,7 @@ fn expected(name: &str) -> Option<fn(&K) -> bool> {
         "huge_number_overflows" => {
             |k| matches!(k, K::NonFinite { attribute, .. } if attribute == "upper")
         }
-        "bad_vector_token" | "short_vector" => {
+        "bad_vector_token" | "short_vector" | "xacro_unexpanded" => {
             |k| matches!(k, K::InvalidNumber { attribute, .. } if attribute == "xyz")
         }
         "bad_number" => |k| matches!(k, K::InvalidNumber { attribute, .. } if attribute == "value"),
