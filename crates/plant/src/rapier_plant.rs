@@ -1,4 +1,4 @@
-//! [`RapierPlant`]: the robot simulated as a reduced-coordinate multibody in
+//! [`RapierWorld`]: the rapier side of [`RapierPlant`](crate::RapierPlant): the robot simulated as a reduced-coordinate multibody in
 //! rapier (`rapier3d-f64`), built from the same parsed `Robot` as the controller.
 //!
 //! * One rigid body per link, the root fixed to the world, one multibody joint

@@ -1,4 +1,18 @@
 //! [`RapierPlant`]: the [`Plant`] over a [`RapierWorld`] built from a `Robot`.
+//!
+//! One rapier body per URDF link (fixed joints become rapier fixed multibody
+//! joints, locked joints fixed joints at their locked value, mimic joints
+//! rapier dof couplings `q_follower = multiplier q_leader + offset`), masses
+//! from the `Robot` under the current parameters. Differences from the
+//! analytic plant, by design of the two engines:
+//!
+//! * Coulomb friction: rapier applies dry friction as a constraint (true
+//!   stiction up to the friction value); the model smooths it as
+//!   `friction tanh(qd / v_f)`. They agree for `|qd| >> v_f` only.
+//! * Joint limits: rapier solves them as unilateral constraints (with its
+//!   usual stabilisation); the analytic plant applies an inelastic impulse.
+//! * Integration: rapier's semi-implicit Euler is first order; at the default
+//!   100 us step the two plants agree to about 1e-4 over 2 s on `arm7`.
 
 use std::collections::VecDeque;
 
