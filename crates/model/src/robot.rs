@@ -356,6 +356,16 @@ impl Robot {
         self.bodies.len()
     }
 
+    /// Names of the moving joints (independent and mimic followers) in body
+    /// order, the order of [`crate::Parameters::damping`] and
+    /// [`crate::Parameters::friction`].
+    pub fn moving_joint_names(&self) -> Vec<&str> {
+        self.bodies
+            .iter()
+            .filter_map(|b| self.desc.joints.get(b.joint).map(|j| j.name.as_str()))
+            .collect()
+    }
+
     /// Names of the independent joints, in coordinate order.
     pub fn joint_names(&self) -> &[String] {
         &self.dof_names

@@ -198,6 +198,7 @@ fn mimic_joints_reduce_by_their_jacobian() {
 fn locking_and_mimic_reduce_degrees_of_freedom() {
     let arm7 = load("../../robots/arm7.urdf");
     assert_eq!((arm7.dof(), arm7.moving_bodies()), (8, 9));
+    assert_eq!(arm7.moving_joint_names().last(), Some(&"finger_right"));
     assert!(arm7.has_mimic_joints());
     // Locking the leader locks its follower too: a plain 7-joint arm.
     let locked = arm7.lock(&[("finger_left", 0.02)]).expect("lock");
