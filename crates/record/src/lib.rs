@@ -39,7 +39,7 @@
 //! | `/control/u/<input>` | `Scalars` applied input | per step |
 //! | `/disturbance/<d>` | `Scalars` disturbance actually applied | per step |
 //! | `/parameters/<param>` | `Scalars` plant parameter `alpha(t)` | per step |
-//! | `<series>/lower`, `<series>/upper` | `Scalars` constant limit lines of the four series above | first step, every flush, last step |
+//! | `<series>/lower`, `<series>/upper` | `Scalars` constant limit lines of the four series above | first and last step, and at a flush every ≥100 steps |
 //! | `/cost/phi` | `Scalars` plan cost | per step (when given) |
 //! | `/cost/decrease` | `Scalars` achieved decrease | per step (when given) |
 //! | `/cost/mu_l` | `Scalars` required decrease `mu L` | per step (when given) |
@@ -61,7 +61,8 @@
 //! # Durability
 //!
 //! Rows are buffered per entity and written every [`RecorderOptions::flush_every_steps`]
-//! steps (default 10), on every event, on [`Recorder::flush`] and on [`Recorder::finish`],
+//! steps (default 20) or [`RecorderOptions::max_flush_interval`] (default 0.5 s of wall
+//! time), on every event, on [`Recorder::flush`] and on [`Recorder::finish`],
 //! which also writes rerun's end-of-stream footer and syncs the file. A process killed
 //! without `finish` leaves a file without footer that decodes (in the viewer and in
 //! [`read_recording`]) up to the last flush; a message cut in the middle is dropped.

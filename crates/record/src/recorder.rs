@@ -1,7 +1,8 @@
 //! The writer: plain per-step samples in, a rerun `.rrd` file out.
 //!
 //! Rows are collected per entity and written as one rerun chunk per entity every
-//! [`RecorderOptions::flush_every_steps`] steps (and on events, `flush` and `finish`). Each
+//! [`RecorderOptions::flush_every_steps`] steps or [`RecorderOptions::max_flush_interval`]
+//! of wall time, whichever comes first (and on events, `flush` and `finish`). Each
 //! chunk is encoded and handed to the kernel with one `write` before the next is built, so
 //! a process that is killed loses at most the rows since the last flush and the file still
 //! decodes up to there.
@@ -9,6 +10,7 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use re_chunk::{Chunk, ChunkBuilder, RowId};
 use re_log_encoding::{Encoder, EncodingOptions};
@@ -29,20 +31,32 @@ mod robot_view;
 use robot_view::{RobotModel, skeleton, transform};
 
 /// How often the recorder writes.
+///
+/// Every flush writes one rerun chunk per entity (about 1 kB and 0.1 ms each, ~100 entities
+/// for a 7-joint arm), so flushing every step costs ~100 kB per step; the default keeps a
+/// 1000-step arm run at a few MB while a killed process loses at most 20 steps or 0.5 s.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RecorderOptions {
-    /// Write the collected rows after this many steps (1 = after every step). A killed
-    /// process loses at most this many steps. Clamped to at least 1.
+    /// Write the collected rows after this many steps (1 = after every step). Clamped to
+    /// at least 1.
     pub flush_every_steps: u32,
+    /// Also write when this much wall time passed since the last write (checked at each
+    /// step); `None`: steps only (deterministic file layout, used by tests).
+    pub max_flush_interval: Option<Duration>,
 }
 
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
-            flush_every_steps: 10,
+            flush_every_steps: 20,
+            max_flush_interval: Some(Duration::from_millis(500)),
         }
     }
 }
+
+/// Limit lines are re-drawn at a flush only when this many steps passed since they were
+/// last drawn (they are always drawn at the first and the last step).
+const BOUND_LINE_EVERY_STEPS: u64 = 100;
 
 /// A named scalar series with precomputed entity paths.
 struct Series {
@@ -67,6 +81,9 @@ pub struct Recorder {
     pending: BTreeMap<EntityPath, ChunkBuilder>,
     steps_logged: u64,
     steps_since_flush: u32,
+    last_flush: Instant,
+    /// Steps logged when the limit lines were last drawn.
+    bounds_drawn_at: u64,
     /// Time point of the last step and whether the bound lines were drawn at it.
     last_step: Option<(TimePoint, bool)>,
     /// Whether any step carried a terminal level (then the boundary line is drawn).
@@ -278,6 +295,7 @@ impl Recorder {
             store_id,
             options: RecorderOptions {
                 flush_every_steps: options.flush_every_steps.max(1),
+                max_flush_interval: options.max_flush_interval,
             },
             q,
             qd,
@@ -290,6 +308,8 @@ impl Recorder {
             pending: BTreeMap::new(),
             steps_logged: 0,
             steps_since_flush: 0,
+            last_flush: Instant::now(),
+            bounds_drawn_at: 0,
             last_step: None,
             terminal_seen: false,
         };
@@ -392,8 +412,16 @@ impl Recorder {
         let tp = self.time_point(k, s.t, "StepSample.t")?;
 
         self.steps_since_flush += 1;
-        let flush_due = self.steps_since_flush >= self.options.flush_every_steps;
-        let draw_bounds = self.steps_logged == 0 || flush_due;
+        let flush_due = self.steps_since_flush >= self.options.flush_every_steps
+            || self
+                .options
+                .max_flush_interval
+                .is_some_and(|dt| self.last_flush.elapsed() >= dt);
+        let draw_bounds = self.steps_logged == 0
+            || (flush_due && self.steps_logged - self.bounds_drawn_at >= BOUND_LINE_EVERY_STEPS);
+        if draw_bounds {
+            self.bounds_drawn_at = self.steps_logged;
+        }
 
         let mut rows: Vec<(EntityPath, f64)> = Vec::new();
         for (series, values) in [
@@ -559,6 +587,7 @@ impl Recorder {
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.ensure_open()?;
         self.steps_since_flush = 0;
+        self.last_flush = Instant::now();
         let pending = std::mem::take(&mut self.pending);
         for (path, builder) in pending {
             let chunk = builder
@@ -643,5 +672,24 @@ impl Drop for Recorder {
         if self.encoder.is_some() {
             let _ = self.finish_inner();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recorder_can_move_to_another_thread() {
+        // The recorder role may hand the recorder to a signal-handling thread.
+        fn assert_send<T: Send>() {}
+        assert_send::<Recorder>();
+    }
+
+    #[test]
+    fn default_options_bound_the_loss_of_a_kill() {
+        let o = RecorderOptions::default();
+        assert_eq!(o.flush_every_steps, 20);
+        assert_eq!(o.max_flush_interval, Some(Duration::from_millis(500)));
     }
 }

@@ -28,6 +28,7 @@ fn child_records_then_waits() {
         &meta,
         RecorderOptions {
             flush_every_steps: 1,
+            max_flush_interval: None,
         },
     ) else {
         println!("FAILED");

@@ -110,6 +110,7 @@ fn write_run(path: &std::path::Path, steps: u64, finish: bool) -> Result<(), Rec
         &meta(),
         RecorderOptions {
             flush_every_steps: 10,
+            max_flush_interval: None,
         },
     )?;
     rec.log_robot_model(&robot())?;
@@ -264,15 +265,11 @@ fn synthetic_two_joint_run_round_trips() -> Result<(), RecordError> {
         .ok_or_else(|| decode_err(&path, "events"))?;
     assert_eq!(events, &[(5, "disturbance pulse on elbow".to_string())]);
 
-    // Limit lines: drawn at the first step, at every periodic flush and at the last step.
-    // The event at k = 5 flushes and restarts the 10-step count: flushes after k = 15, 25, 35.
+    // Limit lines: drawn at the first and the last step (fewer than 100 steps in between).
     let upper = s
         .scalar_series(&entity(&["control", "u", "shoulder", "upper"]))
         .ok_or_else(|| decode_err(&path, "upper"))?;
-    assert_eq!(
-        upper,
-        &[(0, 20.0), (15, 20.0), (25, 20.0), (35, 20.0), (36, 20.0)]
-    );
+    assert_eq!(upper, &[(0, 20.0), (36, 20.0)]);
     // An unbounded interval draws nothing.
     assert!(!s.has_entity(&entity(&["state", "qd", "elbow", "upper"])));
     let boundary = s
