@@ -1,0 +1,65 @@
+//! Small argument parsers shared by the subcommands (clap value parsers).
+
+/// Parses `NAME=VALUE` (a locked joint and its position).
+pub fn name_value(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got '{s}'"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("empty joint name in '{s}'"));
+    }
+    let value = parse_finite(value.trim()).map_err(|e| format!("joint '{name}': {e}"))?;
+    Ok((name.to_owned(), value))
+}
+
+/// Parses a comma-separated list of finite numbers, e.g. `0.1,-0.2,0`.
+pub fn number_list(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .enumerate()
+        .map(|(i, item)| parse_finite(item.trim()).map_err(|e| format!("entry {}: {e}", i + 1)))
+        .collect()
+}
+
+/// Parses a strictly positive, finite number (a sample time).
+pub fn positive(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s.trim())?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be > 0, got {v}"))
+    }
+}
+
+fn parse_finite(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' is not finite"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_name_value_and_rejects_faults() {
+        assert_eq!(name_value("finger=0.02"), Ok(("finger".to_owned(), 0.02)));
+        assert!(name_value("finger").is_err());
+        assert!(name_value("=1").is_err());
+        assert!(name_value("f=nan").is_err());
+    }
+
+    #[test]
+    fn parses_lists() {
+        assert_eq!(number_list("1, -2.5,0"), Ok(vec![1.0, -2.5, 0.0]));
+        assert!(number_list("1,,2").is_err());
+        assert!(number_list("1,inf").is_err());
+        assert_eq!(positive("0.01"), Ok(0.01));
+        assert!(positive("0").is_err());
+    }
+}

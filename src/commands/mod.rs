@@ -1,0 +1,4 @@
+//! The `feasible` subcommands, one file each.
+
+pub mod check;
+pub mod inspect;
