@@ -2,6 +2,12 @@
 //! RNEA/CRBA forward dynamics) integrated with classical RK4 at the plant step,
 //! under the same parameter schedules and disturbances as the rapier plant.
 //!
+//! Coulomb friction is dry friction, as in rapier: after each RK4 step a
+//! joint-space impulse bounded by `friction * h` per joint opposes the joint's
+//! velocity (projected Gauss-Seidel on `M^-1`), so a joint below its breakaway
+//! torque stays still. (The model's smooth `friction tanh(qd / v_f)` is stiff
+//! for explicit RK4 at small `v_f`; the prediction model keeps it.)
+//!
 //! Joint position limits act as inelastic stops: after a step that crosses a
 //! limit the coordinate is put back on it and a joint-space impulse along that
 //! coordinate removes the velocity into the stop, `qd+ = qd - M^-1 e_i lambda`
@@ -36,6 +42,8 @@ pub struct AnalyticPlant {
     tau: Vec<f64>,
     m: nalgebra::DMatrix<f64>,
     col: Vec<f64>,
+    /// `(URDF joint, dof, multiplier, accumulated impulse)` of each moving joint.
+    friction: Vec<(usize, usize, f64, f64)>,
 }
 
 impl AnalyticPlant {
@@ -47,6 +55,10 @@ impl AnalyticPlant {
         qd0: &[f64],
     ) -> Result<Self, PlantError> {
         let core = RobotCore::new(PLANT, robot, config)?;
+        let core_moving: Vec<(usize, usize, f64, f64)> = core
+            .moving_joints()
+            .map(|(ji, d, m)| (ji, d, m, 0.0))
+            .collect();
         let n = robot.dof();
         check_state(PLANT, q0, n, 0.0)?;
         check_state(PLANT, qd0, n, 0.0)?;
@@ -69,6 +81,7 @@ impl AnalyticPlant {
             tau: vec![0.0; n],
             m: nalgebra::DMatrix::zeros(n, n),
             col: vec![0.0; n],
+            friction: core_moving,
         })
     }
 
@@ -77,7 +90,8 @@ impl AnalyticPlant {
         &self.core.robot
     }
 
-    /// The current parameters `alpha(t)`.
+    /// The current parameters `alpha(t)` given to the model (Coulomb friction
+    /// zeroed: it is applied as dry friction; see [`Plant::parameter_values`]).
     pub fn parameters(&self) -> &feasible_model::Parameters {
         self.core.params()
     }
@@ -114,6 +128,59 @@ impl AnalyticPlant {
         for (i, x) in self.x.iter_mut().enumerate() {
             let (a, b, c, d) = (self.k1[i], self.k2[i], self.k3[i], self.k4[i]);
             *x += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
+        }
+        Ok(())
+    }
+
+    /// Dry friction over a step of length `h`: impulses `|lambda_j| <= F_j h`
+    /// that bring each joint's velocity towards zero.
+    fn apply_friction(&mut self, h: f64) -> Result<(), PlantError> {
+        let core = &self.core;
+        if !self
+            .friction
+            .iter()
+            .any(|(ji, ..)| core.joint_damping_friction(*ji).1 > 0.0)
+        {
+            return Ok(());
+        }
+        let n = self.tau.len();
+        let (q, qd) = self.x.split_at_mut(n);
+        self.core.mass_matrix(q, &mut self.m)?;
+        crate::robot_core::cholesky_factor(&mut self.m).map_err(|reason| PlantError::Dynamics {
+            plant: PLANT,
+            reason: reason.into(),
+        })?;
+        self.friction.iter_mut().for_each(|f| f.3 = 0.0);
+        for _ in 0..8 {
+            for k in 0..self.friction.len() {
+                let (ji, dof, mult, acc) = self.friction[k];
+                let bound = self.core.joint_damping_friction(ji).1 * h;
+                if bound <= 0.0 {
+                    continue;
+                }
+                self.col.iter_mut().for_each(|c| *c = 0.0);
+                if let Some(c) = self.col.get_mut(dof) {
+                    *c = mult;
+                }
+                crate::robot_core::cholesky_solve_factored(&self.m, &mut self.col).map_err(
+                    |reason| PlantError::Dynamics {
+                        plant: PLANT,
+                        reason: reason.into(),
+                    },
+                )?;
+                // Joint velocity mult * qd[dof]; effective inverse inertia mult^2 (M^-1)_dd.
+                let w = mult * self.col.get(dof).copied().unwrap_or(0.0);
+                if w <= 0.0 {
+                    continue;
+                }
+                let v = mult * qd.get(dof).copied().unwrap_or(0.0);
+                let new = (acc + v / w).clamp(-bound, bound);
+                let delta = new - acc;
+                for (x, c) in qd.iter_mut().zip(&self.col) {
+                    *x -= delta * c;
+                }
+                self.friction[k].3 = new;
+            }
         }
         Ok(())
     }
@@ -218,6 +285,7 @@ impl Plant for AnalyticPlant {
                 *t = ui + d;
             }
             self.rk4(t1 - t0)?;
+            self.apply_friction(t1 - t0)?;
             self.apply_limits()?;
             self.core.accumulate((t1 - t0) / period_s);
             check_state(PLANT, &self.x, 2 * n, t1)?;

@@ -7,8 +7,9 @@
 //! analytic plant, by design of the two engines:
 //!
 //! * Coulomb friction: rapier applies dry friction as a constraint (true
-//!   stiction up to the friction value); the model smooths it as
-//!   `friction tanh(qd / v_f)`. They agree for `|qd| >> v_f` only.
+//!   stiction up to the friction value); the analytic plant applies the same
+//!   set-valued law as a bounded impulse per step. (The controller's model
+//!   smooths it as `friction tanh(qd / v_f)`.)
 //! * Joint limits: rapier solves them as unilateral constraints (with its
 //!   usual stabilisation); the analytic plant applies an inelastic impulse.
 //! * Integration: rapier's semi-implicit Euler is first order; at the default
@@ -220,7 +221,8 @@ impl RapierPlant {
         &self.core.robot
     }
 
-    /// The current parameters `alpha(t)`.
+    /// The current parameters `alpha(t)` given to the model (Coulomb friction
+    /// zeroed: rapier applies it as dry friction; see [`Plant::parameter_values`]).
     pub fn parameters(&self) -> &feasible_model::Parameters {
         self.core.params()
     }

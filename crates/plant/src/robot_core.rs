@@ -240,6 +240,17 @@ impl RobotCore {
         nominal
             .set_gravity(config.gravity)
             .map_err(|e| model_err(plant, e))?;
+        // Coulomb friction is not part of the smooth dynamics the plants
+        // integrate: rapier applies it as a dry-friction constraint and the
+        // analytic plant as a bounded impulse per step (true stiction), so it
+        // is zeroed in the model parameters and kept in this core.
+        for j in robot.joints() {
+            if j.kind != JointKind::Fixed && j.locked.is_none() && j.friction != 0.0 {
+                nominal
+                    .set_friction(&robot, &j.name, 0.0)
+                    .map_err(|e| model_err(plant, e))?;
+            }
+        }
         let mut link_parent_joint = vec![None; nlinks];
         let mut joint_map = Vec::with_capacity(njoints);
         for (ji, j) in robot.joints().iter().enumerate() {
@@ -674,12 +685,10 @@ impl RobotCore {
         for &j in &self.scheduled_joints {
             let name = robot.joints().get(j).map_or("", |j| j.name.as_str());
             let d = self.damping_buf.get(j).copied().unwrap_or(0.0).max(0.0);
-            let f = self.friction_buf.get(j).copied().unwrap_or(0.0).max(0.0);
+            // Coulomb friction stays out of the model's parameters: both plants
+            // apply it as dry friction (see `joint_damping_friction`).
             params
                 .set_damping(robot, name, d)
-                .map_err(|e| model_err(plant, e))?;
-            params
-                .set_friction(robot, name, f)
                 .map_err(|e| model_err(plant, e))?;
         }
         Ok(())
@@ -750,7 +759,8 @@ impl RobotCore {
         )
     }
 
-    /// Damping and friction of joint `j` (URDF index) under the current parameters.
+    /// Damping and Coulomb friction of joint `j` (URDF index) under the current
+    /// schedule (the friction here, not in [`Self::params`], is the one applied).
     pub fn joint_damping_friction(&self, j: usize) -> (f64, f64) {
         if self.scheduled_joints.contains(&j) {
             (
@@ -861,6 +871,14 @@ impl RobotCore {
         for (a, t) in self.applied.iter_mut().zip(&self.tau_d) {
             *a += weight * t;
         }
+    }
+
+    /// Moving joints with their coordinate: `(URDF joint index, dof, multiplier)`.
+    pub fn moving_joints(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        self.joint_map
+            .iter()
+            .enumerate()
+            .filter_map(|(ji, m)| m.coord.map(|(d, mult)| (ji, d, mult)))
     }
 
     /// `(dof, multiplier, offset)` of the coordinate driving joint `ji`, if it moves.

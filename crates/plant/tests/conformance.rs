@@ -625,3 +625,86 @@ fn rapier_link_poses_match_the_model_kinematics() {
     }
     println!("rapier vs model link poses on arm7 (incl. the mimic finger): worst {worst:.2e}");
 }
+
+#[test]
+fn joint_limits_are_physical_stops() {
+    // planar2's elbow is limited to [-2.8, 2.8] rad; a constant 5 N m drives it
+    // into the upper stop in zero gravity. The stop must hold it there.
+    let robot = load("planar2.urdf");
+    for (name, make) in ROBOT_PLANTS {
+        let config = PlantConfig {
+            gravity: [0.0; 3],
+            ..PlantConfig::default()
+        };
+        let mut plant = make(&robot, &config, &[0.0, 2.0], &[0.0, 0.0]);
+        let mut q_max: f64 = 0.0;
+        for _ in 0..500 {
+            plant.advance(&[0.0, 5.0], 1e-3).expect("step");
+            q_max = q_max.max(plant.state()[1]);
+        }
+        let (q, qd) = (plant.state()[1], plant.state()[3]);
+        println!(
+            "{name}: elbow pushed into its 2.8 rad stop: max q {q_max:.5}, final q {q:.5}, qd {qd:.2e}"
+        );
+        // rapier's constraint stabilisation lets it sink a little into the stop.
+        assert!(q_max < 2.8 + 5e-3, "{name}: {q_max}");
+        assert!(
+            (q - 2.8).abs() < 5e-3 && qd.abs() < 1e-2,
+            "{name}: q {q} qd {qd}"
+        );
+    }
+}
+
+#[test]
+fn scheduled_friction_holds_a_joint_below_its_breakaway_torque() {
+    // Zero gravity, elbow friction scheduled to 2 N m: a 1 N m torque cannot
+    // move it (both plants apply dry friction: rapier as a constraint, the
+    // analytic plant as a bounded impulse); the same torque with the nominal
+    // zero friction accelerates it; 3 N m slides it against 2 N m of friction,
+    // the same way in both plants.
+    let robot = load("planar2.urdf");
+    let mut sliding: Vec<Vec<f64>> = Vec::new();
+    for (name, make) in ROBOT_PLANTS {
+        let friction = |value: f64| PlantConfig {
+            gravity: [0.0; 3],
+            schedules: vec![ScheduleSpec::Friction {
+                joint: "elbow".into(),
+                value,
+                profile: Envelope::Constant { value: 1.0 },
+            }],
+            ..PlantConfig::default()
+        };
+        let mut held = make(&robot, &friction(2.0), &[0.0, 0.5], &[0.0, 0.0]);
+        let mut free = make(&robot, &friction(0.0), &[0.0, 0.5], &[0.0, 0.0]);
+        for _ in 0..200 {
+            held.advance(&[0.0, 1.0], 1e-3).expect("step");
+            free.advance(&[0.0, 1.0], 1e-3).expect("step");
+        }
+        let mut slide = make(&robot, &friction(2.0), &[0.0, 0.5], &[0.0, 0.0]);
+        for _ in 0..200 {
+            slide.advance(&[0.0, 3.0], 1e-3).expect("step");
+        }
+        sliding.push(slide.state().to_vec());
+        let (qd_held, qd_free) = (held.state()[3], free.state()[3]);
+        println!(
+            "{name}: elbow speed after 0.2 s at 1 N m: friction 2 N m {qd_held:.2e}, none {qd_free:.3}; at 3 N m against 2 N m: {:.4}",
+            slide.state()[3]
+        );
+        assert!(qd_held.abs() < 6e-3, "{name}: {qd_held}");
+        assert!(qd_free > 0.5, "{name}: {qd_free}");
+        let names = held.parameter_names();
+        let i = names
+            .iter()
+            .position(|n| n == "friction.elbow")
+            .expect("reported");
+        assert_eq!(held.parameter_values()[i], 2.0);
+    }
+    let diff = sliding[0]
+        .iter()
+        .zip(&sliding[1])
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        diff < 1e-3,
+        "sliding friction differs between the plants by {diff}"
+    );
+}
