@@ -603,11 +603,20 @@ fn rapier_link_poses_match_the_model_kinematics() {
     let q0 = vec![0.3, -1.0, 0.5, 0.8, -0.4, 0.6, 0.2, 0.015];
     let mut plant =
         RapierPlant::new(&robot, &PlantConfig::default(), &q0, &vec![0.0; n]).expect("rapier");
-    let u = gravity(&robot, &robot.nominal_parameters(), &q0);
-    for _ in 0..50 {
+    let g = gravity(&robot, &robot.nominal_parameters(), &q0);
+    // Move the fingers (the follower is driven only through rapier's coupling).
+    let finger = robot.dof_index("finger_left").expect("finger_left");
+    let mut u = g.clone();
+    for k in 0..100 {
+        u[finger] = g[finger] + 0.5 * (k as f64 * 0.06).sin();
         plant.advance(&u, 1e-3).expect("step");
     }
     let q = plant.state()[..n].to_vec();
+    assert!(
+        (q[finger] - q0[finger]).abs() > 1e-3,
+        "fingers moved: {}",
+        q[finger]
+    );
     let mut ws = DynamicsWorkspace::new(&robot);
     let mut poses = vec![nalgebra::Isometry3::identity(); robot.links().len()];
     robot.world_from_links(&q, &mut ws, &mut poses).expect("fk");
