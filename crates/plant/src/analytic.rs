@@ -18,7 +18,7 @@ use feasible_model::Robot;
 
 use crate::error::PlantError;
 use crate::plant::{Plant, check_advance, check_state};
-use crate::robot_core::{PlantConfig, RobotCore};
+use crate::robot_core::{Change, PlantConfig, RobotCore};
 
 const PLANT: &str = "analytic";
 
@@ -276,7 +276,7 @@ impl Plant for AnalyticPlant {
         for s in 0..steps {
             let t0 = t_start + s as f64 * h;
             let t1 = t_start + (s + 1) as f64 * h;
-            if self.core.update_parameters(t0)? {
+            if self.core.update_parameters(t0)? == Change::Inertia {
                 let (q, qd) = self.x.split_at_mut(n);
                 self.core.remap_velocity(q, qd)?;
             }

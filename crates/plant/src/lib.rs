@@ -49,3 +49,26 @@ pub use plant::Plant;
 pub use rapier_robot::RapierPlant;
 pub use robot_core::PlantConfig;
 pub use signal::Signal;
+
+/// Which robot plant to build with [`robot_plant`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotPlantKind {
+    /// [`RapierPlant`].
+    Rapier,
+    /// [`AnalyticPlant`].
+    Analytic,
+}
+
+/// Builds a robot plant of the given kind at `(q0, qd0)` (Robot joint order).
+pub fn robot_plant(
+    kind: RobotPlantKind,
+    robot: &feasible_model::Robot,
+    config: &PlantConfig,
+    q0: &[f64],
+    qd0: &[f64],
+) -> Result<Box<dyn Plant>, PlantError> {
+    Ok(match kind {
+        RobotPlantKind::Rapier => Box::new(RapierPlant::new(robot, config, q0, qd0)?),
+        RobotPlantKind::Analytic => Box::new(AnalyticPlant::new(robot, config, q0, qd0)?),
+    })
+}

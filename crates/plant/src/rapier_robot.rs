@@ -23,7 +23,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use crate::error::PlantError;
 use crate::plant::{Plant, check_advance, check_state};
 use crate::rapier_plant::{BodyDesc, JointDesc, JointDescKind, RapierConfig, RapierWorld};
-use crate::robot_core::{PlantConfig, RobotCore};
+use crate::robot_core::{Change, PlantConfig, RobotCore};
 
 const PLANT: &str = "rapier";
 
@@ -288,12 +288,16 @@ impl Plant for RapierPlant {
         for s in 0..steps {
             let t0 = t_start + s as f64 * h;
             let t1 = t_start + (s + 1) as f64 * h;
-            if self.core.update_parameters(t0)? {
-                self.q_buf.copy_from_slice(self.world.q());
-                self.qd_buf.copy_from_slice(self.world.qd());
-                self.core.remap_velocity(&self.q_buf, &mut self.qd_buf)?;
-                self.apply_parameters();
-                self.world.set_state(&self.q_buf, &self.qd_buf)?;
+            match self.core.update_parameters(t0)? {
+                Change::None => {}
+                Change::Joints => self.apply_parameters(),
+                Change::Inertia => {
+                    self.q_buf.copy_from_slice(self.world.q());
+                    self.qd_buf.copy_from_slice(self.world.qd());
+                    self.core.remap_velocity(&self.q_buf, &mut self.qd_buf)?;
+                    self.apply_parameters();
+                    self.world.set_state(&self.q_buf, &self.qd_buf)?;
+                }
             }
             self.q_buf.copy_from_slice(self.world.q());
             self.core.disturbance(self.k, t0, t1, &self.q_buf)?;

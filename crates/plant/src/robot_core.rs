@@ -153,6 +153,17 @@ enum ScheduleItem {
     },
 }
 
+/// What a parameter update changed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Change {
+    /// Nothing.
+    None,
+    /// Only joint damping/friction (no velocity remap needed).
+    Joints,
+    /// Link masses or the payload (remap the velocity, update bodies).
+    Inertia,
+}
+
 /// A link wrench applied over one substep (world frame).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct LinkWrench {
@@ -196,6 +207,7 @@ pub(crate) struct RobotCore {
     prev_scale: Vec<f64>,
     prev_damping: Vec<f64>,
     prev_friction: Vec<f64>,
+    inertia_changed: bool,
     payload_buf: (f64, Vector3<f64>, Matrix3<f64>),
     pub wrenches: Vec<LinkWrench>,
     /// Generalized disturbance of the substep (joint targets plus `J^T` of wrenches).
@@ -455,6 +467,7 @@ impl RobotCore {
             prev_scale: vec![1.0; nlinks],
             prev_damping: robot.joints().iter().map(|j| j.damping).collect(),
             prev_friction: robot.joints().iter().map(|j| j.friction).collect(),
+            inertia_changed: false,
             payload_buf: (0.0, Vector3::zeros(), Matrix3::zeros()),
             wrenches: Vec::with_capacity(config.disturbances.len()),
             tau_d: vec![0.0; ndof],
@@ -616,10 +629,11 @@ impl RobotCore {
                 theta_sq += dd * dd + df * df;
             }
         }
-        let changed = payload != self.payload_buf
-            || self.scale_buf != self.prev_scale
+        let inertia_changed = payload != self.payload_buf || self.scale_buf != self.prev_scale;
+        let changed = inertia_changed
             || self.damping_buf != self.prev_damping
             || self.friction_buf != self.prev_friction;
+        self.inertia_changed = inertia_changed;
         self.payload_buf = payload;
         self.prev_scale.copy_from_slice(&self.scale_buf);
         self.prev_damping.copy_from_slice(&self.damping_buf);
@@ -694,16 +708,20 @@ impl RobotCore {
         Ok(())
     }
 
-    /// Evaluates `alpha(t)`; if it changed, makes it current and returns `true`
-    /// (the previous parameters stay available for [`Self::remap_velocity`]).
-    pub fn update_parameters(&mut self, t: f64) -> Result<bool, PlantError> {
+    /// Evaluates `alpha(t)`; if it changed, makes it current (the previous
+    /// parameters stay available for [`Self::remap_velocity`]).
+    pub fn update_parameters(&mut self, t: f64) -> Result<Change, PlantError> {
         if !self.evaluate_schedule(t)? {
-            return Ok(false);
+            return Ok(Change::None);
         }
         let next = 1 - (self.cur & 1);
         self.write_params(next)?;
         self.cur = next;
-        Ok(true)
+        Ok(if self.inertia_changed {
+            Change::Inertia
+        } else {
+            Change::Joints
+        })
     }
 
     /// Momentum-consistent velocity across the last parameter change:
