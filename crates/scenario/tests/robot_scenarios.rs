@@ -93,7 +93,7 @@ fn planar2_limits_come_from_the_urdf_and_convert_to_controller_coordinates() {
     assert!(limits.to_box(&u.target_q, &[g1]).is_none());
     // The initial state in controller coordinates: (q0 - q*, qd0).
     assert_eq!(s.model.initial_state().as_slice(), &[-0.6, 0.8, 0.0, 0.0]);
-    assert_eq!((s.plant.kind, s.plant.substeps), (PlantKind::Rapier, 10));
+    assert_eq!((s.plant.kind, s.plant.substeps), (PlantKind::Rapier, 20));
 }
 
 #[test]
