@@ -91,8 +91,11 @@ fn planar2_limits_come_from_the_urdf_and_convert_to_controller_coordinates() {
     assert!(close(b.u_min.as_slice(), &[-50.0 - g1, -25.0 - g2]));
     assert!(close(b.u_max.as_slice(), &[50.0 - g1, 25.0 - g2]));
     assert!(limits.to_box(&u.target_q, &[g1]).is_none());
-    // The initial state in controller coordinates: (q0 - q*, qd0).
-    assert_eq!(s.model.initial_state().as_slice(), &[-0.6, 0.8, 0.0, 0.0]);
+    // The initial state in controller coordinates: (q0 - q*, qd0) with q0 = (0.3, -0.45).
+    assert!(close(
+        s.model.initial_state().as_slice(),
+        &[0.3 - 0.6, -0.45 + 0.8, 0.0, 0.0]
+    ));
     assert_eq!((s.plant.kind, s.plant.substeps), (PlantKind::Rapier, 20));
 }
 
