@@ -1,0 +1,175 @@
+//! Validation rules beyond the bad-file corpus: defaults, and combinations that
+//! are accepted or rejected.
+
+use std::path::{Path, PathBuf};
+
+use feasible_scenario::{
+    Algorithm, Constraints, LocalLaw, Scenario, ScenarioError, TerminalSet, load_str,
+};
+
+const BASE: &str = r#"
+name = "rules"
+description = "validation rules"
+duration_s = 10.0
+
+[model]
+kind = "linear"
+A = [[2.0, -0.96], [1.0, 0.0]]
+B = [[1.0], [0.0]]
+x0 = [1.0, 1.0]
+
+[controller]
+algorithm = "suboptimal-dual"
+dt = 1.0
+horizon = 5
+mu = 0.1
+Q = [1.0, 1.0]
+R = 1.0
+u_max = 0.5
+x_max = 1.0
+
+[plant]
+kind = "linear"
+
+[expect]
+"#;
+
+fn path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/inline.toml")
+}
+
+fn ok(text: &str) -> Scenario {
+    match load_str(text, path()) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn err(text: &str) -> ScenarioError {
+    match load_str(text, path()) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn dual_mode_defaults_to_the_appendix_ellipsoid_with_lqr() {
+    let s = ok(BASE);
+    assert_eq!(s.controller.terminal.set, TerminalSet::Ellipsoid);
+    assert_eq!(s.controller.terminal.local_law, LocalLaw::Lqr);
+    assert_eq!(s.steps, 10);
+}
+
+#[test]
+fn lqr_needs_neither_horizon_nor_mu_and_refuses_a_terminal_set() {
+    let text = BASE
+        .replace("algorithm = \"suboptimal-dual\"", "algorithm = \"lqr\"")
+        .replace("horizon = 5\nmu = 0.1\n", "");
+    let s = ok(&text);
+    assert_eq!(s.controller.algorithm, Algorithm::Lqr);
+    assert_eq!((s.controller.horizon, s.controller.mu), (1, 1.0));
+    let with_terminal = text.replace(
+        "[plant]",
+        "[controller.terminal]\nkind = \"box\"\nhalf_widths = 0.2\n\n[plant]",
+    );
+    assert!(matches!(
+        err(&with_terminal),
+        ScenarioError::Inconsistent { .. }
+    ));
+}
+
+#[test]
+fn suboptimal_algorithms_require_mu() {
+    let e = err(&BASE.replace("mu = 0.1\n", ""));
+    assert!(
+        matches!(&e, ScenarioError::MissingField { field, .. } if field == "controller.mu"),
+        "{e}"
+    );
+}
+
+#[test]
+fn lone_bounds_are_symmetric_and_absent_ones_unbounded() {
+    let s = ok(&BASE
+        .replace("u_max = 0.5", "u_min = -0.5")
+        .replace("x_max = 1.0\n", ""));
+    let Constraints::Box(b) = &s.controller.constraints else {
+        panic!("box");
+    };
+    assert_eq!(
+        (b.u_min.as_slice(), b.u_max.as_slice()),
+        (&[-0.5][..], &[0.5][..])
+    );
+    assert!(b.x_min.iter().all(|v| *v == f64::NEG_INFINITY));
+    assert!(b.x_max.iter().all(|v| *v == f64::INFINITY));
+    // Example 1's state box: ||x||_inf <= 1 gives violation 0.5 for x = (1.5, 0).
+    let s = ok(BASE);
+    let b = s.controller_bounds(&[]).unwrap_or_else(|| panic!("bounds"));
+    assert_eq!(b.state_violation(&[1.5, 0.0]), 0.5);
+    assert_eq!(b.input_violation(&[-0.75]), 0.25);
+    assert_eq!(b.state_violation(&[1.0, -1.0]), 0.0);
+}
+
+#[test]
+fn a_mismatched_linear_plant_needs_both_matrices_of_the_models_shapes() {
+    let text = BASE.replace(
+        "[plant]\nkind = \"linear\"",
+        "[plant]\nkind = \"linear\"\nA = [[2.1, -0.96], [1.0, 0.0]]\nB = [[1.0], [0.0]]  # plant",
+    );
+    let s = ok(&text);
+    assert!(
+        s.plant
+            .linear
+            .as_ref()
+            .is_some_and(|(a, _)| a[(0, 0)] == 2.1)
+    );
+    let only_a = BASE.replace(
+        "[plant]\nkind = \"linear\"",
+        "[plant]\nkind = \"linear\"\nA = [[2.1, -0.96], [1.0, 0.0]]",
+    );
+    assert!(matches!(err(&only_a), ScenarioError::MissingField { .. }));
+    let wrong = text.replace(
+        "B = [[1.0], [0.0]]  # plant",
+        "B = [[1.0, 0.0], [0.0, 1.0]]",
+    );
+    assert!(matches!(err(&wrong), ScenarioError::Dimension { .. }));
+}
+
+#[test]
+fn output_admissible_sets_are_for_linear_models_only() {
+    let linear = BASE.replace(
+        "[plant]",
+        "[controller.terminal]\nkind = \"output-admissible\"\n\n[plant]",
+    );
+    assert_eq!(
+        ok(&linear).controller.terminal.set,
+        TerminalSet::OutputAdmissible
+    );
+    let paper = linear
+        .replace("kind = \"linear\"\nA = [[2.0, -0.96], [1.0, 0.0]]\nB = [[1.0], [0.0]]\nx0 = [1.0, 1.0]", "kind = \"paper\"\nname = \"example2\"\nx0 = 1.0")
+        .replace("Q = [1.0, 1.0]", "Q = 1.0")
+        .replace("[plant]\nkind = \"linear\"", "[plant]\nkind = \"example2\"");
+    let e = err(&paper);
+    assert!(
+        matches!(&e, ScenarioError::Inconsistent { field, .. } if field == "controller.terminal.kind"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_robot_plant_step_must_divide_the_control_period() {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/planar2-reach.toml"),
+    )
+    .unwrap_or_default();
+    let robot_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/inline.toml");
+    let bad = text.replace("step_s = 0.001", "step_s = 0.003");
+    match load_str(&bad, &robot_path) {
+        Err(e @ ScenarioError::OutOfRange { .. }) => assert_eq!(e.field(), Some("plant.step_s")),
+        other => panic!("expected OutOfRange, got {other:?}"),
+    }
+    // Without step_s a robot plant runs at about 1 kHz: 20 substeps of 1 ms for dt = 20 ms.
+    match load_str(&text.replace("step_s = 0.001\n", ""), &robot_path) {
+        Ok(s) => assert_eq!((s.plant.substeps, s.plant.step_s), (20, 0.001)),
+        Err(e) => panic!("{e}"),
+    }
+}
