@@ -8,11 +8,13 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufReader, Read as _, Seek as _, SeekFrom};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
 use re_chunk::Chunk;
 use re_log_encoding::DecoderApp;
 use re_log_types::{LogMsg, TimelineName};
+use re_sdk_types::ComponentIdentifier;
 use re_sdk_types::archetypes::{Scalars, TextLog};
 
 use crate::error::RecordError;
@@ -115,79 +117,62 @@ pub fn read_recording(path: &Path) -> Result<RecordingSummary, RecordError> {
         bytes_total,
         ..RecordingSummary::default()
     };
-    let mut decoder =
-        DecoderApp::decode_eager(BufReader::new(file)).map_err(|e| RecordError::Decode {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-    let step = TimelineName::from_static_str(TIMELINE_STEP);
-    let scalar_component = Scalars::descriptor_scalars().component;
-    let text_component = TextLog::descriptor_text().component;
+    // rerun's decoder (arrow IPC underneath) can panic on damaged bytes; a damaged file is
+    // data, not a bug, so the panic is caught and reported (the default hook still prints it).
+    let mut decoder = match catch_unwind(AssertUnwindSafe(|| {
+        DecoderApp::decode_eager(BufReader::new(file))
+    })) {
+        Ok(Ok(decoder)) => decoder,
+        Ok(Err(e)) => {
+            return Err(RecordError::Decode {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            });
+        }
+        Err(panic) => {
+            return Err(RecordError::Decode {
+                path: path.to_path_buf(),
+                message: format!("the decoder panicked: {}", panic_text(panic.as_ref())),
+            });
+        }
+    };
+    let keys = Keys {
+        step: TimelineName::from_static_str(TIMELINE_STEP),
+        scalar: Scalars::descriptor_scalars().component,
+        text: TextLog::descriptor_text().component,
+    };
 
-    for msg in decoder.by_ref() {
-        let msg = match msg {
-            Ok(msg) => msg,
-            Err(e) => {
+    loop {
+        let msg = match catch_unwind(AssertUnwindSafe(|| decoder.next())) {
+            Ok(None) => break,
+            Ok(Some(Ok(msg))) => msg,
+            Ok(Some(Err(e))) => {
                 summary.decode_error = Some(e.to_string());
+                break;
+            }
+            Err(panic) => {
+                summary.decode_error = Some(format!(
+                    "the decoder panicked on damaged data after byte {}: {}",
+                    decoder.num_bytes_processed(),
+                    panic_text(panic.as_ref())
+                ));
                 break;
             }
         };
         summary.messages += 1;
-        match msg {
-            LogMsg::SetStoreInfo(info) => {
-                summary.application_id = Some(info.info.application_id().to_string());
+        match catch_unwind(AssertUnwindSafe(|| add_message(&mut summary, msg, &keys))) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                summary.decode_error = Some(e);
+                break;
             }
-            LogMsg::ArrowMsg(_, arrow) => {
-                let chunk = match Chunk::from_arrow_msg(&arrow) {
-                    Ok(c) => c,
-                    Err(e) => {
-                        summary.decode_error = Some(format!("chunk {}: {e}", arrow.chunk_id));
-                        break;
-                    }
-                };
-                let entity = chunk.entity_path().to_string();
-                let entry = summary.entities.entry(entity.clone()).or_default();
-                entry.chunks += 1;
-                if chunk.is_static() {
-                    entry.static_rows += chunk.num_rows();
-                } else {
-                    entry.temporal_rows += chunk.num_rows();
-                }
-                for c in chunk.components_identifiers() {
-                    let c = c.to_string();
-                    if !entry.components.contains(&c) {
-                        entry.components.push(c);
-                    }
-                }
-                if chunk.is_static() {
-                    continue;
-                }
-                if chunk.components().contains_component(scalar_component) {
-                    let ks = chunk
-                        .iter_component_indices(step, scalar_component)
-                        .map(|(t, _)| t.as_i64());
-                    let vs = chunk.iter_slices::<f64>(scalar_component);
-                    let out = summary.scalars.entry(entity.clone()).or_default();
-                    for (k, v) in ks.zip(vs) {
-                        if let Some(v) = v.first() {
-                            out.push((k, *v));
-                        }
-                    }
-                }
-                if chunk.components().contains_component(text_component) {
-                    let ks = chunk
-                        .iter_component_indices(step, text_component)
-                        .map(|(t, _)| t.as_i64());
-                    let vs = chunk.iter_slices::<String>(text_component);
-                    let out = summary.texts.entry(entity).or_default();
-                    for (k, v) in ks.zip(vs) {
-                        if let Some(v) = v.first() {
-                            out.push((k, v.to_string()));
-                        }
-                    }
-                }
+            Err(panic) => {
+                summary.decode_error = Some(format!(
+                    "reading a chunk panicked on damaged data: {}",
+                    panic_text(panic.as_ref())
+                ));
+                break;
             }
-            LogMsg::BlueprintActivationCommand(_) => {}
         }
     }
     summary.bytes_decoded = decoder.num_bytes_processed();
@@ -202,4 +187,82 @@ pub fn read_recording(path: &Path) -> Result<RecordingSummary, RecordError> {
         series.sort_by_key(|(k, _)| *k);
     }
     Ok(summary)
+}
+
+/// Timeline and component keys used to pull series out of chunks.
+struct Keys {
+    step: TimelineName,
+    scalar: ComponentIdentifier,
+    text: ComponentIdentifier,
+}
+
+/// Adds one decoded message to the summary.
+fn add_message(summary: &mut RecordingSummary, msg: LogMsg, keys: &Keys) -> Result<(), String> {
+    match msg {
+        LogMsg::SetStoreInfo(info) => {
+            summary.application_id = Some(info.info.application_id().to_string());
+        }
+        LogMsg::ArrowMsg(_, arrow) => {
+            let chunk = match Chunk::from_arrow_msg(&arrow) {
+                Ok(c) => c,
+                Err(e) => {
+                    return Err(format!("chunk {}: {e}", arrow.chunk_id));
+                }
+            };
+            let entity = chunk.entity_path().to_string();
+            let entry = summary.entities.entry(entity.clone()).or_default();
+            entry.chunks += 1;
+            if chunk.is_static() {
+                entry.static_rows += chunk.num_rows();
+            } else {
+                entry.temporal_rows += chunk.num_rows();
+            }
+            for c in chunk.components_identifiers() {
+                let c = c.to_string();
+                if !entry.components.contains(&c) {
+                    entry.components.push(c);
+                }
+            }
+            if chunk.is_static() {
+                return Ok(());
+            }
+            if chunk.components().contains_component(keys.scalar) {
+                let ks = chunk
+                    .iter_component_indices(keys.step, keys.scalar)
+                    .map(|(t, _)| t.as_i64());
+                let vs = chunk.iter_slices::<f64>(keys.scalar);
+                let out = summary.scalars.entry(entity.clone()).or_default();
+                for (k, v) in ks.zip(vs) {
+                    if let Some(v) = v.first() {
+                        out.push((k, *v));
+                    }
+                }
+            }
+            if chunk.components().contains_component(keys.text) {
+                let ks = chunk
+                    .iter_component_indices(keys.step, keys.text)
+                    .map(|(t, _)| t.as_i64());
+                let vs = chunk.iter_slices::<String>(keys.text);
+                let out = summary.texts.entry(entity).or_default();
+                for (k, v) in ks.zip(vs) {
+                    if let Some(v) = v.first() {
+                        out.push((k, v.to_string()));
+                    }
+                }
+            }
+        }
+        LogMsg::BlueprintActivationCommand(_) => {}
+    }
+    Ok(())
+}
+
+/// The text of a caught panic.
+fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = panic.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = panic.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
 }
