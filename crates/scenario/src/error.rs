@@ -183,7 +183,7 @@ pub enum ScenarioError {
     Several {
         /// The scenario file.
         file: PathBuf,
-        /// The individual errors, in file order.
+        /// The individual errors, in the order validation found them (model, controller, plant, expect).
         errors: Vec<ScenarioError>,
     },
 }
