@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufReader, Read as _, Seek as _, SeekFrom};
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
@@ -107,6 +107,13 @@ pub fn read_recording(path: &Path) -> Result<RecordingSummary, RecordError> {
             ),
         });
     }
+    // rerun's decoder trusts the length in each frame header and reserves that much memory
+    // (a damaged length aborts the process), so the framing is checked here first and the
+    // decoder only sees the well-formed prefix.
+    let frames = scan_frames(&mut file, bytes_total).map_err(|source| RecordError::Open {
+        path: path.to_path_buf(),
+        source,
+    })?;
     file.seek(SeekFrom::Start(0))
         .map_err(|source| RecordError::Open {
             path: path.to_path_buf(),
@@ -120,7 +127,7 @@ pub fn read_recording(path: &Path) -> Result<RecordingSummary, RecordError> {
     // rerun's decoder (arrow IPC underneath) can panic on damaged bytes; a damaged file is
     // data, not a bug, so the panic is caught and reported (the default hook still prints it).
     let mut decoder = match catch_unwind(AssertUnwindSafe(|| {
-        DecoderApp::decode_eager(BufReader::new(file))
+        DecoderApp::decode_eager(BufReader::new(file.take(frames.valid_len)))
     })) {
         Ok(Ok(decoder)) => decoder,
         Ok(Err(e)) => {
@@ -176,10 +183,22 @@ pub fn read_recording(path: &Path) -> Result<RecordingSummary, RecordError> {
         }
     }
     summary.bytes_decoded = decoder.num_bytes_processed();
-    summary.complete = decoder
-        .rrd_manifests()
-        .map(|m| !m.is_empty())
-        .unwrap_or(false);
+    if let Some(fault) = frames.fault {
+        summary.decode_error.get_or_insert(fault);
+    }
+    // The footer (rerun's chunk manifest) is parsed here; damaged bytes in it can panic too.
+    match catch_unwind(AssertUnwindSafe(|| decoder.rrd_manifests())) {
+        Ok(Ok(manifests)) => summary.complete = !manifests.is_empty(),
+        Ok(Err(e)) => {
+            summary.decode_error.get_or_insert(format!("footer: {e}"));
+        }
+        Err(panic) => {
+            summary.decode_error.get_or_insert(format!(
+                "reading the footer panicked on damaged data: {}",
+                panic_text(panic.as_ref())
+            ));
+        }
+    }
     for series in summary.scalars.values_mut() {
         series.sort_by_key(|(k, _)| *k);
     }
@@ -264,5 +283,145 @@ fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
         s.clone()
     } else {
         "unknown panic".into()
+    }
+}
+
+/// Result of walking the rrd framing without decoding.
+struct Frames {
+    /// Bytes from the start that are whole, well-formed frames.
+    valid_len: u64,
+    /// Why the walk stopped before the end of the file, if it was not a cut tail.
+    fault: Option<String>,
+}
+
+/// Walks `StreamHeader (12 bytes) { MessageHeader (kind u64, len u64) payload }*` and, after
+/// an `End` message, the 32-byte stream footer (and possibly a further stream). A frame
+/// that runs past the end of the file is a cut tail (no fault); an unknown kind or a bad
+/// stream header is a fault.
+fn scan_frames<R: Read + Seek>(r: &mut R, total: u64) -> std::io::Result<Frames> {
+    const STREAM_HEADER: u64 = 12;
+    const MESSAGE_HEADER: u64 = 16;
+    const STREAM_FOOTER: u64 = 32;
+    const KIND_END: u64 = 0;
+    const KIND_MAX: u64 = 3;
+
+    let mut pos = 0u64;
+    let mut valid_len = 0u64;
+    let mut in_stream = false;
+    loop {
+        if !in_stream {
+            if pos == total || pos + STREAM_HEADER > total {
+                return Ok(Frames {
+                    valid_len: if pos == total { total } else { valid_len },
+                    fault: None,
+                });
+            }
+            r.seek(SeekFrom::Start(pos))?;
+            let mut magic = [0u8; 4];
+            r.read_exact(&mut magic)?;
+            if magic != re_log_encoding::RRD_FOURCC
+                && !re_log_encoding::OLD_RRD_FOURCC.contains(&magic)
+            {
+                return Ok(Frames {
+                    valid_len,
+                    fault: Some(format!("no stream header at byte {pos}")),
+                });
+            }
+            pos += STREAM_HEADER;
+            valid_len = pos;
+            in_stream = true;
+            continue;
+        }
+        if pos + MESSAGE_HEADER > total {
+            return Ok(Frames {
+                valid_len,
+                fault: None,
+            });
+        }
+        r.seek(SeekFrom::Start(pos))?;
+        let mut header = [0u8; 16];
+        r.read_exact(&mut header)?;
+        let mut word = [0u8; 8];
+        word.copy_from_slice(&header[..8]);
+        let kind = u64::from_le_bytes(word);
+        word.copy_from_slice(&header[8..]);
+        let len = u64::from_le_bytes(word);
+        if kind > KIND_MAX {
+            return Ok(Frames {
+                valid_len,
+                fault: Some(format!("unknown message kind {kind} at byte {pos}")),
+            });
+        }
+        let trailer = if kind == KIND_END { STREAM_FOOTER } else { 0 };
+        let end = (pos + MESSAGE_HEADER)
+            .checked_add(len)
+            .and_then(|e| e.checked_add(trailer));
+        match end {
+            Some(end) if end <= total => {
+                pos = end;
+                valid_len = end;
+                if kind == KIND_END {
+                    in_stream = false;
+                }
+            }
+            // Runs past the end: a cut tail, unless the length is absurd.
+            _ => {
+                let fault = (len > total).then(|| {
+                    format!("message at byte {pos} claims {len} bytes, the file has {total}")
+                });
+                return Ok(Frames { valid_len, fault });
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Cursor;
+
+    fn frame(kind: u64, len: u64) -> Vec<u8> {
+        let mut v = kind.to_le_bytes().to_vec();
+        v.extend_from_slice(&len.to_le_bytes());
+        v.extend(std::iter::repeat_n(
+            0u8,
+            usize::try_from(len).unwrap_or(0).min(64),
+        ));
+        v
+    }
+
+    fn stream() -> Vec<u8> {
+        let mut v = b"RRF2".to_vec();
+        v.extend_from_slice(&[0u8; 8]);
+        v
+    }
+
+    #[test]
+    fn framing_walk_finds_cut_tails_and_absurd_lengths() -> std::io::Result<()> {
+        // header (12) + two messages of 16 + 10 and 16 + 5 bytes = 59 bytes, all valid.
+        let mut v = stream();
+        v.extend(frame(2, 10));
+        v.extend(frame(1, 5));
+        let f = scan_frames(&mut Cursor::new(&v), v.len() as u64)?;
+        assert_eq!((f.valid_len, f.fault), (59, None));
+
+        // Cut in the middle of the second message: valid up to the first (12 + 26 = 38).
+        let f = scan_frames(&mut Cursor::new(&v[..50]), 50)?;
+        assert_eq!((f.valid_len, f.fault), (38, None));
+
+        // A length larger than the whole file is damage, not a cut.
+        let mut bad = stream();
+        bad.extend(frame(2, 98_956_046_501_001));
+        let f = scan_frames(&mut Cursor::new(&bad), bad.len() as u64)?;
+        assert_eq!(f.valid_len, 12);
+        assert!(f.fault.is_some_and(|m| m.contains("claims")));
+
+        // End message (kind 0) with its 32-byte stream footer, then nothing: complete.
+        let mut done = stream();
+        done.extend(frame(0, 4));
+        done.extend([0u8; 32]);
+        let f = scan_frames(&mut Cursor::new(&done), done.len() as u64)?;
+        assert_eq!((f.valid_len, f.fault), (done.len() as u64, None));
+        Ok(())
     }
 }

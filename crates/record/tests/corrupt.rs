@@ -49,6 +49,7 @@ fn flipped_bytes_are_reported_not_panicked_on() -> Result<(), RecordError> {
 
     std::panic::set_hook(Box::new(|_| {}));
     let (mut reported, mut refused) = (0, 0);
+    let mut faults = Vec::new();
     let bad_path = dir.join("bad.rrd");
     // Flip one byte at 100 evenly spread offsets past the 12-byte stream header.
     for i in 0..100 {
@@ -62,16 +63,21 @@ fn flipped_bytes_are_reported_not_panicked_on() -> Result<(), RecordError> {
         match read_recording(&bad_path) {
             Ok(s) => {
                 let rows = s.entities.get(&x1).map_or(0, |e| e.temporal_rows);
-                assert!(rows <= full_rows, "flip at {at}: {rows} rows");
+                if rows > full_rows {
+                    faults.push(format!("flip at {at}: {rows} rows"));
+                }
                 reported += usize::from(s.decode_error.is_some());
             }
             Err(e) => {
-                assert!(e.to_string().contains("bad.rrd"), "{e}");
+                if !e.to_string().contains("bad.rrd") {
+                    faults.push(format!("flip at {at}: {e}"));
+                }
                 refused += 1;
             }
         }
     }
     let _ = std::panic::take_hook();
+    assert!(faults.is_empty(), "{faults:#?}");
     eprintln!("of 100 single-byte flips: {reported} reported in the summary, {refused} refused");
     assert!(reported + refused > 0, "some flips must be noticed");
     std::fs::remove_dir_all(&dir).ok();
