@@ -182,6 +182,23 @@ impl Robot {
                 }
             }
         }
+        // A follower of a locked leader is locked too, at multiplier * value + offset,
+        // so that every consumer of `joints()` (the rapier plant, drawing) sees it rigid.
+        for j in 0..desc.joints.len() {
+            let is_free_follower = desc
+                .joints
+                .get(j)
+                .is_some_and(|jt| jt.mimic.is_some() && jt.locked.is_none());
+            if !is_free_follower {
+                continue;
+            }
+            if let Some((leader, m, o)) = resolve(&desc, j, &self.joint_by_name)
+                && let Some(v) = desc.joints.get(leader).and_then(|l| l.locked)
+                && let Some(slot) = desc.joints.get_mut(j)
+            {
+                slot.locked = Some(m * v + o);
+            }
+        }
         Ok(Self::build(desc)?)
     }
 
