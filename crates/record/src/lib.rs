@@ -66,6 +66,13 @@
 //! which also writes rerun's end-of-stream footer and syncs the file. A process killed
 //! without `finish` leaves a file without footer that decodes (in the viewer and in
 //! [`read_recording`]) up to the last flush; a message cut in the middle is dropped.
+//! (Checked with rerun 0.36.3's own CLI: `rerun rrd verify` passes on a finished file; on
+//! a killed one it reports the missing footer while `rerun rrd print` reads every
+//! complete chunk, as for a killed rerun SDK process; `rerun rrd optimize` adds a footer.)
+//!
+//! [`read_recording`] checks the framing before rerun's decoder sees the bytes (a damaged
+//! length made it reserve ~100 TB and abort) and catches the panics the arrow decoder
+//! raises on damaged payloads, reporting both in [`RecordingSummary::decode_error`].
 //!
 //! # Example
 //!
