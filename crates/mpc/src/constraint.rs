@@ -224,14 +224,16 @@ impl Terminal {
         match self {
             Self::Origin => u.iter_mut().for_each(|v| *v = 0.0),
             Self::Set { k, .. } => {
+                // Column by column: u_i = 0 - K_i0 x_0 - K_i1 x_1 - .. in the order of a
+                // row-wise loop (bit-identical), with contiguous, vectorisable inner loops.
                 let rows = k.nrows();
-                let ks = k.as_slice();
-                for (i, ui) in u.iter_mut().enumerate().take(rows) {
-                    let mut s = 0.0;
-                    for (j, xj) in x.iter().enumerate().take(k.ncols()) {
-                        s -= ks[i + j * rows] * xj;
+                let len = rows.min(u.len());
+                let out = &mut u[..len];
+                out.iter_mut().for_each(|v| *v = 0.0);
+                for (col, xj) in k.as_slice().chunks_exact(rows.max(1)).zip(x) {
+                    for (o, kij) in out.iter_mut().zip(col) {
+                        *o -= kij * xj;
                     }
-                    *ui = s;
                 }
             }
         }

@@ -10,6 +10,14 @@ use crate::error::{MpcError, check_len};
 pub struct QuadraticCost {
     q: DMatrix<f64>,
     r: DMatrix<f64>,
+    /// Diagonals of `Q` and `R` when both are diagonal (the fast path of [`Self::stage`]).
+    diag: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+fn diagonal(m: &DMatrix<f64>) -> Option<Vec<f64>> {
+    let n = m.nrows();
+    let off_zero = (0..n).all(|j| (0..n).all(|i| i == j || m[(i, j)] == 0.0));
+    off_zero.then(|| (0..n).map(|i| m[(i, i)]).collect())
 }
 
 impl QuadraticCost {
@@ -36,7 +44,8 @@ impl QuadraticCost {
                 });
             }
         }
-        Ok(Self { q, r })
+        let diag = diagonal(&q).zip(diagonal(&r));
+        Ok(Self { q, r, diag })
     }
 
     /// Identity weights `Q = I_n`, `R = I_m` (the paper's examples).
@@ -44,6 +53,7 @@ impl QuadraticCost {
         Self {
             q: DMatrix::identity(n, n),
             r: DMatrix::identity(m, m),
+            diag: Some((vec![1.0; n], vec![1.0; m])),
         }
     }
 
@@ -59,12 +69,18 @@ impl QuadraticCost {
 
     /// `x'Qx` (allocation-free).
     pub fn state_term(&self, x: &[f64]) -> f64 {
-        quad_form(&self.q, x)
+        match &self.diag {
+            Some((dq, _)) => diag_form(dq, x),
+            None => quad_form(&self.q, x),
+        }
     }
 
     /// Full stage cost `x'Qx + u'Ru` (allocation-free).
     pub fn stage(&self, x: &[f64], u: &[f64]) -> f64 {
-        quad_form(&self.q, x) + quad_form(&self.r, u)
+        match &self.diag {
+            Some((dq, dr)) => diag_form(dq, x) + diag_form(dr, u),
+            None => quad_form(&self.q, x) + quad_form(&self.r, u),
+        }
     }
 
     /// Dual-mode stage cost (15): `theta(x) (x'Qx + u'Ru)` with `theta = 0` in `W` (16).
@@ -79,14 +95,24 @@ impl QuadraticCost {
 /// `v' M v` for a column-major square `M` (allocation-free).
 pub fn quad_form(m: &DMatrix<f64>, v: &[f64]) -> f64 {
     let n = m.nrows();
-    let s = m.as_slice();
+    let k = n.min(v.len());
+    let v = &v[..k];
     let mut acc = 0.0;
-    for j in 0..n.min(v.len()) {
-        let mut col = 0.0;
-        for i in 0..n.min(v.len()) {
-            col += s[i + j * n] * v[i];
+    // Same order as `sum_j (sum_i M_ij v_i) v_j`, without per-element bounds checks.
+    for (col, vj) in m.as_slice().chunks_exact(n.max(1)).zip(v) {
+        let mut c = 0.0;
+        for (mij, vi) in col.iter().zip(v) {
+            c += mij * vi;
         }
-        acc += col * v[j];
+        acc += c * vj;
     }
     acc
+}
+
+/// `v' diag(d) v` summed in the order of [`quad_form`] (equal to it for a diagonal matrix
+/// with diagonal `d`: the skipped products are exact zeros).
+fn diag_form(d: &[f64], v: &[f64]) -> f64 {
+    d.iter()
+        .zip(v)
+        .fold(0.0, |acc, (di, vi)| acc + di * vi * vi)
 }

@@ -17,7 +17,8 @@
 //! Lyapunov), [`terminal_set`] (Appendix ellipsoid, boxes, disturbance margins), [`moas`]
 //! (Gilbert–Tan), [`qp`] (clarabel formulation), [`controller`] (Algorithms 1–2, optimal
 //! baselines, LQR), [`report`] (CLI reports and controller builders), [`examples`],
-//! [`robot_model`] (adapters for `feasible-model`'s linearisation and nonlinear map).
+//! [`robot_model`] (adapters for `feasible-model`'s linearisation and nonlinear map),
+//! [`bench`] (the in-process suboptimal-vs-optimal comparison of `feasible bench`).
 //! No I/O.
 //!
 //! ```
@@ -31,6 +32,7 @@
 //! # Ok::<(), feasible_mpc::MpcError>(())
 //! ```
 
+pub mod bench;
 pub mod bnb;
 pub mod constraint;
 pub mod controller;

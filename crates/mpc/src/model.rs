@@ -95,17 +95,22 @@ impl PredictionModel for LinearModel {
     fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
         let (n, m) = (self.a.nrows(), self.b.ncols());
         debug_assert!(x.len() == n && u.len() == m && x_next.len() == n);
-        let a = self.a.as_slice();
-        let b = self.b.as_slice();
-        for (i, xn) in x_next.iter_mut().enumerate().take(n) {
-            let mut s = 0.0;
-            for (j, xj) in x.iter().enumerate().take(n) {
-                s += a[i + j * n] * xj;
+        // Column by column (axpy): each x_next[i] accumulates a[i,0] x_0 + .. + b[i,m-1] u_{m-1}
+        // in the same order as a row-wise dot product (so results are bit-identical), but the
+        // inner loop runs down a contiguous column and vectorises across i.
+        let len = n.min(x_next.len());
+        let out = &mut x_next[..len];
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let cols = self
+            .a
+            .as_slice()
+            .chunks_exact(n)
+            .zip(x.iter().take(n))
+            .chain(self.b.as_slice().chunks_exact(n).zip(u.iter().take(m)));
+        for (col, xj) in cols {
+            for (o, c) in out.iter_mut().zip(col) {
+                *o += c * xj;
             }
-            for (j, uj) in u.iter().enumerate().take(m) {
-                s += b[i + j * n] * uj;
-            }
-            *xn = s;
         }
     }
     fn jacobians(&self, _x: &[f64], _u: &[f64], fx: &mut [f64], fu: &mut [f64]) {

@@ -11,7 +11,8 @@
 //!
 //! The solver object is built once; each step only `b` (and `q` for the proximity
 //! objective) is overwritten with `update_b`/`update_q`, so clarabel keeps its KKT
-//! structure (presolve and zero-dropping are disabled for that reason).
+//! structure, ordering and symbolic factorisation (presolve and zero-dropping are disabled
+//! for that reason); each interior-point iteration refactors numerically only.
 //!
 //! The decrease row uses the *full* quadratic cost. Since `theta <= 1`, a plan whose full
 //! cost meets the bound also meets it with the dual-mode cost (15); the true `phi` is
@@ -320,6 +321,12 @@ impl ConicMpc {
             presolve_enable: false,
             input_sparse_dropzeros: false,
             max_iter: spec.max_iter.max(1),
+            // Iterative refinement of each KKT solve: clarabel's default (10 passes at
+            // reltol 1e-13) stagnates on the robot problems and took ~60% of a solve (arm7,
+            // N = 20: 1555 x 1555 KKT, nnz(L) ~ 11k); 2 passes keep the IPM at its 1e-8
+            // tolerances (every plan is re-checked on the model anyway) at ~0.65 the time.
+            // Small problems stop refining after 1-2 passes by the tolerance, as before.
+            iterative_refinement_max_iter: 2,
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&pm, &q, &am, &bl.b, &bl.cones, settings).map_err(|e| {

@@ -5,6 +5,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use feasible_model::Robot;
+use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::examples::{example1_problem, example2_problem};
 use feasible_mpc::{Controller, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions};
 
@@ -131,4 +133,67 @@ fn warm_start_steps_do_not_allocate() {
         allocs, 0,
         "allocations on the nonlinear warm-start/local path"
     );
+}
+
+#[test]
+fn arm7_warm_start_steps_do_not_allocate() {
+    // The arm7 problem of scenarios/arm7-reach-push.toml: n = 14, m = 7, N = 20, Appendix
+    // ellipsoid. 1000 counted steps on the nominal linear model; whenever the state has
+    // settled in W (5 local steps in a row) it is sent back to a start outside W with an
+    // uncounted restart (a clarabel solve), so that most counted steps are warm starts.
+    let case = robot_cases()
+        .into_iter()
+        .find(|c| c.name == "arm7")
+        .unwrap();
+    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+    let p = RobotProblem::new(&case, &Robot::from_urdf_file(path).unwrap()).unwrap();
+    let horizon = 20;
+    let model = p.model.clone();
+    let (n, m) = (model.nx(), model.nu());
+    assert_eq!((n, m), (14, 7));
+    let opts = SuboptimalOptions {
+        mu: 0.1,
+        ..SuboptimalOptions::default()
+    };
+    let mut c = SuboptimalMpc::new_linear(p.dual_mode(horizon), opts).unwrap();
+    // A start from which x_N in W is reachable in N steps (a quarter of the scenario's
+    // initial offset).
+    let x0: Vec<f64> = p.x_init.iter().map(|v| 0.25 * v).collect();
+    assert_ne!(c.step(&x0).unwrap().mode, Mode::Failed);
+    let mut x = x0.clone();
+    let mut next = vec![0.0; n];
+    let mut u = vec![0.0; m];
+    let (mut warm, mut allocs, mut local_run, mut counted) = (0, 0, 0, 0);
+    u.copy_from_slice(&c.step(&x).unwrap().control);
+    while counted < 1000 {
+        model.step(&x, &u, &mut next);
+        x.copy_from_slice(&next);
+        if local_run >= 5 {
+            // Uncounted restart from x0.
+            c.reset();
+            x.copy_from_slice(&x0);
+            u.copy_from_slice(&c.step(&x).unwrap().control);
+            local_run = 0;
+            continue;
+        }
+        let (mode, a) = count(|| {
+            let r = c.step(&x).unwrap();
+            u.copy_from_slice(&r.control);
+            r.mode
+        });
+        counted += 1;
+        assert!(
+            matches!(mode, Mode::WarmStart | Mode::Local),
+            "mode {mode:?}"
+        );
+        if mode == Mode::WarmStart {
+            warm += 1;
+            local_run = 0;
+        } else {
+            local_run += 1;
+        }
+        allocs += a;
+    }
+    assert!(warm >= 500, "only {warm} warm-start steps");
+    assert_eq!(allocs, 0, "allocations on the arm7 warm-start/local path");
 }

@@ -90,8 +90,12 @@ impl<M: PredictionModel> MpcProblem<M> {
             if j >= 1 {
                 violation = violation.max(self.bounds.x_violation(x));
             }
-            phi += self.stage_cost(x, u);
-            full += self.cost.stage(x, u);
+            // phi uses theta(x) L (15): L once, zero inside W (as `stage_cost`).
+            let l = self.cost.stage(x, u);
+            if !self.terminal.set().is_some_and(|w| w.contains(x)) {
+                phi += l;
+            }
+            full += l;
         }
         let x_n = &states[nh * n..(nh + 1) * n];
         violation = violation.max(self.bounds.x_violation(x_n));

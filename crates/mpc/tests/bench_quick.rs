@@ -1,0 +1,61 @@
+//! The quick in-process comparison (`feasible bench --quick`) on planar2 at N = 10: the JSON
+//! has the documented keys and every figure is finite and positive. Speed is never
+//! asserted.
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use feasible_model::Robot;
+use feasible_mpc::bench::{BenchSettings, robot_cases, run};
+
+#[test]
+fn quick_bench_on_planar2_has_the_documented_json() {
+    let case = robot_cases()
+        .into_iter()
+        .find(|c| c.name == "planar2")
+        .unwrap();
+    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+    let robot = Robot::from_urdf_file(path).unwrap();
+    let report = run(&[(case, robot)], &[10], &BenchSettings::quick()).unwrap();
+    let json = serde_json::to_value(&report).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+    assert_eq!(
+        paths,
+        [
+            "suboptimal-warm-start",
+            "suboptimal-recompute",
+            "optimal-classical",
+            "optimal-dual-mode"
+        ]
+    );
+    for r in rows {
+        assert_eq!(r["robot"], "planar2");
+        assert_eq!(r["horizon"], 10);
+        assert!(r["samples"].as_u64().unwrap() >= 1, "{r}");
+        for key in ["median_us", "p99_us", "max_us"] {
+            let v = r[key].as_f64().unwrap();
+            assert!(v.is_finite() && v > 0.0, "{key} = {v} in {r}");
+        }
+        // Order statistics: median <= p99 <= max.
+        let (med, p99, max) = (
+            r["median_us"].as_f64().unwrap(),
+            r["p99_us"].as_f64().unwrap(),
+            r["max_us"].as_f64().unwrap(),
+        );
+        assert!(med <= p99 && p99 <= max, "{r}");
+    }
+    let ratio = json["ratio_optimal_over_suboptimal"].as_f64().unwrap();
+    assert!(ratio.is_finite() && ratio > 0.0, "ratio {ratio}");
+    assert_eq!(json["ratio_case"], "planar2 N=10");
+    let t = json["terminal_sets"][0]["terminal_set_us"]
+        .as_f64()
+        .unwrap();
+    assert!(t.is_finite() && t > 0.0);
+    // Every step of the run is accounted for by one of the five modes.
+    let modes: u64 = json["ratios"][0]["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(modes, BenchSettings::quick().steps as u64);
+}
