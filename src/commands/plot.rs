@@ -4,7 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use feasible_plot::{Bound, PlotError, PlotMeta, StepMode, TraceRecord};
+use anyhow::Context;
+
+use feasible_plot::{Bound, PlotError, PlotMeta, StepMode, TerminalMarks, TraceRecord};
 
 use crate::exit::{Failure, OK};
 
@@ -33,12 +35,24 @@ pub struct PlotArgs {
     /// Input constraint |u_j| <= B: one B for every input or one per input.
     #[arg(long = "u-bound", value_name = "B|B1,B2,...", value_parser = bounds)]
     pub u_bound: Option<Bounds>,
+    /// Labels, bounds and panels from a JSON file (`feasible_plot::PlotMeta`); the options
+    /// below override it.
+    #[arg(long, value_name = "META.json")]
+    pub meta: Option<PathBuf>,
+    /// A robot run (`x = (q - q*, qd)`, `u = tau - g(q*)`): panels for joint positions,
+    /// velocities and torques, series named by these joints (`--joints ""` for j1, j2, ...).
+    #[arg(long, value_name = "J1,J2,...", value_delimiter = ',')]
+    pub joints: Option<Vec<String>>,
     /// State names for the legend, comma-separated (default x1, x2, ...).
     #[arg(long, value_name = "N1,N2,...", value_delimiter = ',')]
     pub state_names: Vec<String>,
     /// Input names for the legend, comma-separated (default u1, u2, ...).
     #[arg(long, value_name = "N1,N2,...", value_delimiter = ',')]
     pub input_names: Vec<String>,
+    /// Which steps are shaded as inside the terminal set W: `mode` (steps in mode `local`),
+    /// `level` (terminal level <= 1; not for classical MPC) or `off`.
+    #[arg(long, value_name = "mode|level|off", default_value = "mode", value_parser = terminal_marks)]
+    pub terminal_marks: TerminalMarks,
     /// Figure width in pixels.
     #[arg(long, default_value_t = feasible_plot::DEFAULT_SIZE.0)]
     pub width: u32,
@@ -73,6 +87,16 @@ pub fn bounds(s: &str) -> Result<Bounds, String> {
         .map(Bounds)
 }
 
+/// Parses `--terminal-marks`.
+pub fn terminal_marks(s: &str) -> Result<TerminalMarks, String> {
+    match s {
+        "mode" => Ok(TerminalMarks::Mode),
+        "level" => Ok(TerminalMarks::Level),
+        "off" => Ok(TerminalMarks::Off),
+        other => Err(format!("expected mode, level or off, got '{other}'")),
+    }
+}
+
 /// Runs `feasible plot`.
 pub fn run(a: &PlotArgs) -> Result<u8, Failure> {
     let size = (a.width, a.height);
@@ -104,9 +128,35 @@ pub fn run(a: &PlotArgs) -> Result<u8, Failure> {
         )));
     };
     let (trace, mut meta) = load(input)?;
+    if let Some(path) = &a.meta {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))
+            .map_err(Failure::bad_input)?;
+        meta = serde_json::from_str(&text)
+            .with_context(|| format!("{}", path.display()))
+            .map_err(Failure::bad_input)?;
+    }
+    if let Some(joints) = &a.joints {
+        let n = trace.first().map_or(0, |r| r.x.len());
+        let names: Vec<String> = joints.iter().filter(|j| !j.is_empty()).cloned().collect();
+        let dof = if names.is_empty() { n / 2 } else { names.len() };
+        if n != 2 * dof {
+            return Err(Failure::bad_input(anyhow::anyhow!(
+                "{}: --joints: the trace has {n} states, a robot of {dof} joints has {}",
+                input.display(),
+                2 * dof
+            )));
+        }
+        let robot = PlotMeta::robot(dof, &names);
+        meta.state_names = robot.state_names;
+        meta.input_names = robot.input_names;
+        meta.state_panels = robot.state_panels;
+        meta.input_label = robot.input_label;
+    }
     if let Some(t) = &a.title {
         meta.title = Some(t.clone());
     }
+    meta.terminal_marks = a.terminal_marks;
     if let Some(Bounds(b)) = &a.x_bound {
         meta.x_bounds.clone_from(b);
     }
@@ -135,6 +185,9 @@ pub fn run(a: &PlotArgs) -> Result<u8, Failure> {
                 }
             };
             Failure::bad_input(anyhow::anyhow!("{}: {opt}: {fault}", input.display()))
+        }
+        PlotError::Invalid { place, fault } if place == "figure size" => {
+            Failure::bad_input(anyhow::anyhow!("--width/--height: {fault}"))
         }
         other => failure(other),
     };

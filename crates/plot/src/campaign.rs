@@ -116,9 +116,9 @@ pub struct CurvePoint {
 
 /// Reads a campaign document (see the module docs).
 pub fn read_campaign(path: &Path) -> Result<Campaign, PlotError> {
-    let text = std::fs::read_to_string(path).map_err(|source| PlotError::Read {
+    let text = std::fs::read_to_string(path).map_err(|error| PlotError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let campaign: Campaign = serde_json::from_str(&text).map_err(|e| PlotError::Parse {
         path: path.to_path_buf(),

@@ -7,12 +7,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
     /// An input file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {error}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (part of the message, not a separate cause).
+        error: std::io::Error,
     },
     /// A line of a trace (or the campaign document) is not valid JSON of the expected shape.
     #[error("{}:{line}: {message}", path.display())]
@@ -42,12 +42,12 @@ pub enum PlotError {
         fault: String,
     },
     /// The output file could not be written.
-    #[error("{}: cannot write: {source}", path.display())]
+    #[error("{}: cannot write: {error}", path.display())]
     Write {
         /// The output file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (part of the message, not a separate cause).
+        error: std::io::Error,
     },
     /// The PNG encoder or decoder refused the data.
     #[error("{}: PNG: {message}", path.display())]

@@ -40,14 +40,14 @@ impl Figure {
 
     /// Writes the image as a PNG file.
     pub fn write_png(&self, path: &Path) -> Result<(), PlotError> {
-        let file = File::create(path).map_err(|source| PlotError::Write {
+        let file = File::create(path).map_err(|error| PlotError::Write {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         let png_err = |e: png::EncodingError| match e {
-            png::EncodingError::IoError(source) => PlotError::Write {
+            png::EncodingError::IoError(error) => PlotError::Write {
                 path: path.to_path_buf(),
-                source,
+                error,
             },
             other => PlotError::Png {
                 path: path.to_path_buf(),
@@ -67,9 +67,9 @@ impl Figure {
 /// Reads a PNG file into 8-bit RGB (grey and alpha are converted; for tests and checks of
 /// produced figures).
 pub fn read_png(path: &Path) -> Result<Figure, PlotError> {
-    let file = File::open(path).map_err(|source| PlotError::Read {
+    let file = File::open(path).map_err(|error| PlotError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let bad = |message: String| PlotError::Png {
         path: path.to_path_buf(),
@@ -111,9 +111,9 @@ pub fn read_png(path: &Path) -> Result<Figure, PlotError> {
 
 /// Width and height from a PNG file's signature and IHDR chunk, without decoding it.
 pub fn png_size(path: &Path) -> Result<(u32, u32), PlotError> {
-    let bytes = std::fs::read(path).map_err(|source| PlotError::Read {
+    let bytes = std::fs::read(path).map_err(|error| PlotError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     const SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
     let bad = |message: &str| PlotError::Png {

@@ -64,8 +64,8 @@ pub use meta::{Bound, PanelSpec, PlotMeta};
 pub use recording::trace_from_recording;
 pub use style::mode_colour;
 pub use trace::{
-    PlanSeries, StepMode, TraceRecord, mode_counts, parse_trace, read_trace, terminal_entry,
-    write_trace,
+    PlanSeries, StepMode, TerminalMarks, TraceRecord, inside_w, mode_counts, parse_trace,
+    read_trace, terminal_entry, write_trace,
 };
 pub use trace_figure::{
     DEFAULT_SIZE, MAX_SIDE, MIN_SIZE, PlotOptions, plot_trace, plot_trace_file, render_trace,

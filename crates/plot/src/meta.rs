@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::PlotError;
+use crate::trace::TerminalMarks;
 
 /// A closed interval `[lower, upper]`; an infinite end is unbounded and not drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -54,9 +55,9 @@ pub struct PanelSpec {
 pub struct PlotMeta {
     /// Figure title (none: no title band).
     pub title: Option<String>,
-    /// One name per state (empty: `x1`, `x2`, ...).
+    /// One name per state (empty: `x1`, `x2`, ..., or `x` for a single state).
     pub state_names: Vec<String>,
-    /// One name per input (empty: `u1`, `u2`, ...).
+    /// One name per input (empty: `u1`, `u2`, ..., or `u` for a single input).
     pub input_names: Vec<String>,
     /// State constraints: empty (none drawn), one (the same for every state) or one per state.
     pub x_bounds: Vec<Bound>,
@@ -71,23 +72,62 @@ pub struct PlotMeta {
     /// How the terminal set is described in the legend, e.g. `W = {|x|_inf <= 0.225}`
     /// (none: `terminal set W`).
     pub terminal_set_label: Option<String>,
+    /// Which steps count as inside `W` for the shading and the entry line.
+    pub terminal_marks: TerminalMarks,
 }
 
 impl PlotMeta {
-    /// Name of state `i`.
-    pub fn state_name(&self, i: usize) -> String {
-        self.state_names
-            .get(i)
-            .cloned()
-            .unwrap_or_else(|| format!("x{}", i + 1))
+    /// The layout for a robot of `dof` joints, whose state is `x = (q - q*, qd)` and input
+    /// `u = tau - g(q*)` (DESIGN.md): a panel of joint position errors, one of joint
+    /// velocities, the torques below, every series named by its joint (`joint_names`, or
+    /// `j1`, `j2`, ... when empty).
+    pub fn robot(dof: usize, joint_names: &[String]) -> Self {
+        let names: Vec<String> = (0..dof)
+            .map(|i| {
+                joint_names
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(|| format!("j{}", i + 1))
+            })
+            .collect();
+        Self {
+            state_names: names.iter().chain(&names).cloned().collect(),
+            input_names: names,
+            state_panels: vec![
+                PanelSpec {
+                    label: "q - q* [rad]".into(),
+                    states: (0..dof).collect(),
+                },
+                PanelSpec {
+                    label: "qd [rad/s]".into(),
+                    states: (dof..2 * dof).collect(),
+                },
+            ],
+            input_label: Some("τ - g(q*) [N m]".into()),
+            ..Self::default()
+        }
     }
 
-    /// Name of input `j`.
-    pub fn input_name(&self, j: usize) -> String {
-        self.input_names
-            .get(j)
-            .cloned()
-            .unwrap_or_else(|| format!("u{}", j + 1))
+    /// Name of state `i` of `n` (default `x1`, `x2`, ...; `x` when `n = 1`).
+    pub fn state_name(&self, i: usize, n: usize) -> String {
+        self.state_names.get(i).cloned().unwrap_or_else(|| {
+            if n == 1 {
+                "x".into()
+            } else {
+                format!("x{}", i + 1)
+            }
+        })
+    }
+
+    /// Name of input `j` of `m` (default `u1`, `u2`, ...; `u` when `m = 1`).
+    pub fn input_name(&self, j: usize, m: usize) -> String {
+        self.input_names.get(j).cloned().unwrap_or_else(|| {
+            if m == 1 {
+                "u".into()
+            } else {
+                format!("u{}", j + 1)
+            }
+        })
     }
 
     /// Bound of state `i`, if stated.

@@ -142,9 +142,9 @@ fn nullable_numbers<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Erro
 /// Errors name the file, the 1-based line and the fault, e.g.
 /// `trace.jsonl:17: missing field `x``. An empty file is an error.
 pub fn read_trace(path: &Path) -> Result<Vec<TraceRecord>, PlotError> {
-    let text = std::fs::read_to_string(path).map_err(|source| PlotError::Read {
+    let text = std::fs::read_to_string(path).map_err(|error| PlotError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     parse_trace(&text, path)
 }
@@ -183,34 +183,41 @@ pub fn write_trace(trace: &[TraceRecord], path: &Path) -> Result<(), PlotError> 
         text.push_str(&line);
         text.push('\n');
     }
-    std::fs::write(path, text).map_err(|source| PlotError::Write {
+    std::fs::write(path, text).map_err(|error| PlotError::Write {
         path: path.to_path_buf(),
-        source,
+        error,
     })
 }
 
-/// Index of the first step at which the state is in the terminal set `W`: the first step
-/// whose mode is `local` (Algorithm 2 applies `h_L` exactly when `x_k in W`), or, in a trace
-/// without `local` steps, the first whose `terminal_level` is `<= 1`.
-pub fn terminal_entry(trace: &[TraceRecord]) -> Option<usize> {
-    trace
-        .iter()
-        .position(|r| r.mode == StepMode::Local)
-        .or_else(|| {
-            trace
-                .iter()
-                .position(|r| r.terminal_level.is_some_and(|l| l <= 1.0))
-        })
+/// How a figure tells the steps at which the state is inside the terminal set `W`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerminalMarks {
+    /// Steps in mode `local`: Algorithm 2 (and the optimal dual-mode baseline) apply `h_L`
+    /// exactly when `x_k in W`. A trace without `local` steps (classical MPC, whose
+    /// "terminal set" is the origin) gets no marks.
+    #[default]
+    Mode,
+    /// Steps whose `terminal_level` (the current state's `x_k' P x_k / alpha`) is `<= 1`.
+    /// Not meaningful for classical MPC, where the runner reports `||x_k||_inf`.
+    Level,
+    /// No marks.
+    Off,
 }
 
-/// Whether step `r` is counted as inside `W` for shading: `local` mode, or (in a trace
-/// without `local` steps) `terminal_level <= 1`.
-pub(crate) fn inside_w(r: &TraceRecord, trace_has_local: bool) -> bool {
-    if trace_has_local {
-        r.mode == StepMode::Local
-    } else {
-        r.terminal_level.is_some_and(|l| l <= 1.0)
+/// Whether step `r` counts as inside `W` under `marks`.
+pub fn inside_w(r: &TraceRecord, marks: TerminalMarks) -> bool {
+    match marks {
+        TerminalMarks::Mode => r.mode == StepMode::Local,
+        TerminalMarks::Level => r.terminal_level.is_some_and(|l| l <= 1.0),
+        TerminalMarks::Off => false,
     }
+}
+
+/// Index of the first step inside the terminal set `W` under `marks` (see
+/// [`TerminalMarks`]; the default is the first step in mode `local`).
+pub fn terminal_entry(trace: &[TraceRecord], marks: TerminalMarks) -> Option<usize> {
+    trace.iter().position(|r| inside_w(r, marks))
 }
 
 /// Number of steps per mode, in [`StepMode::ALL`] order.
@@ -277,7 +284,7 @@ mod tests {
     }
 
     #[test]
-    fn terminal_entry_prefers_local_mode() {
+    fn terminal_entry_by_mode_or_level() {
         let mk = |k: u64, mode, level| {
             let mut r = TraceRecord::new(k, k as f64, vec![0.0], vec![0.0], mode);
             r.terminal_level = level;
@@ -288,13 +295,16 @@ mod tests {
             mk(1, StepMode::WarmStart, Some(0.5)),
             mk(2, StepMode::Local, Some(0.5)),
         ];
-        assert_eq!(terminal_entry(&tr), Some(2));
+        assert_eq!(terminal_entry(&tr, TerminalMarks::Mode), Some(2));
+        assert_eq!(terminal_entry(&tr, TerminalMarks::Level), Some(0));
+        assert_eq!(terminal_entry(&tr, TerminalMarks::Off), None);
         let tr = vec![
             mk(0, StepMode::Restarted, Some(3.0)),
             mk(1, StepMode::WarmStart, Some(0.9)),
         ];
-        assert_eq!(terminal_entry(&tr), Some(1));
-        assert_eq!(terminal_entry(&tr[..1]), None);
+        assert_eq!(terminal_entry(&tr, TerminalMarks::Mode), None);
+        assert_eq!(terminal_entry(&tr, TerminalMarks::Level), Some(1));
+        assert_eq!(terminal_entry(&tr[..1], TerminalMarks::Level), None);
         assert_eq!(mode_counts(&tr), [0, 1, 0, 1, 0]);
     }
 

@@ -208,11 +208,11 @@ fn draw(
     let edges = edges(trace);
     let t0 = edges.first().copied().unwrap_or(0.0);
     let t_end = edges.last().copied().unwrap_or(1.0);
-    let has_local = trace.iter().any(|r| r.mode == StepMode::Local);
+    let marks = meta.terminal_marks;
     let mut w_runs = Vec::new();
     let mut run_start = None;
     for (i, r) in trace.iter().enumerate() {
-        match (inside_w(r, has_local), run_start) {
+        match (inside_w(r, marks), run_start) {
             (true, None) => run_start = Some(i),
             (false, Some(s)) => {
                 w_runs.push((s, i - 1));
@@ -224,7 +224,7 @@ fn draw(
     if let Some(s) = run_start {
         w_runs.push((s, trace.len() - 1));
     }
-    let entry = terminal_entry(trace);
+    let entry = terminal_entry(trace, marks);
 
     // Panels: state groups and the input panel. Colours follow the position within a
     // panel, so that joint i has the same colour in the q, qd and tau panels of a robot.
@@ -244,7 +244,7 @@ fn draw(
                 .iter()
                 .enumerate()
                 .map(|(c, &i)| Series {
-                    name: meta.state_name(i),
+                    name: meta.state_name(i, n),
                     colour: series_colour(c),
                     bound: meta.x_bound(i),
                     points: trace
@@ -258,14 +258,14 @@ fn draw(
                 y: y_range(&series),
                 series,
                 held: false,
-                w_label: (p == 0).then(|| terminal_legend(meta, trace, entry)),
+                w_label: (p == 0 && entry.is_some()).then(|| terminal_legend(meta, trace, entry)),
             }
         })
         .collect();
     if m > 0 {
         let series: Vec<Series> = (0..m)
             .map(|j| Series {
-                name: meta.input_name(j),
+                name: meta.input_name(j, m),
                 colour: series_colour(j),
                 bound: meta.u_bound(j),
                 points: trace
@@ -366,7 +366,7 @@ fn draw(
             )
         })
         .collect();
-    let left = frame.y_label_w as i32;
+    let left = frame.y_label_w as i32 + (sizes.tick * 0.5) as i32;
     legend::legend_row(
         &legend_area,
         &items,
@@ -380,7 +380,7 @@ fn draw(
 
 /// Height of the time axis under the mode strip (ticks and the axis label).
 fn x_axis_h(s: Sizes) -> u32 {
-    (s.tick * 1.6 + s.label * 1.6) as u32
+    (s.tick * 1.3 + s.label * 1.5) as u32
 }
 
 /// The legend text for the shading and the entry line.
@@ -468,10 +468,19 @@ fn y_range(series: &[Series]) -> (f64, f64) {
 fn panel(root: &Root<'_>, area: &Root<'_>, frame: &Frame, p: &PanelData) -> Result<(), PlotError> {
     let s = frame.sizes;
     let (ylo, yhi) = p.y;
+    // The rotated y label must fit the panel's height: shrink it if it does not.
+    let room = f64::from(area.dim_in_pixel().1) - s.tick * 1.2;
+    let label_w = f64::from(legend::text_width(root, &p.label, s.label).max(1) as u32);
+    let label_size = if label_w > room * 0.92 {
+        (s.label * room * 0.92 / label_w).max(8.0)
+    } else {
+        s.label
+    };
     let mut chart = ChartBuilder::on(area)
         .margin_top((s.tick * 0.6) as u32)
         .margin_bottom((s.tick * 0.6) as u32)
         .margin_right(frame.right)
+        .margin_left((frame.sizes.tick * 0.5) as u32)
         .x_label_area_size(0)
         .y_label_area_size(frame.y_label_w)
         .build_cartesian_2d(frame.t0..frame.t_end, ylo..yhi)
@@ -512,7 +521,7 @@ fn panel(root: &Root<'_>, area: &Root<'_>, frame: &Frame, p: &PanelData) -> Resu
         .y_label_formatter(&fmt)
         .y_label_offset((s.tick * legend::CENTRE_DY).round() as i32)
         .label_style((FAMILY, s.tick).into_font().color(&INK))
-        .axis_desc_style((FAMILY, s.label).into_font().color(&INK))
+        .axis_desc_style((FAMILY, label_size).into_font().color(&INK))
         .draw()
         .fig()?;
 
@@ -641,6 +650,7 @@ fn mode_strip(
     let mut chart = ChartBuilder::on(area)
         .margin_top(top)
         .margin_right(frame.right)
+        .margin_left((frame.sizes.tick * 0.5) as u32)
         .x_label_area_size(x_axis_h(s))
         .y_label_area_size(frame.y_label_w)
         .build_cartesian_2d(frame.t0..frame.t_end, 0.0..1.0)
@@ -682,7 +692,7 @@ fn mode_strip(
         area,
         "mode",
         (
-            frame.y_label_w as i32 - (s.tick * 0.6) as i32,
+            frame.y_label_w as i32 + (s.tick * 0.5) as i32 - (s.tick * 0.6) as i32,
             (yr.start + yr.end) / 2 - y0,
         ),
         s.label,

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 
 use feasible_plot::{
     Bound, Campaign, CampaignRun, ModeCounts, PlotError, PlotMeta, PlotOptions, StepMode,
-    TraceRecord, mode_colour, plot_campaign, plot_trace, plot_trace_file, png_size, read_png,
-    render_trace, terminal_entry, write_trace,
+    TerminalMarks, TraceRecord, mode_colour, plot_campaign, plot_trace, plot_trace_file, png_size,
+    read_png, render_trace, terminal_entry, write_trace,
 };
 
 const K: [f64; 2] = [1.4216, -0.795];
@@ -66,7 +66,7 @@ fn example1_state_enters_w_at_step_3() {
     // Hand values above (4 decimals).
     let x3 = &trace[3].x;
     assert!((x3[0] - -0.025_35).abs() < 1e-4 && (x3[1] - 0.0741).abs() < 1e-4);
-    assert_eq!(terminal_entry(&trace), Some(3));
+    assert_eq!(terminal_entry(&trace, TerminalMarks::Mode), Some(3));
 }
 
 #[test]
