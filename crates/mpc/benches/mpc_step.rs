@@ -101,23 +101,26 @@ fn recompute(crit: &mut Criterion) {
         let mut c = controller(&p, horizon);
         let x0 = feasible_start(&p, &mut c);
         let n = p.model.nx();
-        // x1 = A x0 + B u0 + w, with w a push on the last joint velocity large enough that
-        // the shifted plan loses its certificate and the decrease problem is solved.
+        // x1 = A x0 + B u0 + w, with w a push on the last joint velocity, the smallest of a
+        // list for which the shifted plan is rejected and clarabel runs (recomputed or
+        // restarted).
         let u0 = c.step(&x0).expect("step").control.clone();
         let mut x1 = vec![0.0; n];
         p.model.step(&x0, &u0, &mut x1);
-        let mut kick = 0.0;
-        for k in [0.01, 0.02, 0.05, 0.1, 0.2] {
+        let mut chosen = x1.clone();
+        for k in [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0] {
             let mut x = x1.clone();
             x[n - 1] += k;
             c.reset();
             c.step(&x0).expect("step");
-            if c.step(&x).expect("step").mode == Mode::Recomputed {
-                kick = k;
+            chosen.copy_from_slice(&x);
+            let mode = c.step(&x).expect("step").mode;
+            if matches!(mode, Mode::Recomputed | Mode::Restarted) {
+                eprintln!("recompute/{name}/N{horizon}: push {k} on the last velocity -> {mode:?}");
                 break;
             }
         }
-        x1[n - 1] += kick;
+        let x1 = chosen;
         g.bench_function(format!("{name}/N{horizon}"), |bch| {
             bch.iter_custom(|iters| {
                 let mut total = Duration::ZERO;
