@@ -1,0 +1,138 @@
+//! The in-process lockstep loop: the same controller, plant and recorder code as the
+//! three roles, called directly (tests, campaigns).
+
+use std::path::{Path, PathBuf};
+
+use feasible_ipc::step_status;
+use feasible_mpc::{Mode, StepReport};
+use feasible_scenario::{BoxBounds, RunSummary, Scenario};
+
+use crate::error::RunError;
+use crate::plant::{build_plant, split_state};
+use crate::setup::{LoopController, build_controller, step_mode};
+use crate::sink::{RunSink, SinkStep};
+use crate::trace::{TraceRecord, TraceWriter};
+
+/// Where a run writes its outputs (each optional).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunOptions {
+    /// The rerun recording (`.rrd`).
+    pub recording: Option<PathBuf>,
+    /// The trace (`.jsonl`), one object per control step.
+    pub trace: Option<PathBuf>,
+    /// The summary JSON.
+    pub summary_json: Option<PathBuf>,
+}
+
+/// What an in-process run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The summary, expectations evaluated.
+    pub summary: RunSummary,
+    /// Every control step.
+    pub trace: Vec<TraceRecord>,
+    /// The recording's path, if one was written.
+    pub recording: Option<PathBuf>,
+}
+
+/// The `step_status` bits of a controller step.
+pub fn status_bits(report: &StepReport, bounds: &BoxBounds, x: &[f64]) -> u32 {
+    let mut s = 0;
+    if !report.certificate {
+        s |= step_status::DECREASE_NOT_MET;
+    }
+    if report.mode == Mode::Failed {
+        s |= step_status::FALLBACK;
+    }
+    if bounds.state_violation(x) > 0.0 {
+        s |= step_status::STATE_VIOLATION;
+    }
+    s
+}
+
+/// Write a summary as pretty JSON (missing folders are created).
+pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<(), RunError> {
+    let io = |source| RunError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    let text = serde_json::to_string_pretty(summary).map_err(|e| io(std::io::Error::other(e)))?;
+    std::fs::write(path, text + "\n").map_err(io)
+}
+
+/// Run a scenario closed loop in this process (lockstep, deterministic up to solve times).
+pub fn run_in_process(s: &Scenario, opts: &RunOptions) -> Result<RunOutput, RunError> {
+    let setup = build_controller(s)?;
+    let frame = setup.frame.clone();
+    let terminal = setup.terminal.clone();
+    let (n, m) = (frame.coords.n, frame.coords.m);
+    let robot = frame.coords.is_robot();
+    let mut ctrl = LoopController::new(setup);
+    let mut plant = build_plant(s)?;
+    let mut sink = RunSink::new(
+        s,
+        frame.clone(),
+        terminal,
+        plant.parameter_names(),
+        opts.recording.as_deref(),
+    )?;
+    let mut writer = match &opts.trace {
+        Some(p) => Some(TraceWriter::create(p)?),
+        None => None,
+    };
+    let dt = s.controller.dt;
+    let mut trace = Vec::with_capacity(s.steps);
+    let mut state = plant.state().to_vec();
+    let mut disturbance = vec![0.0; plant.applied_disturbance().len()];
+    let mut params = plant.parameter_values().to_vec();
+    for k in 0..s.steps as u64 {
+        let t = k as f64 * dt;
+        let (q, qd) = split_state(&state, robot);
+        let (report, out) = ctrl.step(k, q, qd)?;
+        let rec = TraceRecord::from_report(k, t, &out.x, report, out.terminal_level, n, m);
+        sink.push(&SinkStep {
+            k,
+            t,
+            q,
+            qd,
+            x: &out.x,
+            u: &out.u,
+            disturbance: &disturbance,
+            parameters: &params,
+            mode: step_mode(report.mode),
+            phi: report.phi,
+            decrease: report.decrease,
+            mu_l: report.mu_l,
+            terminal_level: out.terminal_level,
+            status: status_bits(report, &frame.bounds, &out.x),
+            solve_time_us: out.solve_time_us,
+        })?;
+        plant
+            .advance(&out.plant_input, dt)
+            .map_err(|source| RunError::PlantStep { k, source })?;
+        if let Some(w) = writer.as_mut() {
+            w.write(&rec)?;
+        }
+        trace.push(rec);
+        state.copy_from_slice(plant.state());
+        disturbance.copy_from_slice(plant.applied_disturbance());
+        params.copy_from_slice(plant.parameter_values());
+    }
+    let mut x_final = vec![0.0; n];
+    frame.coords.state_from_plant(&state, &mut x_final);
+    let (summary, err) = sink.finish(s.steps as f64 * dt, Some(&x_final));
+    if let Some(e) = err {
+        return Err(e);
+    }
+    if let Some(p) = &opts.summary_json {
+        write_summary(p, &summary)?;
+    }
+    Ok(RunOutput {
+        recording: summary.recording.clone(),
+        summary,
+        trace,
+    })
+}

@@ -1,0 +1,52 @@
+//! # feasible-runner: the closed loop of a scenario
+//!
+//! A scenario (`feasible-scenario`) declares a model, a controller, a plant and what the
+//! run must show. This crate wires them: it builds the controller of the paper's
+//! Algorithms 1–2 (Scokaert, Mayne, Rawlings, *Suboptimal MPC — feasibility implies
+//! stability*), the optimal baselines or LQR on the scenario's prediction model
+//! ([`build_controller`]; for a robot the joint dynamics linearized at `(q*, 0)` and
+//! discretized by ZOH, `x = (q - q*, qd)`, `u = tau - g(q*)`), the plant
+//! ([`build_plant`]: rapier or the analytic robot plant, the paper's difference
+//! equations), and runs them closed loop:
+//!
+//! * in this process, lockstep ([`run_in_process`]; tests and campaigns);
+//! * as three roles talking over iceoryx2 shared memory (`feasible-ipc`):
+//!   [`run_plant_role`] (publishes `[q, qd]` and applies absolute torques
+//!   `tau = u + g(q*)`), [`run_controller_role`] (refuses non-finite states, publishes
+//!   diagnostics then control, and writes the trace itself because the plans are not on
+//!   the wire) and [`run_recorder_role`] (rerun recording and summary).
+//!
+//! Both paths use the same [`LoopController`] (plant state in, plant input out) and
+//! [`RunSink`] (summary via `SummaryBuilder`, recording via `feasible-record`), so a run
+//! gives the same modes in either.
+//!
+//! Definitions: the terminal level of `x_k` is `x'Px/alpha` for the Appendix ellipsoid,
+//! the polytope/box level for the other sets, `||x||_inf` for `W = {0}`; `x_k ∈ W` when
+//! it is at most `1 + 1e-7` (`||x||_inf <= 1e-9` for `{0}`). The disturbance recorded at
+//! step `k` is the one the plant applied over the period that led to `x_k`. Solve times
+//! are the wall-clock time of the controller's step (data only, never asserted).
+//!
+//! Real-time mode (issue 6) is not implemented yet: the plant role is lockstep
+//! ([`feasible_ipc::PlantEndpoint::exchange`]); [`feasible_ipc::PlantEndpoint::poll_control`]
+//! with a per-step deadline is the hook for it.
+
+mod error;
+mod in_process;
+mod plant;
+mod roles;
+mod setup;
+mod sink;
+mod trace;
+
+pub use error::RunError;
+pub use in_process::{RunOptions, RunOutput, run_in_process, status_bits, write_summary};
+pub use plant::{build_plant, split_state};
+pub use roles::{default_timeouts, run_controller_role, run_plant_role, run_recorder_role};
+pub use setup::{
+    ControlOutcome, ControllerSetup, Coordinates, Frame, LEVEL_TOLERANCE, LoopController,
+    ORIGIN_TOLERANCE, build_controller, step_mode, terminal_level,
+};
+pub use sink::{
+    RunSink, SinkStep, control_mode, from_control_mode, mode_code, robot_visual, run_meta,
+};
+pub use trace::{TraceRecord, TraceWriter, read_trace};

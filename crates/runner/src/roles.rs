@@ -1,0 +1,367 @@
+//! The three roles of a run over iceoryx2 (`feasible-ipc`), each in its own process.
+//!
+//! Lockstep: the plant publishes state `k` and waits for the control stamped `k`. After
+//! the last control it publishes the final state `x_K` (`seq = steps`, which the
+//! controller does not answer and the recorder uses for the summary's final state), then
+//! the end-of-run marker.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+use feasible_ipc::{
+    Control, ControlMode, ControllerEndpoint, Diagnostics, IpcError, MAX_JOINTS, PlantEndpoint,
+    Record, RecorderEndpoint, RecorderStatus, RunSpec, State, StateEvent, Timeouts,
+    control_flags, step_status,
+};
+use feasible_record::EventLevel;
+use feasible_scenario::{ModelSpec, RunSummary, Scenario, StepMode};
+
+use crate::error::RunError;
+use crate::in_process::{RunOptions, status_bits, write_summary};
+use crate::plant::{build_plant, split_state};
+use crate::setup::{LoopController, build_controller, step_mode};
+use crate::sink::{RunSink, SinkStep, control_mode, from_control_mode};
+use crate::trace::{TraceRecord, TraceWriter};
+
+/// Timeouts of a `sim-loop` run: 100 ms periods (a dead peer is noticed within ~0.1 s),
+/// 300 silent periods (30 s: a long first solve), 60 s to connect (the roles design the
+/// terminal set before connecting).
+pub fn default_timeouts() -> Timeouts {
+    Timeouts {
+        period: Duration::from_millis(100),
+        max_periods: 300,
+        connect: Duration::from_secs(60),
+    }
+}
+
+fn ipc(role: &'static str) -> impl Fn(IpcError) -> RunError {
+    move |source| RunError::Ipc { role, source }
+}
+
+fn is_robot(s: &Scenario) -> bool {
+    matches!(s.model, ModelSpec::Urdf(_))
+}
+
+fn state_message(
+    k: u64,
+    t: f64,
+    plant_state: &[f64],
+    disturbance: &[f64],
+    params: &[f64],
+    robot: bool,
+) -> Result<State, RunError> {
+    let msg = |source| RunError::Message {
+        role: "plant",
+        k,
+        source,
+    };
+    let (q, qd) = split_state(plant_state, robot);
+    let st = if robot {
+        State::robot(k, t, q, qd)
+    } else {
+        State::model(k, t, q)
+    }
+    .map_err(msg)?;
+    let d = &disturbance[..disturbance.len().min(MAX_JOINTS)];
+    let p = &params[..params.len().min(MAX_JOINTS)];
+    st.with_disturbance(d)
+        .and_then(|st| st.with_params(p))
+        .map_err(msg)
+}
+
+/// The plant role: steps the scenario's plant, publishing each state and applying the
+/// control stamped with its step (absolute torques for a robot). Ends the run with the
+/// final state and the end-of-run marker, also when the plant itself fails.
+pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
+    let mut plant = build_plant(s)?;
+    let robot = is_robot(s);
+    let dt = s.controller.dt;
+    let mut ep = PlantEndpoint::create(spec).map_err(ipc("plant"))?;
+    ep.wait_for_controller().map_err(ipc("plant"))?;
+    ep.wait_for_recorder().map_err(ipc("plant"))?;
+    let steps = s.steps as u64;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let state = state_message(
+            k,
+            t,
+            plant.state(),
+            plant.applied_disturbance(),
+            plant.parameter_values(),
+            robot,
+        )?;
+        let control = ep.exchange(&state).map_err(ipc("plant"))?;
+        if control.flags & control_flags::SHUTDOWN != 0 {
+            let _ = ep.finish(k, t);
+            return Err(RunError::ControllerShutdown { k });
+        }
+        if let Err(source) = plant.advance(control.u(), dt) {
+            let _ = ep.finish(k, t);
+            return Err(RunError::PlantStep { k, source });
+        }
+    }
+    let t = steps as f64 * dt;
+    let last = state_message(
+        steps,
+        t,
+        plant.state(),
+        plant.applied_disturbance(),
+        plant.parameter_values(),
+        robot,
+    )?;
+    ep.publish_state(&last).map_err(ipc("plant"))?;
+    ep.finish(steps, t).map_err(ipc("plant"))
+}
+
+/// The controller role: for each state, `x = (q - q*, qd)` (robot), one controller step,
+/// diagnostics then control `tau = u + g(q*)` published; states the endpoint refuses
+/// (non-finite, out of range) are answered with `u = 0` flagged `STATE_REFUSED` and mode
+/// `failed`, never passed to the controller.
+///
+/// The plans are not part of the wire messages, so this role writes the trace (`trace`,
+/// JSON lines, flushed per step) itself after publishing each control.
+pub fn run_controller_role(
+    s: &Scenario,
+    spec: &RunSpec,
+    trace: Option<&Path>,
+) -> Result<(), RunError> {
+    let setup = build_controller(s)?;
+    let (n, m) = (setup.frame.coords.n, setup.frame.coords.m);
+    let bounds = setup.frame.bounds.clone();
+    let mut ctrl = LoopController::new(setup);
+    let mut writer = match trace {
+        Some(p) => Some(TraceWriter::create(p)?),
+        None => None,
+    };
+    let mut ep = ControllerEndpoint::create(spec).map_err(ipc("controller"))?;
+    let steps = s.steps as u64;
+    let mut x_refused = vec![f64::NAN; n];
+    loop {
+        let event = ep.wait_state().map_err(ipc("controller"))?;
+        match event {
+            StateEvent::Step(state) => {
+                let k = state.seq;
+                if k >= steps {
+                    continue; // the final state x_K: recorded, not controlled
+                }
+                let (report, out) = match ctrl.step(k, state.q(), state.qd()) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        if let Ok(mut c) = Control::new(k, &[], ControlMode::Failed) {
+                            c.flags |= control_flags::SHUTDOWN;
+                            let _ = ep.publish_control(&c);
+                        }
+                        return Err(e);
+                    }
+                };
+                let mode = control_mode(step_mode(report.mode));
+                let msg = |source| RunError::Message {
+                    role: "controller",
+                    k,
+                    source,
+                };
+                let mut control = Control::new(k, &out.plant_input, mode).map_err(msg)?;
+                if report.mode == feasible_mpc::Mode::Failed {
+                    control.flags |= control_flags::FALLBACK;
+                }
+                let diagnostics = Diagnostics {
+                    phi: report.phi,
+                    decrease: report.decrease,
+                    mu_l: report.mu_l,
+                    terminal_level: out.terminal_level,
+                    solve_time_ns: (out.solve_time_us * 1e3) as u64,
+                    status: status_bits(report, &bounds, &out.x),
+                    mode: mode.code(),
+                    ..Diagnostics::empty(k)
+                };
+                let rec = writer.as_ref().map(|_| {
+                    TraceRecord::from_report(
+                        k,
+                        k as f64 * s.controller.dt,
+                        &out.x,
+                        report,
+                        out.terminal_level,
+                        n,
+                        m,
+                    )
+                });
+                ep.publish(&control, &diagnostics)
+                    .map_err(ipc("controller"))?;
+                if let (Some(w), Some(rec)) = (writer.as_mut(), rec) {
+                    w.write(&rec)?;
+                }
+            }
+            StateEvent::Refused { state, error } => {
+                let k = state.seq;
+                eprintln!("sim-loop[controller]: step {k}: state refused: {error}");
+                let tau = ctrl.refused_input().to_vec();
+                let msg = |source| RunError::Message {
+                    role: "controller",
+                    k,
+                    source,
+                };
+                let mut control = Control::new(k, &tau, ControlMode::Failed).map_err(msg)?;
+                control.flags |= control_flags::STATE_REFUSED | control_flags::FALLBACK;
+                let diagnostics = Diagnostics {
+                    status: step_status::STATE_REFUSED
+                        | step_status::FALLBACK
+                        | step_status::DECREASE_NOT_MET,
+                    mode: ControlMode::Failed.code(),
+                    ..Diagnostics::empty(k)
+                };
+                ep.publish(&control, &diagnostics)
+                    .map_err(ipc("controller"))?;
+                if let Some(w) = writer.as_mut() {
+                    let u = vec![0.0; m];
+                    w.write(&TraceRecord::refused(
+                        k,
+                        k as f64 * s.controller.dt,
+                        &x_refused,
+                        &u,
+                    ))?;
+                }
+                x_refused.iter_mut().for_each(|v| *v = f64::NAN);
+            }
+            StateEvent::EndOfRun(_) => return Ok(()),
+        }
+    }
+}
+
+#[derive(Default)]
+struct Partial {
+    state: Option<State>,
+    control: Option<Control>,
+    diagnostics: Option<Diagnostics>,
+}
+
+/// The recorder role: subscribes to state, control and diagnostics, writes the rerun
+/// recording (`opts.recording`) and the summary (`opts.summary_json`), and returns the
+/// summary. On any error (a peer lost, Ctrl-C) the recording is still finished (footer
+/// written) and the summary of the steps seen so far is written before the error is
+/// returned. `progress(steps_done, steps_total)` is called after each poll.
+pub fn run_recorder_role(
+    s: &Scenario,
+    spec: &RunSpec,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RunSummary, RunError> {
+    // The same controller set-up as the controller role (for the frame and the terminal
+    // set, so that x_K's membership of W is decided the same way); the controller itself
+    // is dropped.
+    let setup = build_controller(s)?;
+    let frame = setup.frame.clone();
+    let terminal = setup.terminal.clone();
+    drop(setup);
+    let plant = build_plant(s)?;
+    let names: Vec<String> = plant
+        .parameter_names()
+        .iter()
+        .take(MAX_JOINTS)
+        .cloned()
+        .collect();
+    drop(plant);
+    let (n, m) = (frame.coords.n, frame.coords.m);
+    let mut sink = RunSink::new(s, frame.clone(), terminal, &names, opts.recording.as_deref())?;
+    let steps = s.steps as u64;
+    let dt = s.controller.dt;
+    let result = record_loop(spec, &frame, &mut sink, steps, n, m, progress);
+    let (x_final, abort) = match result {
+        Ok(x) => (x, None),
+        Err(e) => {
+            let k = sink.steps();
+            sink.event(k, k as f64 * dt, EventLevel::Error, &format!("run aborted: {e}"));
+            (None, Some(e))
+        }
+    };
+    let t_end = if x_final.is_some() {
+        steps as f64 * dt
+    } else {
+        sink.steps() as f64 * dt
+    };
+    let (summary, rec_err) = sink.finish(t_end, x_final.as_deref());
+    if let Some(p) = &opts.summary_json {
+        write_summary(p, &summary)?;
+    }
+    if let Some(e) = abort.or(rec_err) {
+        return Err(e);
+    }
+    Ok(summary)
+}
+
+/// Returns the final state `x_K` (controller coordinates) if it was received.
+fn record_loop(
+    spec: &RunSpec,
+    frame: &crate::setup::Frame,
+    sink: &mut RunSink,
+    steps: u64,
+    n: usize,
+    m: usize,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Option<Vec<f64>>, RunError> {
+    let mut ep = RecorderEndpoint::create(spec).map_err(ipc("recorder"))?;
+    ep.connect().map_err(ipc("recorder"))?;
+    let mut pending: BTreeMap<u64, Partial> = BTreeMap::new();
+    let mut inbox: Vec<Record> = Vec::with_capacity(64);
+    let mut next = 0u64;
+    let mut x_final: Option<Vec<f64>> = None;
+    let mut x = vec![0.0; n];
+    let mut u = vec![0.0; m];
+    loop {
+        let status = ep.poll(|r| inbox.push(r));
+        for r in inbox.drain(..) {
+            match r {
+                Record::State(st) if st.seq >= steps => {
+                    let mut xf = vec![0.0; n];
+                    frame.coords.state_from_q_qd(st.q(), st.qd(), &mut xf);
+                    x_final = Some(xf);
+                }
+                Record::State(st) => pending.entry(st.seq).or_default().state = Some(st),
+                Record::Control(c) => pending.entry(c.seq).or_default().control = Some(c),
+                Record::Diagnostics(d) => {
+                    pending.entry(d.seq).or_default().diagnostics = Some(d)
+                }
+            }
+        }
+        // Emit complete steps in order; a step lost to ring overwrite is skipped once a
+        // later one is complete.
+        while let Some((&k, p)) = pending.first_key_value() {
+            let (Some(st), Some(c), Some(d)) = (p.state, p.control, p.diagnostics) else {
+                break;
+            };
+            pending.pop_first();
+            if k < next {
+                continue;
+            }
+            next = k + 1;
+            frame.coords.state_from_q_qd(st.q(), st.qd(), &mut x);
+            frame.coords.input_from_plant(c.u(), &mut u);
+            let mode = ControlMode::from_code(d.mode)
+                .map(from_control_mode)
+                .unwrap_or(StepMode::Failed);
+            sink.push(&SinkStep {
+                k,
+                t: st.t,
+                q: st.q(),
+                qd: st.qd(),
+                x: &x,
+                u: &u,
+                disturbance: st.disturbance(),
+                parameters: st.params(),
+                mode,
+                phi: d.phi,
+                decrease: d.decrease,
+                mu_l: d.mu_l,
+                terminal_level: d.terminal_level,
+                status: d.status,
+                solve_time_us: d.solve_time_ns as f64 / 1e3,
+            })?;
+        }
+        progress(sink.steps(), steps);
+        match status {
+            Ok(RecorderStatus::Finished) => return Ok(x_final),
+            Ok(RecorderStatus::Running { .. }) => {}
+            Err(e) => return Err(ipc("recorder")(e)),
+        }
+    }
+}

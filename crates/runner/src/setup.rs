@@ -1,0 +1,409 @@
+//! Building the controller of a scenario and the coordinates it works in.
+
+use std::time::Instant;
+
+use feasible_model::Linearization;
+use feasible_mpc::{
+    BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel,
+    LqrController, MpcProblem, OptimalMpc, QuadraticCost, ScalarPowerModel, StepReport,
+    SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
+    TerminalSetReport, design_terminal,
+};
+use feasible_scenario::{
+    Algorithm, BoxBounds, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario, StepMode,
+    TerminalSet,
+};
+use nalgebra::DMatrix;
+
+use crate::error::RunError;
+
+/// Below this `||x||_inf` the state counts as inside `W = {0}` (classical MPC).
+pub const ORIGIN_TOLERANCE: f64 = 1e-9;
+
+/// Relative slack on the level 1 of a terminal set (the controller's check tolerance).
+pub const LEVEL_TOLERANCE: f64 = 1e-7;
+
+/// How the plant's absolute coordinates map to the controller's.
+///
+/// Robot: plant state `[q, qd]`, controller state `x = (q - q*, qd)`, plant input the
+/// torque `tau = u + g(q*)`. Linear and paper models: identical coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coordinates {
+    /// `q*` (empty for non-robot models).
+    pub q_target: Vec<f64>,
+    /// `g(q*)` (empty for non-robot models).
+    pub tau_gravity: Vec<f64>,
+    /// Controller state dimension `n`.
+    pub n: usize,
+    /// Input dimension `m`.
+    pub m: usize,
+}
+
+impl Coordinates {
+    /// Whether this is a robot (`x = (q - q*, qd)`).
+    pub fn is_robot(&self) -> bool {
+        !self.q_target.is_empty()
+    }
+
+    /// Controller state from the plant state (`x.len() == n`).
+    pub fn state_from_plant(&self, plant: &[f64], x: &mut [f64]) {
+        let dof = self.q_target.len();
+        for (i, xi) in x.iter_mut().enumerate() {
+            let p = plant.get(i).copied().unwrap_or(f64::NAN);
+            *xi = if i < dof {
+                p - self.q_target.get(i).copied().unwrap_or(0.0)
+            } else {
+                p
+            };
+        }
+    }
+
+    /// Controller state from joint positions and velocities (robot) or `x` in `q` (models).
+    pub fn state_from_q_qd(&self, q: &[f64], qd: &[f64], x: &mut [f64]) {
+        let dof = self.q_target.len();
+        if dof == 0 {
+            for (i, xi) in x.iter_mut().enumerate() {
+                *xi = q.get(i).copied().unwrap_or(f64::NAN);
+            }
+            return;
+        }
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi = if i < dof {
+                q.get(i).copied().unwrap_or(f64::NAN) - self.q_target.get(i).copied().unwrap_or(0.0)
+            } else {
+                qd.get(i - dof).copied().unwrap_or(f64::NAN)
+            };
+        }
+    }
+
+    /// Plant input (absolute torque for a robot) from the controller input.
+    pub fn input_to_plant(&self, u: &[f64], tau: &mut [f64]) {
+        for (i, t) in tau.iter_mut().enumerate() {
+            *t = u.get(i).copied().unwrap_or(0.0) + self.tau_gravity.get(i).copied().unwrap_or(0.0);
+        }
+    }
+
+    /// Controller input from the plant input.
+    pub fn input_from_plant(&self, tau: &[f64], u: &mut [f64]) {
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = tau.get(i).copied().unwrap_or(f64::NAN) - self.tau_gravity.get(i).copied().unwrap_or(0.0);
+        }
+    }
+}
+
+/// What every role needs to interpret a run: coordinates, bounds, and which terminal set.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Plant <-> controller coordinates.
+    pub coords: Coordinates,
+    /// The controller's box bounds, controller coordinates.
+    pub bounds: BoxBounds,
+    /// `W = {0}` (classical algorithms): membership is `||x||_inf <= ORIGIN_TOLERANCE`.
+    pub origin_terminal: bool,
+    /// The robot's linearization at `(q*, 0)` with nominal parameters (robots only).
+    pub linearization: Option<Linearization>,
+}
+
+impl Frame {
+    /// Build the frame of a scenario (for a robot this linearizes at `q*`).
+    pub fn of(s: &Scenario) -> Result<Frame, RunError> {
+        let (coords, linearization) = match &s.model {
+            ModelSpec::Urdf(u) => {
+                let params = u.robot.nominal_parameters();
+                let lin = u
+                    .robot
+                    .linearize(&params, &u.target_q, s.controller.dt)
+                    .map_err(|source| RunError::Model {
+                        file: s.path.clone(),
+                        source,
+                    })?;
+                let coords = Coordinates {
+                    q_target: u.target_q.clone(),
+                    tau_gravity: lin.tau_gravity.clone(),
+                    n: 2 * u.target_q.len(),
+                    m: u.target_q.len(),
+                };
+                (coords, Some(lin))
+            }
+            _ => (
+                Coordinates {
+                    q_target: Vec::new(),
+                    tau_gravity: Vec::new(),
+                    n: s.model.state_dim(),
+                    m: s.model.input_dim(),
+                },
+                None,
+            ),
+        };
+        let bounds = s
+            .controller_bounds(&coords.tau_gravity)
+            .ok_or_else(|| RunError::Unsupported {
+                file: s.path.clone(),
+                field: "controller.constraints".into(),
+                reason: "joint limits need a URDF model with one g(q*) entry per joint".into(),
+            })?;
+        Ok(Frame {
+            coords,
+            bounds,
+            origin_terminal: matches!(s.controller.terminal.set, TerminalSet::Origin),
+            linearization,
+        })
+    }
+
+    /// Whether a state with terminal level `level` (see [`terminal_level`]) is in `W`.
+    pub fn in_terminal_set(&self, level: f64) -> bool {
+        if self.origin_terminal {
+            level <= ORIGIN_TOLERANCE
+        } else {
+            level <= 1.0 + LEVEL_TOLERANCE
+        }
+    }
+}
+
+/// The terminal level of the current state `x`: `x'Px/alpha` (ellipsoid), the polytope
+/// or box level, `||x||_inf` for `W = {0}`. At most 1 (plus tolerance) inside `W`.
+pub fn terminal_level(terminal: &Terminal, x: &[f64]) -> f64 {
+    terminal.level(x)
+}
+
+/// A controller ready to run, with everything the loop needs beside it.
+pub struct ControllerSetup {
+    /// The controller (Algorithm 1/2, an optimal baseline or LQR).
+    pub controller: Box<dyn Controller + Send>,
+    /// Coordinates, bounds, terminal kind.
+    pub frame: Frame,
+    /// The terminal constraint (the ellipsoid's `P`, `alpha`; the box; `{0}`).
+    pub terminal: Terminal,
+    /// What was built and verified.
+    pub report: TerminalSetReport,
+    /// The scenario's algorithm.
+    pub algorithm: Algorithm,
+    /// Horizon `N`.
+    pub horizon: usize,
+}
+
+fn to_mpc_bounds(b: &BoxBounds) -> BoxConstraints {
+    BoxConstraints {
+        u_min: b.u_min.iter().copied().collect(),
+        u_max: b.u_max.iter().copied().collect(),
+        x_min: b.x_min.iter().copied().collect(),
+        x_max: b.x_max.iter().copied().collect(),
+    }
+}
+
+fn terminal_kind(set: &TerminalSet) -> TerminalKind {
+    match set {
+        TerminalSet::Origin => TerminalKind::Origin,
+        TerminalSet::Ellipsoid => TerminalKind::Ellipsoid,
+        TerminalSet::OutputAdmissible => TerminalKind::MaximalAdmissible,
+        TerminalSet::Box { half_widths } => TerminalKind::Box(half_widths.iter().copied().collect()),
+    }
+}
+
+/// Build the controller of a scenario.
+///
+/// * URDF robots: linearized at `q*` with nominal parameters and discretized by ZOH at
+///   `dt`; `x = (q - q*, qd)`, `u = tau - g(q*)`; bounds from the joint limits.
+/// * Linear models: `(A, B)` as given.
+/// * The paper's Example 2: the nonlinear model `x+ = x^2 + u^3` (SQP recompute).
+///
+/// The terminal set is designed by `feasible_mpc::design_terminal` for the scenario's
+/// kind (local law LQR, or zero).
+pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
+    let frame = Frame::of(s)?;
+    let c = &s.controller;
+    let ctrl_err = |source| RunError::Controller {
+        file: s.path.clone(),
+        source,
+    };
+    let bounds = to_mpc_bounds(&frame.bounds);
+    let opts = SuboptimalOptions {
+        mu: c.mu,
+        fallback: match c.fallback {
+            Fallback::SaturatedGuess => MpcFallback::SaturatedGuess,
+            Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
+        },
+        ..SuboptimalOptions::default()
+    };
+    let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;
+    let kind = terminal_kind(&c.terminal.set);
+    let zero_gain = DMatrix::zeros(frame.coords.m, frame.coords.n);
+    let gain = match c.terminal.local_law {
+        LocalLaw::Lqr => None,
+        LocalLaw::Zero => Some(&zero_gain),
+    };
+    let (a, b) = match (&s.model, &frame.linearization) {
+        (ModelSpec::Urdf(_), Some(lin)) => (lin.a.clone(), lin.b.clone()),
+        (ModelSpec::Linear(l), _) => (l.a.clone(), l.b.clone()),
+        (ModelSpec::Paper(p), _) => {
+            let PaperModel::Example2 = p.name;
+            let model = ScalarPowerModel::EXAMPLE2;
+            let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+            if !c.algorithm.is_suboptimal() {
+                return Err(RunError::Unsupported {
+                    file: s.path.clone(),
+                    field: "controller.algorithm".into(),
+                    reason: format!(
+                        "`{}` needs a linear prediction model; the paper's Example 2 runs \
+                         suboptimal-dual or suboptimal-classical",
+                        c.algorithm.as_str()
+                    ),
+                });
+            }
+            let problem = MpcProblem {
+                model,
+                cost,
+                bounds,
+                terminal: design.terminal.clone(),
+                horizon: c.horizon,
+            };
+            let ctrl = SuboptimalMpc::new_nonlinear(problem, opts).map_err(ctrl_err)?;
+            return Ok(ControllerSetup {
+                controller: Box::new(ctrl),
+                frame,
+                terminal: design.terminal,
+                report: design.report,
+                algorithm: c.algorithm,
+                horizon: c.horizon,
+            });
+        }
+        (ModelSpec::Urdf(_), None) => {
+            return Err(RunError::Unsupported {
+                file: s.path.clone(),
+                field: "model".into(),
+                reason: "internal: robot without linearization".into(),
+            });
+        }
+    };
+    let model = LinearModel::new(a, b).map_err(ctrl_err)?;
+    let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+    let terminal = design.terminal.clone();
+    let controller: Box<dyn Controller + Send> = match c.algorithm {
+        Algorithm::Lqr => {
+            let k = match &terminal {
+                Terminal::Set { k, .. } => k.clone(),
+                Terminal::Origin => {
+                    feasible_mpc::lqr::dlqr(model.a(), model.b(), cost.q(), cost.r())
+                        .map_err(ctrl_err)?
+                        .k
+                }
+            };
+            Box::new(LqrController::new(k, bounds).map_err(ctrl_err)?)
+        }
+        alg => {
+            let problem = MpcProblem {
+                model,
+                cost,
+                bounds,
+                terminal: terminal.clone(),
+                horizon: c.horizon,
+            };
+            if alg.is_suboptimal() {
+                Box::new(SuboptimalMpc::new_linear(problem, opts).map_err(ctrl_err)?)
+            } else {
+                Box::new(
+                    OptimalMpc::new(problem, DualModeCost::Exact, opts.max_solver_iterations)
+                        .map_err(ctrl_err)?,
+                )
+            }
+        }
+    };
+    Ok(ControllerSetup {
+        controller,
+        frame,
+        terminal,
+        report: design.report,
+        algorithm: c.algorithm,
+        horizon: c.horizon,
+    })
+}
+
+/// The controller's mode as the scenario crate's word.
+pub fn step_mode(m: feasible_mpc::Mode) -> StepMode {
+    use feasible_mpc::Mode;
+    match m {
+        Mode::Local => StepMode::Local,
+        Mode::WarmStart => StepMode::WarmStart,
+        Mode::Recomputed => StepMode::Recomputed,
+        Mode::Restarted => StepMode::Restarted,
+        Mode::Failed => StepMode::Failed,
+    }
+}
+
+/// One controller step in the loop: what the controller decided, in both coordinates.
+#[derive(Debug, Clone)]
+pub struct ControlOutcome {
+    /// The controller's state `x_k`.
+    pub x: Vec<f64>,
+    /// Input in controller coordinates `u_k`.
+    pub u: Vec<f64>,
+    /// Input to the plant (absolute torque for a robot).
+    pub plant_input: Vec<f64>,
+    /// Terminal level of `x_k`.
+    pub terminal_level: f64,
+    /// Wall-clock time of the controller step (microseconds; data only).
+    pub solve_time_us: f64,
+}
+
+/// The controller side of the loop, shared by the in-process runner and the controller
+/// role: plant state in, plant input out. Buffers are allocated once.
+pub struct LoopController {
+    /// The setup.
+    pub setup: ControllerSetup,
+    out: ControlOutcome,
+}
+
+impl LoopController {
+    /// Wrap a built controller.
+    pub fn new(setup: ControllerSetup) -> Self {
+        let (n, m) = (setup.frame.coords.n, setup.frame.coords.m);
+        LoopController {
+            setup,
+            out: ControlOutcome {
+                x: vec![0.0; n],
+                u: vec![0.0; m],
+                plant_input: vec![0.0; m],
+                terminal_level: f64::NAN,
+                solve_time_us: 0.0,
+            },
+        }
+    }
+
+    /// One step from the plant's joint positions/velocities (robot) or state (models, in `q`).
+    /// Returns the controller's report and the outcome.
+    pub fn step(
+        &mut self,
+        k: u64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> Result<(&StepReport, &ControlOutcome), RunError> {
+        let coords = &self.setup.frame.coords;
+        coords.state_from_q_qd(q, qd, &mut self.out.x);
+        let start = Instant::now();
+        let report = self
+            .setup
+            .controller
+            .step(&self.out.x)
+            .map_err(|source| RunError::Step { k, source })?;
+        self.out.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+        self.out.u.copy_from_slice(&report.control);
+        coords.input_to_plant(&report.control, &mut self.out.plant_input);
+        self.out.terminal_level = terminal_level(&self.setup.terminal, &self.out.x);
+        Ok((report, &self.out))
+    }
+
+    /// The fallback for a refused state: `u = 0` (for a robot, `tau = g(q*)`).
+    pub fn refused_input(&mut self) -> &[f64] {
+        self.out.u.iter_mut().for_each(|v| *v = 0.0);
+        self.setup
+            .frame
+            .coords
+            .input_to_plant(&self.out.u, &mut self.out.plant_input);
+        &self.out.plant_input
+    }
+
+    /// `W`'s set, when dual-mode.
+    pub fn terminal_set(&self) -> Option<&MpcSet> {
+        self.setup.terminal.set()
+    }
+}

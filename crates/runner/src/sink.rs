@@ -1,0 +1,397 @@
+//! The recorder side of the loop, shared by the in-process runner and the recorder role:
+//! per-step data in; the summary (via `feasible_scenario::SummaryBuilder`) and the rerun
+//! recording (via `feasible_record`) out.
+
+use std::path::{Path, PathBuf};
+
+use feasible_ipc::{ControlMode, StepStatus};
+use feasible_model::{DynamicsWorkspace, Geometry, Robot};
+use feasible_record::{
+    EventLevel, Interval, LinkPose, LinkVisual, Recorder, RobotVisual, RunMeta, Shape,
+    StepSample as RecSample, Visual,
+};
+use feasible_scenario::{
+    FinalState, ModelSpec, RunSummary, Scenario, StepMode, StepSample, SummaryBuilder,
+};
+use feasible_mpc::Terminal;
+use nalgebra::Isometry3;
+
+use crate::error::RunError;
+use crate::setup::Frame;
+
+/// One control step as the recorder sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct SinkStep<'a> {
+    /// Step index `k`.
+    pub k: u64,
+    /// Simulated time (s).
+    pub t: f64,
+    /// Joint positions (robot) or the plant state `x` (models).
+    pub q: &'a [f64],
+    /// Joint velocities (robot; empty for models).
+    pub qd: &'a [f64],
+    /// Controller state `x_k`.
+    pub x: &'a [f64],
+    /// Applied input, controller coordinates.
+    pub u: &'a [f64],
+    /// Disturbance the plant applied over the period that led to this state.
+    pub disturbance: &'a [f64],
+    /// Plant parameter values.
+    pub parameters: &'a [f64],
+    /// Mode of the step.
+    pub mode: StepMode,
+    /// `phi(x_k, pi_k)` (NaN if none).
+    pub phi: f64,
+    /// Achieved decrease (NaN if none).
+    pub decrease: f64,
+    /// Required decrease `mu L` (NaN if none).
+    pub mu_l: f64,
+    /// Terminal level of `x_k`.
+    pub terminal_level: f64,
+    /// Bit set of `feasible_ipc::step_status`.
+    pub status: u32,
+    /// Controller time of the step (microseconds).
+    pub solve_time_us: f64,
+}
+
+/// The wire code of a mode (also the recording's `/mode/code`).
+pub fn mode_code(m: StepMode) -> u8 {
+    control_mode(m).code()
+}
+
+/// The ipc view of a mode.
+pub fn control_mode(m: StepMode) -> ControlMode {
+    match m {
+        StepMode::Local => ControlMode::Local,
+        StepMode::WarmStart => ControlMode::WarmStart,
+        StepMode::Recomputed => ControlMode::Recomputed,
+        StepMode::Restarted => ControlMode::Restarted,
+        StepMode::Failed => ControlMode::Failed,
+    }
+}
+
+/// The scenario crate's view of a wire mode.
+pub fn from_control_mode(m: ControlMode) -> StepMode {
+    match m {
+        ControlMode::Local => StepMode::Local,
+        ControlMode::WarmStart => StepMode::WarmStart,
+        ControlMode::Recomputed => StepMode::Recomputed,
+        ControlMode::Restarted => StepMode::Restarted,
+        ControlMode::Failed => StepMode::Failed,
+    }
+}
+
+struct RobotDraw {
+    robot: Robot,
+    ws: DynamicsWorkspace,
+    isos: Vec<Isometry3<f64>>,
+    poses: Vec<LinkPose>,
+}
+
+impl RobotDraw {
+    fn update(&mut self, q: &[f64]) -> bool {
+        if self
+            .robot
+            .world_from_links(q, &mut self.ws, &mut self.isos)
+            .is_err()
+        {
+            return false;
+        }
+        for (p, iso) in self.poses.iter_mut().zip(&self.isos) {
+            *p = pose(iso);
+        }
+        true
+    }
+}
+
+fn pose(iso: &Isometry3<f64>) -> LinkPose {
+    let t = iso.translation.vector;
+    let r = iso.rotation.coords;
+    LinkPose {
+        translation: [t.x, t.y, t.z],
+        rotation_xyzw: [r.x, r.y, r.z, r.w],
+    }
+}
+
+/// The drawable geometry of a robot for the recording (capsules drawn as cylinders).
+pub fn robot_visual(robot: &Robot) -> RobotVisual {
+    let links = robot
+        .links()
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let parent = robot
+                .joints()
+                .iter()
+                .find(|j| j.child == i)
+                .and_then(|j| robot.links().get(j.parent))
+                .map(|p| p.name.clone());
+            let visuals = l
+                .visuals
+                .iter()
+                .map(|v| Visual {
+                    shape: match &v.geometry {
+                        Geometry::Box { size } => Shape::Box { size: *size },
+                        Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                            radius: *radius,
+                            length: *length,
+                        },
+                        Geometry::Capsule { radius, length } => Shape::Cylinder {
+                            radius: *radius,
+                            length: length + 2.0 * radius,
+                        },
+                        Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
+                        Geometry::Mesh { filename, scale } => Shape::Mesh {
+                            name: filename.clone(),
+                            scale: *scale,
+                        },
+                    },
+                    link_from_visual: pose(&v.link_from_shape),
+                })
+                .collect();
+            LinkVisual {
+                name: l.name.clone(),
+                parent,
+                visuals,
+            }
+        })
+        .collect();
+    RobotVisual {
+        name: robot.name().to_owned(),
+        links,
+    }
+}
+
+fn intervals(lo: impl Iterator<Item = f64>, hi: impl Iterator<Item = f64>) -> Vec<Interval> {
+    lo.zip(hi)
+        .map(|(lower, upper)| Interval { lower, upper })
+        .collect()
+}
+
+/// The recording's metadata for a scenario.
+pub fn run_meta(s: &Scenario, frame: &Frame, parameter_names: &[String]) -> RunMeta {
+    let b = &frame.bounds;
+    let x_bounds = intervals(b.x_min.iter().copied(), b.x_max.iter().copied());
+    let u_bounds = intervals(b.u_min.iter().copied(), b.u_max.iter().copied());
+    let mu = s.controller.algorithm.is_suboptimal().then_some(s.controller.mu);
+    match &s.model {
+        ModelSpec::Urdf(u) => {
+            let joints: Vec<String> = u.robot.joint_names().to_vec();
+            let state_names = joints
+                .iter()
+                .map(|j| format!("{j}.q_err"))
+                .chain(joints.iter().map(|j| format!("{j}.qd")))
+                .collect();
+            let vel = u.robot.velocity_limits();
+            RunMeta {
+                scenario: s.name.clone(),
+                description: s.description.clone(),
+                robot: Some(u.robot.name().to_owned()),
+                mu,
+                joint_names: joints.clone(),
+                state_names,
+                input_names: joints.clone(),
+                disturbance_names: joints,
+                parameter_names: parameter_names.to_vec(),
+                q_bounds: intervals(
+                    u.robot.position_lower().into_iter(),
+                    u.robot.position_upper().into_iter(),
+                ),
+                qd_bounds: intervals(vel.iter().map(|v| -v), vel.iter().copied()),
+                x_bounds,
+                u_bounds,
+            }
+        }
+        _ => {
+            let n = s.model.state_dim();
+            let m = s.model.input_dim();
+            let xs: Vec<String> = (1..=n).map(|i| format!("x{i}")).collect();
+            RunMeta {
+                scenario: s.name.clone(),
+                description: s.description.clone(),
+                robot: None,
+                mu,
+                joint_names: Vec::new(),
+                state_names: xs.clone(),
+                input_names: (1..=m).map(|i| format!("u{i}")).collect(),
+                disturbance_names: xs,
+                parameter_names: parameter_names.to_vec(),
+                q_bounds: Vec::new(),
+                qd_bounds: Vec::new(),
+                x_bounds,
+                u_bounds,
+            }
+        }
+    }
+}
+
+/// Summary and recording of one run, fed step by step.
+pub struct RunSink {
+    expect: feasible_scenario::Expectations,
+    frame: Frame,
+    builder: SummaryBuilder,
+    recorder: Option<Recorder>,
+    robot: Option<RobotDraw>,
+    status_text: String,
+    steps: u64,
+    terminal: Terminal,
+}
+
+impl RunSink {
+    /// A sink for a run of `s`; writes a recording at `recording` if given.
+    pub fn new(
+        s: &Scenario,
+        frame: Frame,
+        terminal: Terminal,
+        parameter_names: &[String],
+        recording: Option<&Path>,
+    ) -> Result<Self, RunError> {
+        let robot = match &s.model {
+            ModelSpec::Urdf(u) => {
+                let nl = u.robot.links().len();
+                Some(RobotDraw {
+                    ws: DynamicsWorkspace::new(&u.robot),
+                    robot: u.robot.clone(),
+                    isos: vec![Isometry3::identity(); nl],
+                    poses: vec![LinkPose::IDENTITY; nl],
+                })
+            }
+            _ => None,
+        };
+        let mut sink = RunSink {
+            expect: s.expect.clone(),
+            builder: SummaryBuilder::new(s),
+            recorder: None,
+            robot,
+            status_text: String::with_capacity(64),
+            steps: 0,
+            frame,
+            terminal,
+        };
+        if let Some(path) = recording {
+            let meta = run_meta(s, &sink.frame, parameter_names);
+            let mut rec = Recorder::create(path, &meta)?;
+            if let (Some(draw), ModelSpec::Urdf(u)) = (sink.robot.as_mut(), &s.model) {
+                rec.log_robot_model(&robot_visual(&draw.robot))?;
+                if draw.update(&u.target_q) {
+                    rec.log_target(&draw.poses)?;
+                }
+            }
+            sink.recorder = Some(rec);
+        }
+        Ok(sink)
+    }
+
+    /// Record one step (steps in order, step 0 first).
+    pub fn push(&mut self, st: &SinkStep<'_>) -> Result<(), RunError> {
+        let bounds = &self.frame.bounds;
+        self.builder.push(&StepSample {
+            t_s: st.t,
+            mode: st.mode,
+            in_terminal_set: self.frame.in_terminal_set(st.terminal_level),
+            state_violation: bounds.state_violation(st.x),
+            input_violation: bounds.input_violation(st.u),
+            certificate_ok: st.status & feasible_ipc::step_status::DECREASE_NOT_MET == 0,
+            solve_time_us: st.solve_time_us,
+        });
+        self.steps += 1;
+        let Some(rec) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        self.status_text.clear();
+        for s in StepStatus::ALL {
+            if st.status & s.bit() != 0 {
+                if !self.status_text.is_empty() {
+                    self.status_text.push(',');
+                }
+                self.status_text.push_str(s.as_str());
+            }
+        }
+        if self.status_text.is_empty() {
+            self.status_text.push_str("ok");
+        }
+        let poses: &[LinkPose] = match self.robot.as_mut() {
+            Some(d) => {
+                if d.update(st.q) {
+                    &d.poses
+                } else {
+                    &[]
+                }
+            }
+            None => &[],
+        };
+        let finite = |v: f64| v.is_finite().then_some(v);
+        let is_robot = self.frame.coords.is_robot();
+        rec.log_step(&RecSample {
+            k: st.k,
+            t: st.t,
+            q: if is_robot { st.q } else { &[] },
+            qd: if is_robot { st.qd } else { &[] },
+            x: st.x,
+            u: st.u,
+            disturbance: st.disturbance,
+            parameters: st.parameters,
+            phi: finite(st.phi),
+            decrease: finite(st.decrease),
+            mu_l: finite(st.mu_l),
+            terminal_level: finite(st.terminal_level),
+            mode: st.mode.as_str(),
+            mode_code: i64::from(mode_code(st.mode)),
+            status: &self.status_text,
+            status_code: i64::from(st.status),
+            solve_time_us: Some(st.solve_time_us),
+            link_poses: poses,
+        })?;
+        Ok(())
+    }
+
+    /// Log a text event in the recording at step `k`, time `t` (no-op without one).
+    pub fn event(&mut self, k: u64, t: f64, level: EventLevel, text: &str) {
+        if let Some(rec) = self.recorder.as_mut() {
+            let _ = rec.log_event(k, t, text, level);
+        }
+    }
+
+    /// Steps pushed so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Close the run with the final state `x_K` at time `t` (`None` if it is unknown, e.g.
+    /// an aborted run: the last pushed state is used), evaluate the expectations, finish the
+    /// recording (footer, sync) and return the summary.
+    pub fn finish(mut self, t: f64, x_final: Option<&[f64]>) -> (RunSummary, Option<RunError>) {
+        let (norm, violation, level) = match x_final {
+            Some(x) => (
+                x.iter().map(|v| v * v).sum::<f64>().sqrt(),
+                self.frame.bounds.state_violation(x),
+                self.final_level(x),
+            ),
+            None => (f64::NAN, 0.0, f64::INFINITY),
+        };
+        let last = FinalState {
+            t_s: t,
+            norm,
+            state_violation: violation,
+            in_terminal_set: self.frame.in_terminal_set(level),
+        };
+        let mut error = None;
+        let path: Option<PathBuf> = match self.recorder.take() {
+            Some(rec) => match rec.finish() {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    error = Some(RunError::from(e));
+                    None
+                }
+            },
+            None => None,
+        };
+        let mut summary = self.builder.finish(&last, path);
+        summary.expectations = Some(self.expect.evaluate(&summary));
+        (summary, error)
+    }
+
+    fn final_level(&self, x: &[f64]) -> f64 {
+        self.terminal.level(x)
+    }
+}
