@@ -1,0 +1,385 @@
+//! `sim-loop`: run one scenario closed loop.
+//!
+//! By default the three roles (plant, controller, recorder) run as separate OS processes
+//! (this executable re-executed with the hidden `--role ROLE --run-id ID`), talking over
+//! iceoryx2 shared memory; `--single-process` runs the same code in one process. Without a
+//! scenario file the embedded default (the arm7 reach with a push on the rapier plant) is
+//! written to a temporary folder and run.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, anyhow};
+use feasible_ipc::RunSpec;
+use feasible_runner::{RunError, RunOptions, default_timeouts};
+use feasible_scenario::{RunSummary, Scenario};
+
+use crate::exit::{ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, OK};
+use crate::supervise;
+
+/// The embedded default scenario (a copy of `scenarios/arm7-reach-push.toml`).
+const DEFAULT_SCENARIO: &str = include_str!("../scenarios/arm7-reach-push.toml");
+/// The robot it uses (`robots/arm7.urdf`).
+const DEFAULT_URDF: &str = include_str!("../robots/arm7.urdf");
+
+/// A role of a run (hidden argument of the re-executed processes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RoleArg {
+    /// Steps the plant.
+    Plant,
+    /// Runs the controller.
+    Controller,
+    /// Writes the recording and the summary.
+    Recorder,
+}
+
+/// Arguments of `sim-loop`.
+#[derive(Debug, clap::Parser)]
+#[command(name = "sim-loop", version, about = "Run a scenario closed loop: plant, controller and recorder over iceoryx2, recorded with rerun")]
+pub struct SimLoopArgs {
+    /// Scenario file (default: the embedded arm7 reach with a push at the elbow).
+    pub scenario: Option<PathBuf>,
+    /// Recording path (default: recordings/<scenario>-<UTC timestamp>.rrd).
+    #[arg(long, value_name = "PATH.rrd")]
+    pub record: Option<PathBuf>,
+    /// Write the run's summary as JSON here.
+    #[arg(long, value_name = "PATH")]
+    pub summary_json: Option<PathBuf>,
+    /// Write one JSON object per control step here.
+    #[arg(long, value_name = "PATH.jsonl")]
+    pub trace: Option<PathBuf>,
+    /// Run plant, controller and recorder in this process (same code, no shared memory).
+    #[arg(long)]
+    pub single_process: bool,
+    /// Internal: run one role of a run.
+    #[arg(long, hide = true, value_enum, requires = "run_id")]
+    pub role: Option<RoleArg>,
+    /// Internal: the run id shared by the three roles.
+    #[arg(long, hide = true)]
+    pub run_id: Option<String>,
+}
+
+/// A temporary folder removed on drop.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Writes the embedded default scenario and its URDF to a fresh temporary folder.
+fn write_default() -> anyhow::Result<(TempDir, PathBuf)> {
+    let dir = std::env::temp_dir().join(format!("feasible-sim-loop-{}", RunSpec::unique_id()));
+    let guard = TempDir(dir.clone());
+    std::fs::create_dir_all(dir.join("scenarios"))
+        .and_then(|()| std::fs::create_dir_all(dir.join("robots")))
+        .with_context(|| format!("cannot create {}", dir.display()))?;
+    let scenario = dir.join("scenarios").join("arm7-reach-push.toml");
+    std::fs::write(&scenario, DEFAULT_SCENARIO)
+        .and_then(|()| std::fs::write(dir.join("robots").join("arm7.urdf"), DEFAULT_URDF))
+        .with_context(|| format!("cannot write the default scenario to {}", dir.display()))?;
+    Ok((guard, scenario))
+}
+
+fn load(path: &Path) -> Result<Scenario, Failure> {
+    feasible_scenario::load(path).map_err(Failure::bad_input)
+}
+
+fn run_failure(e: RunError) -> Failure {
+    if e.is_bad_input() {
+        Failure::bad_input(e)
+    } else {
+        Failure::aborted(e)
+    }
+}
+
+/// Runs `sim-loop` (parent or role).
+pub fn run(a: &SimLoopArgs) -> Result<u8, Failure> {
+    if let Some(role) = a.role {
+        return run_role(a, role);
+    }
+    let (_temp, scenario_path) = match &a.scenario {
+        Some(p) => (None, p.clone()),
+        None => {
+            let (t, p) = write_default().map_err(Failure::aborted)?;
+            (Some(t), p)
+        }
+    };
+    let scenario = load(&scenario_path)?;
+    let recording = a
+        .record
+        .clone()
+        .unwrap_or_else(|| feasible_record::default_path(&scenario.name));
+    let started = Instant::now();
+    let summary = if a.single_process {
+        let opts = RunOptions {
+            recording: Some(recording.clone()),
+            trace: a.trace.clone(),
+            summary_json: a.summary_json.clone(),
+        };
+        feasible_runner::run_in_process(&scenario, &opts)
+            .map_err(run_failure)?
+            .summary
+    } else {
+        run_processes(a, &scenario, &scenario_path, &recording)?
+    };
+    print_summary(&summary, started.elapsed());
+    let passed = summary.expectations.as_ref().is_none_or(|e| e.passed);
+    Ok(if passed { OK } else { EXPECTATIONS_FAILED })
+}
+
+fn run_processes(
+    a: &SimLoopArgs,
+    scenario: &Scenario,
+    scenario_path: &Path,
+    recording: &Path,
+) -> Result<RunSummary, Failure> {
+    // Ctrl-C is latched (iceoryx2's handler) instead of killing the supervisor: the roles
+    // receive it too, stop cleanly, and the recorder finishes the file.
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
+    let run_id = RunSpec::unique_id();
+    let exe = std::env::current_exe()
+        .context("cannot find the sim-loop executable to start the roles")
+        .map_err(Failure::aborted)?;
+    let own_summary = a.summary_json.is_none();
+    let summary_path = a.summary_json.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("feasible-summary-{run_id}.json"))
+    });
+    let role = |name: &str| {
+        let mut c = Command::new(&exe);
+        c.arg(scenario_path).args(["--role", name, "--run-id", &run_id]);
+        c
+    };
+    let plant = role("plant");
+    let mut controller = role("controller");
+    if let Some(t) = &a.trace {
+        controller.arg("--trace").arg(t);
+    }
+    let mut recorder = role("recorder");
+    recorder
+        .arg("--record")
+        .arg(recording)
+        .arg("--summary-json")
+        .arg(&summary_path);
+    let mut roles = Vec::with_capacity(3);
+    for (name, cmd) in [
+        ("recorder", recorder),
+        ("controller", controller),
+        ("plant", plant),
+    ] {
+        match supervise::spawn(name, cmd) {
+            Ok(r) => roles.push(r),
+            Err(e) => {
+                return Err(Failure::aborted(
+                    anyhow!(e).context(format!("cannot start the {name} role")),
+                ));
+            }
+        }
+    }
+    // A generous wall-clock bound: the connect timeout plus 30x the simulated duration.
+    let overall = Duration::from_secs(90) + Duration::from_secs_f64(30.0 * scenario.duration_s);
+    let outcomes = supervise::wait_all(roles, overall, Duration::from_secs(1));
+    let ctrl_c = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+    let failed: Vec<&supervise::RoleOutcome> = outcomes.iter().filter(|o| !o.success()).collect();
+    let summary = std::fs::read_to_string(&summary_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<RunSummary>(&t).ok());
+    if own_summary {
+        let _ = std::fs::remove_file(&summary_path);
+    }
+    if failed.is_empty() && !ctrl_c {
+        return summary.ok_or_else(|| {
+            Failure::aborted(anyhow!(
+                "the recorder exited without writing the summary {}",
+                summary_path.display()
+            ))
+        });
+    }
+    if let Some(s) = &summary {
+        print_summary(s, Duration::ZERO);
+    }
+    if failed.iter().any(|o| o.code == Some(i32::from(BAD_INPUT))) {
+        return Err(Failure::bad_input(anyhow!(
+            "{}: rejected by the {} role (see its message above)",
+            scenario_path.display(),
+            failed
+                .iter()
+                .map(|o| o.name)
+                .collect::<Vec<_>>()
+                .join(" and ")
+        )));
+    }
+    let why: Vec<String> = failed
+        .iter()
+        .map(|o| match (o.killed, o.code) {
+            (true, _) => format!("the {} role was stopped by the supervisor", o.name),
+            (false, Some(c)) => format!("the {} role exited with status {c}", o.name),
+            (false, None) => format!("the {} role was killed by a signal", o.name),
+        })
+        .collect();
+    // The role that died on a signal (killed from outside) is the cause; otherwise the
+    // first that failed in launch order.
+    let first = failed
+        .iter()
+        .find(|o| o.code.is_none() && !o.killed)
+        .or(failed.first())
+        .map_or("run", |o| o.name);
+    let reason = if ctrl_c && why.is_empty() {
+        "interrupted (Ctrl-C)".to_owned()
+    } else if ctrl_c {
+        format!("interrupted (Ctrl-C): {}", why.join("; "))
+    } else {
+        why.join("; ")
+    };
+    Err(Failure {
+        code: ABORTED,
+        error: anyhow!(
+            "run aborted ({first} first): {reason}; recording: {}",
+            recording.display()
+        ),
+    })
+}
+
+fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
+    // Latch Ctrl-C from the start (before the endpoints exist, e.g. while the terminal set
+    // is designed), so that every role stops through its own bounded waits.
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
+    let name = match role {
+        RoleArg::Plant => "plant",
+        RoleArg::Controller => "controller",
+        RoleArg::Recorder => "recorder",
+    };
+    let path = a
+        .scenario
+        .clone()
+        .ok_or_else(|| Failure::bad_input(anyhow!("--role needs the scenario file")))?;
+    let scenario = load(&path)?;
+    let run_id = a.run_id.as_deref().unwrap_or_default();
+    let spec = RunSpec::new(run_id)
+        .map_err(Failure::bad_input)?
+        .with_timeouts(default_timeouts());
+    let result = match role {
+        RoleArg::Plant => feasible_runner::run_plant_role(&scenario, &spec),
+        RoleArg::Controller => {
+            feasible_runner::run_controller_role(&scenario, &spec, a.trace.as_deref())
+        }
+        RoleArg::Recorder => {
+            let opts = RunOptions {
+                recording: a.record.clone(),
+                trace: None,
+                summary_json: a.summary_json.clone(),
+            };
+            let mut progress = Progress::new();
+            let r = feasible_runner::run_recorder_role(&scenario, &spec, &opts, &mut |k, n| {
+                progress.show(k, n)
+            });
+            progress.done();
+            r.map(|_| ())
+        }
+    };
+    match result {
+        Ok(()) => Ok(OK),
+        Err(e) => Err(Failure {
+            code: if e.is_bad_input() { BAD_INPUT } else { ABORTED },
+            error: anyhow!(e).context(format!("{name} role")),
+        }),
+    }
+}
+
+/// A progress line on stderr once a run takes longer than 2 s.
+struct Progress {
+    start: Instant,
+    last: Option<Instant>,
+}
+
+impl Progress {
+    fn new() -> Self {
+        Progress {
+            start: Instant::now(),
+            last: None,
+        }
+    }
+
+    fn show(&mut self, k: u64, n: u64) {
+        let now = Instant::now();
+        if now.duration_since(self.start) < Duration::from_secs(2)
+            || self.last.is_some_and(|l| now.duration_since(l) < Duration::from_millis(500))
+        {
+            return;
+        }
+        self.last = Some(now);
+        let pct = if n == 0 { 100.0 } else { 100.0 * k as f64 / n as f64 };
+        eprint!(
+            "\rsim-loop: step {k}/{n} ({pct:.0}%), {:.1} s elapsed   ",
+            now.duration_since(self.start).as_secs_f64()
+        );
+    }
+
+    fn done(&self) {
+        if self.last.is_some() {
+            eprintln!();
+        }
+    }
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_owned(), |t| format!("{t:.3} s"))
+}
+
+/// Prints the human summary table.
+pub fn print_summary(s: &RunSummary, wall: Duration) {
+    let c = &s.counts;
+    println!();
+    println!("  scenario               {}", s.scenario);
+    println!(
+        "  plant / robot          {} / {}",
+        s.plant,
+        s.robot.as_deref().unwrap_or("-")
+    );
+    if wall > Duration::ZERO {
+        println!(
+            "  steps                  {} ({:.3} s simulated, {:.1} s wall)",
+            s.steps,
+            s.duration_s,
+            wall.as_secs_f64()
+        );
+    } else {
+        println!("  steps                  {} ({:.3} s simulated)", s.steps, s.duration_s);
+    }
+    println!("  entered W at           {}", fmt_opt(s.entered_terminal_set_at_s));
+    println!("  final |x|              {:.3e}", s.final_state_norm);
+    println!(
+        "  max violation          state {:.3e}, input {:.3e}",
+        s.max_state_violation, s.max_input_violation
+    );
+    println!(
+        "  modes                  local {}, warm-start {}, recomputed {}, restarted {}, failed {}",
+        c.local, c.warm_start, c.recomputed, c.restarted, c.failed
+    );
+    println!(
+        "  failures               {} at {:?} s",
+        s.failure_times_s.len(),
+        s.failure_times_s
+    );
+    println!("  certificate violations {}", s.certificate_violations);
+    println!(
+        "  solve time (us)        p50 {:.0}, p99 {:.0}, max {:.0}",
+        s.solve_time_us.p50, s.solve_time_us.p99, s.solve_time_us.max
+    );
+    match &s.expectations {
+        Some(e) if e.passed => println!("  expectations           passed"),
+        Some(e) => {
+            println!("  expectations           FAILED");
+            for f in &e.failed {
+                println!("    - {f}");
+            }
+        }
+        None => println!("  expectations           (none)"),
+    }
+    match &s.recording {
+        Some(p) => println!("  recording              {}", p.display()),
+        None => println!("  recording              (none)"),
+    }
+}
