@@ -36,7 +36,11 @@ pub enum RoleArg {
 
 /// Arguments of `sim-loop`.
 #[derive(Debug, clap::Parser)]
-#[command(name = "sim-loop", version, about = "Run a scenario closed loop: plant, controller and recorder over iceoryx2, recorded with rerun")]
+#[command(
+    name = "sim-loop",
+    version,
+    about = "Run a scenario closed loop: plant, controller and recorder over iceoryx2, recorded with rerun"
+)]
 pub struct SimLoopArgs {
     /// Scenario file (default: the embedded arm7 reach with a push at the elbow).
     pub scenario: Option<PathBuf>,
@@ -144,12 +148,14 @@ fn run_processes(
         .context("cannot find the sim-loop executable to start the roles")
         .map_err(Failure::aborted)?;
     let own_summary = a.summary_json.is_none();
-    let summary_path = a.summary_json.clone().unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("feasible-summary-{run_id}.json"))
-    });
+    let summary_path = a
+        .summary_json
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("feasible-summary-{run_id}.json")));
     let role = |name: &str| {
         let mut c = Command::new(&exe);
-        c.arg(scenario_path).args(["--role", name, "--run-id", &run_id]);
+        c.arg(scenario_path)
+            .args(["--role", name, "--run-id", &run_id]);
         c
     };
     let plant = role("plant");
@@ -305,12 +311,18 @@ impl Progress {
     fn show(&mut self, k: u64, n: u64) {
         let now = Instant::now();
         if now.duration_since(self.start) < Duration::from_secs(2)
-            || self.last.is_some_and(|l| now.duration_since(l) < Duration::from_millis(500))
+            || self
+                .last
+                .is_some_and(|l| now.duration_since(l) < Duration::from_millis(500))
         {
             return;
         }
         self.last = Some(now);
-        let pct = if n == 0 { 100.0 } else { 100.0 * k as f64 / n as f64 };
+        let pct = if n == 0 {
+            100.0
+        } else {
+            100.0 * k as f64 / n as f64
+        };
         eprint!(
             "\rsim-loop: step {k}/{n} ({pct:.0}%), {:.1} s elapsed   ",
             now.duration_since(self.start).as_secs_f64()
@@ -346,9 +358,15 @@ pub fn print_summary(s: &RunSummary, wall: Duration) {
             wall.as_secs_f64()
         );
     } else {
-        println!("  steps                  {} ({:.3} s simulated)", s.steps, s.duration_s);
+        println!(
+            "  steps                  {} ({:.3} s simulated)",
+            s.steps, s.duration_s
+        );
     }
-    println!("  entered W at           {}", fmt_opt(s.entered_terminal_set_at_s));
+    println!(
+        "  entered W at           {}",
+        fmt_opt(s.entered_terminal_set_at_s)
+    );
     println!("  final |x|              {:.3e}", s.final_state_norm);
     println!(
         "  max violation          state {:.3e}, input {:.3e}",

@@ -76,9 +76,7 @@ pub fn build_plant(s: &Scenario) -> Result<Box<dyn Plant>, RunError> {
                 (_, PlantKind::Example2) => PlantModel::Example2,
                 (_, PlantKind::Example2Mismatch) => PlantModel::Example2Mismatch,
                 _ => {
-                    return Err(unsupported(
-                        "a `linear` plant needs a linear model (A, B)",
-                    ));
+                    return Err(unsupported("a `linear` plant needs a linear model (A, B)"));
                 }
             };
             let x0: Vec<f64> = s.model.initial_state().iter().copied().collect();

@@ -11,8 +11,8 @@ use std::time::Duration;
 
 use feasible_ipc::{
     Control, ControlMode, ControllerEndpoint, Diagnostics, IpcError, MAX_JOINTS, PlantEndpoint,
-    Record, RecorderEndpoint, RecorderStatus, RunSpec, State, StateEvent, Timeouts,
-    control_flags, step_status,
+    Record, RecorderEndpoint, RecorderStatus, RunSpec, State, StateEvent, Timeouts, control_flags,
+    step_status,
 };
 use feasible_record::EventLevel;
 use feasible_scenario::{ModelSpec, RunSummary, Scenario, StepMode};
@@ -262,7 +262,13 @@ pub fn run_recorder_role(
         .collect();
     drop(plant);
     let (n, m) = (frame.coords.n, frame.coords.m);
-    let mut sink = RunSink::new(s, frame.clone(), terminal, &names, opts.recording.as_deref())?;
+    let mut sink = RunSink::new(
+        s,
+        frame.clone(),
+        terminal,
+        &names,
+        opts.recording.as_deref(),
+    )?;
     let steps = s.steps as u64;
     let dt = s.controller.dt;
     let result = record_loop(spec, &frame, &mut sink, steps, n, m, progress);
@@ -270,7 +276,12 @@ pub fn run_recorder_role(
         Ok(x) => (x, None),
         Err(e) => {
             let k = sink.steps();
-            sink.event(k, k as f64 * dt, EventLevel::Error, &format!("run aborted: {e}"));
+            sink.event(
+                k,
+                k as f64 * dt,
+                EventLevel::Error,
+                &format!("run aborted: {e}"),
+            );
             (None, Some(e))
         }
     };
@@ -318,9 +329,7 @@ fn record_loop(
                 }
                 Record::State(st) => pending.entry(st.seq).or_default().state = Some(st),
                 Record::Control(c) => pending.entry(c.seq).or_default().control = Some(c),
-                Record::Diagnostics(d) => {
-                    pending.entry(d.seq).or_default().diagnostics = Some(d)
-                }
+                Record::Diagnostics(d) => pending.entry(d.seq).or_default().diagnostics = Some(d),
             }
         }
         // Emit complete steps in order; a step lost to ring overwrite is skipped once a

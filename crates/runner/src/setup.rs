@@ -4,10 +4,10 @@ use std::time::Instant;
 
 use feasible_model::Linearization;
 use feasible_mpc::{
-    BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel,
-    LqrController, MpcProblem, OptimalMpc, QuadraticCost, ScalarPowerModel, StepReport,
-    SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
-    TerminalSetReport, design_terminal,
+    BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel, LqrController,
+    MpcProblem, OptimalMpc, QuadraticCost, ScalarPowerModel, StepReport, SuboptimalMpc,
+    SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet, TerminalSetReport,
+    design_terminal,
 };
 use feasible_scenario::{
     Algorithm, BoxBounds, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario, StepMode,
@@ -86,7 +86,8 @@ impl Coordinates {
     /// Controller input from the plant input.
     pub fn input_from_plant(&self, tau: &[f64], u: &mut [f64]) {
         for (i, ui) in u.iter_mut().enumerate() {
-            *ui = tau.get(i).copied().unwrap_or(f64::NAN) - self.tau_gravity.get(i).copied().unwrap_or(0.0);
+            *ui = tau.get(i).copied().unwrap_or(f64::NAN)
+                - self.tau_gravity.get(i).copied().unwrap_or(0.0);
         }
     }
 }
@@ -135,13 +136,13 @@ impl Frame {
                 None,
             ),
         };
-        let bounds = s
-            .controller_bounds(&coords.tau_gravity)
-            .ok_or_else(|| RunError::Unsupported {
-                file: s.path.clone(),
-                field: "controller.constraints".into(),
-                reason: "joint limits need a URDF model with one g(q*) entry per joint".into(),
-            })?;
+        let bounds =
+            s.controller_bounds(&coords.tau_gravity)
+                .ok_or_else(|| RunError::Unsupported {
+                    file: s.path.clone(),
+                    field: "controller.constraints".into(),
+                    reason: "joint limits need a URDF model with one g(q*) entry per joint".into(),
+                })?;
         Ok(Frame {
             coords,
             bounds,
@@ -196,7 +197,9 @@ fn terminal_kind(set: &TerminalSet) -> TerminalKind {
         TerminalSet::Origin => TerminalKind::Origin,
         TerminalSet::Ellipsoid => TerminalKind::Ellipsoid,
         TerminalSet::OutputAdmissible => TerminalKind::MaximalAdmissible,
-        TerminalSet::Box { half_widths } => TerminalKind::Box(half_widths.iter().copied().collect()),
+        TerminalSet::Box { half_widths } => {
+            TerminalKind::Box(half_widths.iter().copied().collect())
+        }
     }
 }
 
@@ -238,7 +241,8 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
         (ModelSpec::Paper(p), _) => {
             let PaperModel::Example2 = p.name;
             let model = ScalarPowerModel::EXAMPLE2;
-            let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+            let design =
+                design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
             if !c.algorithm.is_suboptimal() {
                 return Err(RunError::Unsupported {
                     file: s.path.clone(),

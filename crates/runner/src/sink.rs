@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use feasible_ipc::{ControlMode, StepStatus};
 use feasible_model::{DynamicsWorkspace, Geometry, Robot};
+use feasible_mpc::Terminal;
 use feasible_record::{
     EventLevel, Interval, LinkPose, LinkVisual, Recorder, RobotVisual, RunMeta, Shape,
     StepSample as RecSample, Visual,
@@ -13,7 +14,6 @@ use feasible_record::{
 use feasible_scenario::{
     FinalState, ModelSpec, RunSummary, Scenario, StepMode, StepSample, SummaryBuilder,
 };
-use feasible_mpc::Terminal;
 use nalgebra::Isometry3;
 
 use crate::error::RunError;
@@ -173,7 +173,11 @@ pub fn run_meta(s: &Scenario, frame: &Frame, parameter_names: &[String]) -> RunM
     let b = &frame.bounds;
     let x_bounds = intervals(b.x_min.iter().copied(), b.x_max.iter().copied());
     let u_bounds = intervals(b.u_min.iter().copied(), b.u_max.iter().copied());
-    let mu = s.controller.algorithm.is_suboptimal().then_some(s.controller.mu);
+    let mu = s
+        .controller
+        .algorithm
+        .is_suboptimal()
+        .then_some(s.controller.mu);
     match &s.model {
         ModelSpec::Urdf(u) => {
             let joints: Vec<String> = u.robot.joint_names().to_vec();

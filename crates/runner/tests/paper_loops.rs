@@ -282,16 +282,21 @@ fn check_plans(name: &str) -> usize {
                 xs.push(next);
             }
             for (j, x) in xs.iter().enumerate().skip(1) {
-                assert!(
-                    bounds.state_violation(x) <= tol,
-                    "k={}: x_{j} = {x:?}",
-                    r.k
-                );
+                assert!(bounds.state_violation(x) <= tol, "k={}: x_{j} = {x:?}", r.k);
                 let reported = &r.plan_x[j];
-                let d = x.iter().zip(reported).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let d = x
+                    .iter()
+                    .zip(reported)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
                 assert!(d < 1e-6, "k={}: predicted x_{j} differs by {d:e}", r.k);
             }
-            assert!(in_w(&s, xs.last().unwrap()), "k={}: x_N = {:?}", r.k, xs.last());
+            assert!(
+                in_w(&s, xs.last().unwrap()),
+                "k={}: x_N = {:?}",
+                r.k,
+                xs.last()
+            );
             // The decrease: phi_k <= phi_{k-1} - mu L(x_{k-1}, u_{k-1}).
             let p = prev.expect("a warm start has a predecessor");
             let prev_xs: Vec<Vec<f64>> = p.plan_x.clone();
@@ -311,7 +316,11 @@ fn check_plans(name: &str) -> usize {
                 s.controller.mu * l_prev
             );
             if let Some(reported) = r.phi {
-                assert!((reported - phi_k).abs() <= 1e-7 * (1.0 + phi_k), "k={}: phi", r.k);
+                assert!(
+                    (reported - phi_k).abs() <= 1e-7 * (1.0 + phi_k),
+                    "k={}: phi",
+                    r.k
+                );
             }
             checked += 1;
         }

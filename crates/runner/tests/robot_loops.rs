@@ -53,8 +53,16 @@ fn check(name: &str) {
     assert_eq!(out.trace.len(), s.steps);
     // The recording decodes and shows the arm, the modes and the certificate.
     let rec = feasible_record::read_recording(&rrd).unwrap();
-    for entity in ["/mode/text", "/cost/phi", "/terminal/level", "/robot/skeleton"] {
-        assert!(rec.has_entity(entity), "{name}: no {entity} in the recording");
+    for entity in [
+        "/mode/text",
+        "/cost/phi",
+        "/terminal/level",
+        "/robot/skeleton",
+    ] {
+        assert!(
+            rec.has_entity(entity),
+            "{name}: no {entity} in the recording"
+        );
     }
     let steps = rec.text_series("/mode/text").map_or(0, <[_]>::len);
     assert_eq!(steps, s.steps, "{name}: one mode per step");
