@@ -13,12 +13,42 @@ pub fn name_value(s: &str) -> Result<(String, f64), String> {
     Ok((name.to_owned(), value))
 }
 
+/// A comma-separated list of finite numbers, as one argument value.
+///
+/// A newtype so that clap stores the whole list as one value (an `Option<Vec<f64>>`
+/// field would make clap expect one `f64` per occurrence).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumberList(pub Vec<f64>);
+
 /// Parses a comma-separated list of finite numbers, e.g. `0.1,-0.2,0`.
-pub fn number_list(s: &str) -> Result<Vec<f64>, String> {
+pub fn number_list(s: &str) -> Result<NumberList, String> {
     s.split(',')
         .enumerate()
         .map(|(i, item)| parse_finite(item.trim()).map_err(|e| format!("entry {}: {e}", i + 1)))
-        .collect()
+        .collect::<Result<Vec<f64>, String>>()
+        .map(NumberList)
+}
+
+/// Parses the command line; on an error prints it as one line on stderr and exits
+/// with code 2 (help and version requests print as usual and exit 0).
+pub fn parse_or_exit<P: clap::Parser>(program: &str) -> P {
+    match P::try_parse() {
+        Ok(parsed) => parsed,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            std::process::exit(0);
+        }
+        Err(e) => {
+            let text = e.render().to_string();
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
+            eprintln!("{program}: {first} (see --help)");
+            std::process::exit(i32::from(crate::exit::BAD_INPUT));
+        }
+    }
 }
 
 /// Parses a strictly positive, finite number (a sample time).
@@ -32,9 +62,7 @@ pub fn positive(s: &str) -> Result<f64, String> {
 }
 
 fn parse_finite(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .parse()
-        .map_err(|_| format!("'{s}' is not a number"))?;
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if v.is_finite() {
         Ok(v)
     } else {
@@ -56,7 +84,10 @@ mod tests {
 
     #[test]
     fn parses_lists() {
-        assert_eq!(number_list("1, -2.5,0"), Ok(vec![1.0, -2.5, 0.0]));
+        assert_eq!(
+            number_list("1, -2.5,0"),
+            Ok(NumberList(vec![1.0, -2.5, 0.0]))
+        );
         assert!(number_list("1,,2").is_err());
         assert!(number_list("1,inf").is_err());
         assert_eq!(positive("0.01"), Ok(0.01));

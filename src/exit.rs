@@ -44,8 +44,23 @@ pub fn report(program: &str, result: Result<u8, Failure>) -> ExitCode {
     match result {
         Ok(code) => ExitCode::from(code),
         Err(failure) => {
-            let chain: Vec<String> = failure.error.chain().map(|e| e.to_string()).collect();
-            eprintln!("{program}: {}", chain.join(": "));
+            // One line, whatever the error: causes joined by ": ", the lines of one
+            // cause (several errors of one file) by "; ".
+            let chain: Vec<String> = failure
+                .error
+                .chain()
+                .map(|e| {
+                    let text = e.to_string();
+                    let lines: Vec<&str> = text
+                        .lines()
+                        .map(str::trim)
+                        .filter(|l| !l.is_empty())
+                        .collect();
+                    lines.join("; ")
+                })
+                .collect();
+            let text = chain.join(": ");
+            eprintln!("{program}: {text}");
             ExitCode::from(failure.code)
         }
     }

@@ -189,21 +189,22 @@ fn run_processes(
     let outcomes = supervise::wait_all(roles, overall, Duration::from_secs(1));
     let ctrl_c = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
     let failed: Vec<&supervise::RoleOutcome> = outcomes.iter().filter(|o| !o.success()).collect();
-    let summary = std::fs::read_to_string(&summary_path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<RunSummary>(&t).ok());
+    let summary_text = std::fs::read_to_string(&summary_path);
+    let summary = match &summary_text {
+        Ok(t) => serde_json::from_str::<RunSummary>(t)
+            .map_err(|e| format!("cannot read the summary {}: {e}", summary_path.display())),
+        Err(e) => Err(format!(
+            "the recorder wrote no summary {}: {e}",
+            summary_path.display()
+        )),
+    };
     if own_summary {
         let _ = std::fs::remove_file(&summary_path);
     }
     if failed.is_empty() && !ctrl_c {
-        return summary.ok_or_else(|| {
-            Failure::aborted(anyhow!(
-                "the recorder exited without writing the summary {}",
-                summary_path.display()
-            ))
-        });
+        return summary.map_err(|e| Failure::aborted(anyhow!(e)));
     }
-    if let Some(s) = &summary {
+    if let Ok(s) = &summary {
         print_summary(s, Duration::ZERO);
     }
     if failed.iter().any(|o| o.code == Some(i32::from(BAD_INPUT))) {

@@ -1,9 +1,9 @@
-//! `feasible`: inspect robots, compute terminal sets, check scenarios.
+//! `feasible`: inspect robots, compute terminal sets, check scenarios, plot runs, benchmark.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use feasible::commands::{check, inspect};
+use feasible::commands::{bench, check, inspect, plot, terminal_set};
 use feasible::exit::{self, Failure};
 
 /// Suboptimal dual-mode MPC for robot manipulators: tools around a run.
@@ -18,15 +18,24 @@ struct Cli {
 enum Command {
     /// Print a robot's joints, M(q), C(q,qd)qd, g(q) and optionally the linearized A, B.
     Inspect(inspect::InspectArgs),
+    /// Print the terminal set of a scenario's controller (or of a paper example).
+    TerminalSet(terminal_set::TerminalSetArgs),
     /// Validate scenario files and report every error.
     Check(check::CheckArgs),
+    /// Draw a run's trace (states, inputs, bounds, terminal-set entry, step modes) as a PNG.
+    Plot(plot::PlotArgs),
+    /// Time suboptimal against optimal MPC steps on the project's robots.
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = feasible::args::parse_or_exit("feasible");
     let result: Result<u8, Failure> = match &cli.command {
         Command::Inspect(a) => inspect::run(a),
+        Command::TerminalSet(a) => terminal_set::run(a),
         Command::Check(a) => check::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     exit::report("feasible", result)
 }

@@ -2,11 +2,10 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
 use feasible::exit;
 use feasible::simloop::{self, SimLoopArgs};
 
 fn main() -> ExitCode {
-    let args = SimLoopArgs::parse();
+    let args: SimLoopArgs = feasible::args::parse_or_exit("sim-loop");
     exit::report("sim-loop", simloop::run(&args))
 }

@@ -19,10 +19,10 @@ pub struct InspectArgs {
     pub locks: Vec<(String, f64)>,
     /// Joint positions, comma-separated, in the printed joint order (default zeros).
     #[arg(long, value_name = "v1,v2,...", value_parser = args::number_list, allow_hyphen_values = true)]
-    pub q: Option<Vec<f64>>,
+    pub q: Option<args::NumberList>,
     /// Joint velocities, comma-separated (default zeros).
     #[arg(long, value_name = "v1,v2,...", value_parser = args::number_list, allow_hyphen_values = true)]
-    pub qd: Option<Vec<f64>>,
+    pub qd: Option<args::NumberList>,
     /// Also linearize at `(q, 0)` and discretize by zero-order hold over `--dt`.
     #[arg(long, requires = "dt")]
     pub linearize: bool,
@@ -47,9 +47,14 @@ pub fn run(a: &InspectArgs) -> Result<u8, Failure> {
             .map_err(Failure::bad_input)?
     };
     let dt = if a.linearize { a.dt } else { None };
-    let report = feasible_model::inspect(&robot, a.q.as_deref(), a.qd.as_deref(), dt)
-        .with_context(|| format!("{}", a.urdf.display()))
-        .map_err(Failure::bad_input)?;
+    let report = feasible_model::inspect(
+        &robot,
+        a.q.as_ref().map(|v| v.0.as_slice()),
+        a.qd.as_ref().map(|v| v.0.as_slice()),
+        dt,
+    )
+    .with_context(|| format!("{}", a.urdf.display()))
+    .map_err(Failure::bad_input)?;
     if a.json {
         let text = serde_json::to_string_pretty(&report).map_err(Failure::aborted)?;
         println!("{text}");

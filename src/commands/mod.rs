@@ -1,4 +1,7 @@
 //! The `feasible` subcommands, one file each.
 
+pub mod bench;
 pub mod check;
 pub mod inspect;
+pub mod plot;
+pub mod terminal_set;

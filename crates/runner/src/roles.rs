@@ -322,6 +322,8 @@ fn record_loop(
         let status = ep.poll(|r| inbox.push(r));
         for r in inbox.drain(..) {
             match r {
+                // The end-of-run marker carries no state: it must not replace x_K.
+                Record::State(st) if st.is_end_of_run() => {}
                 Record::State(st) if st.seq >= steps => {
                     let mut xf = vec![0.0; n];
                     frame.coords.state_from_q_qd(st.q(), st.qd(), &mut xf);
