@@ -96,9 +96,7 @@ impl ControllerEndpoint {
             }
             let mut newest: Option<State> = None;
             while let Some(state) = self.state.try_receive() {
-                // The end-of-run marker may carry the seq of the last state (the plant
-                // publishes x_K and then ends the run at K): never skip it.
-                if !state.is_end_of_run() && self.last_seq.is_some_and(|last| state.seq <= last) {
+                if self.last_seq.is_some_and(|last| state.seq <= last) {
                     continue; // not newer than what was handled
                 }
                 if newest.is_some() {

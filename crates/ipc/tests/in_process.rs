@@ -66,14 +66,27 @@ fn real_time_poll_counts_misses_and_late_controls() {
 
     plant.finish(2, 0.04).unwrap();
     controller.join().unwrap();
-    // The controller has left: the next miss reports it as a status, not a hang.
-    plant
-        .publish_state(&State::model(3, 0.06, &[0.0]).unwrap())
-        .unwrap();
-    assert_eq!(
-        plant.poll_control(3, Instant::now() + step).unwrap(),
-        ControlPoll::PeerLost(PeerLoss::Gone)
-    );
+    // The controller has left: a miss reports it as a status, not a hang. The liveness
+    // check runs at most once per timeout period (plant_endpoint.rs), so the loss must be
+    // reported within ceil(period / step) + 1 missed steps, each of them a plain miss.
+    let period = spec.timeouts().period;
+    let bound = period.as_nanos().div_ceil(step.as_nanos()) as u64 + 1;
+    let mut reported_at = None;
+    for k in 3..3 + bound {
+        plant
+            .publish_state(&State::model(k, k as f64 * 0.02, &[0.0]).unwrap())
+            .unwrap();
+        match plant.poll_control(k, Instant::now() + step).unwrap() {
+            ControlPoll::PeerLost(PeerLoss::Gone) => {
+                reported_at = Some(k - 3);
+                break;
+            }
+            ControlPoll::Missed => {}
+            other => panic!("step {k}: expected Missed or PeerLost(Gone), got {other:?}"),
+        }
+    }
+    let misses = reported_at.unwrap_or_else(|| panic!("no PeerLost within {bound} steps"));
+    eprintln!("controller loss reported after {misses} further missed step(s) (bound {bound})");
 }
 
 #[test]

@@ -92,12 +92,14 @@ pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
             robot,
         )?;
         let control = ep.exchange(&state).map_err(ipc("plant"))?;
+        // The end-of-run marker takes the next seq: the controller ignores a state
+        // whose seq is not newer than the last one it handled.
         if control.flags & control_flags::SHUTDOWN != 0 {
-            let _ = ep.finish(k, t);
+            let _ = ep.finish(k + 1, t);
             return Err(RunError::ControllerShutdown { k });
         }
         if let Err(source) = plant.advance(control.u(), dt) {
-            let _ = ep.finish(k, t);
+            let _ = ep.finish(k + 1, t);
             return Err(RunError::PlantStep { k, source });
         }
     }
@@ -111,7 +113,7 @@ pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
         robot,
     )?;
     ep.publish_state(&last).map_err(ipc("plant"))?;
-    ep.finish(steps, t).map_err(ipc("plant"))
+    ep.finish(steps + 1, t).map_err(ipc("plant"))
 }
 
 /// The controller role: for each state, `x = (q - q*, qd)` (robot), one controller step,
