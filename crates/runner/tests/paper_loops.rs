@@ -219,8 +219,11 @@ fn example1_classical_optimal_closed_loop_matches_independent_qp_at_every_step()
 // ---------------------------------------------------------------------------------------
 // Suboptimal plans checked from the trace.
 
+/// One step of a prediction model: `(x, u) -> x+`.
+type ModelStep = Box<dyn Fn(&[f64], &[f64]) -> Vec<f64>>;
+
 /// The prediction model of a scenario, written here from its data.
-fn model_step(s: &Scenario) -> Box<dyn Fn(&[f64], &[f64]) -> Vec<f64>> {
+fn model_step(s: &Scenario) -> ModelStep {
     match &s.model {
         ModelSpec::Linear(l) => {
             let (a, b) = (l.a.clone(), l.b.clone());
