@@ -55,8 +55,14 @@ fn real_time_poll_counts_misses_and_late_controls() {
     plant
         .publish_state(&State::model(1, 0.02, &[0.0]).unwrap())
         .unwrap();
-    // Waits the whole step: the control that arrives is stamped 0, i.e. late.
-    match plant.poll_control(1, Instant::now() + step).unwrap() {
+    // Waits until the deadline: the only control that can arrive is stamped 0, i.e. late.
+    // The deadline is generous so that a loaded machine (CI runs tests in parallel) still
+    // delivers the late answer before it (and well inside the controller's own 2 s wait
+    // for the next state, common/mod.rs); the classification, not the timing, is tested.
+    match plant
+        .poll_control(1, Instant::now() + Duration::from_millis(1000))
+        .unwrap()
+    {
         ControlPoll::Late(c) => assert_eq!(c.seq, 0),
         other => panic!("expected Late, got {other:?}"),
     }
