@@ -11,8 +11,12 @@
 //! [`std::time::Instant`]; step times are grouped by path:
 //!
 //! * `suboptimal-warm-start`: steps where the shifted plan passed every check;
+//! * `suboptimal-local`: steps inside `W` (the local law; the plan is still rolled out
+//!   and checked for the report);
+//! * `suboptimal-candidate`: `recomputed` or `restarted` steps settled by a solver-free
+//!   candidate (no clarabel call, `solver_iterations == 0`);
 //! * `suboptimal-recompute`: steps that solved the conic problem (`recomputed` or
-//!   `restarted`);
+//!   `restarted` with clarabel iterations);
 //! * `optimal-classical`, `optimal-dual-mode`: steps that solved their QP (local-law steps
 //!   of the dual-mode baseline inside `W` are not counted in its row).
 //!
@@ -313,7 +317,8 @@ pub struct Row {
     pub robot: String,
     /// Horizon `N`.
     pub horizon: usize,
-    /// `suboptimal-warm-start`, `suboptimal-recompute`, `optimal-classical`, `optimal-dual-mode`.
+    /// `suboptimal-warm-start`, `suboptimal-local`, `suboptimal-candidate`,
+    /// `suboptimal-recompute`, `optimal-classical`, `optimal-dual-mode`.
     pub path: &'static str,
     /// Number of timed steps.
     pub samples: usize,
@@ -452,7 +457,7 @@ fn time<R>(f: impl FnOnce() -> R) -> (R, f64) {
 /// Measured rows and the ratio of one (robot, horizon) run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunResult {
-    /// The four path rows.
+    /// The six path rows.
     pub rows: Vec<Row>,
     /// The mean-time comparison.
     pub ratio: RatioRow,
@@ -525,6 +530,8 @@ pub fn run_case(
     let mut u = vec![0.0; m];
     let mut t_warm = Vec::with_capacity(settings.steps);
     let mut t_rec = Vec::with_capacity(settings.steps);
+    let mut t_cand = Vec::with_capacity(settings.steps);
+    let mut t_local = Vec::with_capacity(settings.steps);
     let mut t_oc = Vec::with_capacity(settings.steps);
     let mut t_od = Vec::with_capacity(settings.steps);
     let (mut sum_sub, mut sum_oc, mut sum_od) = (0.0, 0.0, 0.0);
@@ -541,8 +548,10 @@ pub fn run_case(
         modes[mode_index(mode)] += 1;
         match mode {
             Mode::WarmStart => t_warm.push(t),
-            Mode::Recomputed | Mode::Restarted => t_rec.push(t),
-            Mode::Local | Mode::Failed => {}
+            Mode::Recomputed | Mode::Restarted if r.solver_iterations > 0 => t_rec.push(t),
+            Mode::Recomputed | Mode::Restarted => t_cand.push(t),
+            Mode::Local => t_local.push(t),
+            Mode::Failed => {}
         }
         let (r, t) = time(|| opt_c.step(&x).map(|r| r.mode));
         let mode_c = r.map_err(mpc_err)?;
@@ -584,6 +593,8 @@ pub fn run_case(
     let us = |s: f64| s / steps * 1e6;
     let rows = vec![
         stats(name, horizon, "suboptimal-warm-start", &mut t_warm),
+        stats(name, horizon, "suboptimal-local", &mut t_local),
+        stats(name, horizon, "suboptimal-candidate", &mut t_cand),
         stats(name, horizon, "suboptimal-recompute", &mut t_rec),
         stats(name, horizon, "optimal-classical", &mut t_oc),
         stats(name, horizon, "optimal-dual-mode", &mut t_od),

@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::cost::quad_form;
+use crate::cost::sym_quad_form;
 use crate::error::{MpcError, check_len};
 
 /// Default feasibility tolerance of every check on plans (absolute, in the constraint's
@@ -86,11 +86,21 @@ impl BoxConstraints {
 }
 
 fn box_violation(v: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
-    let mut worst: f64 = 0.0;
-    for ((x, l), h) in v.iter().zip(lo).zip(hi) {
-        worst = worst.max(l - x).max(x - h);
+    // Four independent running maxima (the max of a set does not depend on the order).
+    let k = v.len().min(lo.len()).min(hi.len());
+    let (v, lo, hi) = (&v[..k], &lo[..k], &hi[..k]);
+    let mut worst = [0.0_f64; 4];
+    let (vc, lc, hc) = (v.chunks_exact(4), lo.chunks_exact(4), hi.chunks_exact(4));
+    let (vr, lr, hr) = (vc.remainder(), lc.remainder(), hc.remainder());
+    for ((x, l), h) in vc.zip(lc).zip(hc) {
+        for (i, w) in worst.iter_mut().enumerate() {
+            *w = w.max(l[i] - x[i]).max(x[i] - h[i]);
+        }
     }
-    worst
+    for ((x, l), h) in vr.iter().zip(lr).zip(hr) {
+        worst[0] = worst[0].max(l - x).max(x - h);
+    }
+    worst[0].max(worst[1]).max(worst[2].max(worst[3]))
 }
 
 /// A terminal set `W` used both as the constraint `x_N in W` and for `theta`.
@@ -157,7 +167,7 @@ impl TerminalSet {
     /// Normalised level: `x'Px/alpha` or `max_i (H x)_i / h_i`; `<= 1` means inside.
     pub fn level(&self, x: &[f64]) -> f64 {
         match self {
-            Self::Ellipsoid { p, alpha } => quad_form(p, x) / alpha,
+            Self::Ellipsoid { p, alpha } => sym_quad_form(p, x) / alpha,
             Self::Polytope { h, b } => {
                 let rows = h.nrows();
                 let hs = h.as_slice();

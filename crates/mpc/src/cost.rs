@@ -109,6 +109,27 @@ pub fn quad_form(m: &DMatrix<f64>, v: &[f64]) -> f64 {
     acc
 }
 
+/// `v' M v` from the upper triangle of a column-major square `M`:
+/// `sum_j v_j (M_jj v_j + 2 sum_{i<j} M_ij v_i)` (allocation-free). Equal to [`quad_form`]
+/// up to rounding when `M` is symmetric, at about half the work (the terminal-set level is
+/// evaluated once per predicted stage on the warm-start path).
+pub fn sym_quad_form(m: &DMatrix<f64>, v: &[f64]) -> f64 {
+    let n = m.nrows();
+    let k = n.min(v.len());
+    let v = &v[..k];
+    let mut acc = 0.0;
+    for (j, (col, vj)) in m.as_slice().chunks_exact(n.max(1)).zip(v).enumerate() {
+        let (upper, diag) = col.split_at(j.min(col.len()));
+        let mut c = 0.0;
+        for (mij, vi) in upper.iter().zip(v) {
+            c += mij * vi;
+        }
+        let d = diag.first().copied().unwrap_or(0.0);
+        acc += vj * (d * vj + 2.0 * c);
+    }
+    acc
+}
+
 /// `v' diag(d) v` summed in the order of [`quad_form`] (equal to it for a diagonal matrix
 /// with diagonal `d`: the skipped products are exact zeros).
 fn diag_form(d: &[f64], v: &[f64]) -> f64 {

@@ -35,6 +35,38 @@ pub trait PredictionModel {
 pub struct LinearModel {
     a: DMatrix<f64>,
     b: DMatrix<f64>,
+    /// `[A B]` column-major with the column length padded to a multiple of [`LANES`]
+    /// (zero rows below `n`), so the step runs on fixed-width register blocks.
+    ab_padded: Vec<f64>,
+}
+
+/// Row-block width of the padded model step (one 512-bit or two 256-bit registers).
+const LANES: usize = 8;
+
+/// `acc += col[off..off + LANES] * v` on a fixed-width block (vectorises; no-op if short).
+#[inline(always)]
+fn accumulate(acc: &mut [f64; LANES], col: &[f64], off: usize, v: f64) {
+    if let Some(c) = col.get(off..off + LANES).and_then(|c| <&[f64; LANES]>::try_from(c).ok()) {
+        for k in 0..LANES {
+            acc[k] += c[k] * v;
+        }
+    }
+}
+
+/// `[A B]` with each column padded with zeros to `ceil(n / LANES) * LANES` rows.
+fn pad_columns(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    let ld = n.div_ceil(LANES) * LANES;
+    let mut out = vec![0.0; ld * (a.ncols() + b.ncols())];
+    for (c, col) in a
+        .as_slice()
+        .chunks_exact(n)
+        .chain(b.as_slice().chunks_exact(n))
+        .enumerate()
+    {
+        out[c * ld..c * ld + n].copy_from_slice(col);
+    }
+    out
 }
 
 impl LinearModel {
@@ -61,7 +93,8 @@ impl LinearModel {
                 why: "A or B has a non-finite entry".into(),
             });
         }
-        Ok(Self { a, b })
+        let ab_padded = pad_columns(&a, &b);
+        Ok(Self { a, b, ab_padded })
     }
 
     /// Build from row-major slices (convenient for literals).
@@ -95,22 +128,23 @@ impl PredictionModel for LinearModel {
     fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
         let (n, m) = (self.a.nrows(), self.b.ncols());
         debug_assert!(x.len() == n && u.len() == m && x_next.len() == n);
-        // Column by column (axpy): each x_next[i] accumulates a[i,0] x_0 + .. + b[i,m-1] u_{m-1}
-        // in the same order as a row-wise dot product (so results are bit-identical), but the
-        // inner loop runs down a contiguous column and vectorises across i.
+        // Blocks of LANES rows accumulated in registers over the columns of [A B]: each
+        // x_next[i] sums a[i,0] x_0 + .. + a[i,n-1] x_{n-1} + b[i,0] u_0 + .. in that order
+        // (the order of a row-wise dot product), so results are bit-identical to it; the
+        // padded rows are zeros and are not written out.
+        let ld = n.div_ceil(LANES) * LANES;
+        let (a_cols, b_cols) = self.ab_padded.split_at(ld * n);
         let len = n.min(x_next.len());
-        let out = &mut x_next[..len];
-        out.iter_mut().for_each(|v| *v = 0.0);
-        let cols = self
-            .a
-            .as_slice()
-            .chunks_exact(n)
-            .zip(x.iter().take(n))
-            .chain(self.b.as_slice().chunks_exact(n).zip(u.iter().take(m)));
-        for (col, xj) in cols {
-            for (o, c) in out.iter_mut().zip(col) {
-                *o += c * xj;
+        for (blk, out) in x_next[..len].chunks_mut(LANES).enumerate() {
+            let off = blk * LANES;
+            let mut acc = [0.0_f64; LANES];
+            for (col, v) in a_cols.chunks_exact(ld).zip(x) {
+                accumulate(&mut acc, col, off, *v);
             }
+            for (col, v) in b_cols.chunks_exact(ld).zip(u) {
+                accumulate(&mut acc, col, off, *v);
+            }
+            out.copy_from_slice(&acc[..out.len()]);
         }
     }
     fn jacobians(&self, _x: &[f64], _u: &[f64], fx: &mut [f64], fu: &mut [f64]) {

@@ -197,3 +197,40 @@ fn arm7_warm_start_steps_do_not_allocate() {
     assert!(warm >= 500, "only {warm} warm-start steps");
     assert_eq!(allocs, 0, "allocations on the arm7 warm-start/local path");
 }
+
+#[test]
+fn solver_free_candidate_steps_do_not_allocate() {
+    // Example 1, dual-mode, a pulse after step 1 breaks the shifted plan (as in
+    // tests/disturbed.rs); the candidates C1/C2 are tried before clarabel. Every step
+    // that settles without a solver (solver_iterations == 0) is counted: none allocates.
+    let p = example1_problem(true).unwrap();
+    let model = p.model.clone();
+    let opts = SuboptimalOptions {
+        mu: 0.5,
+        ..SuboptimalOptions::default()
+    };
+    let mut c = SuboptimalMpc::new_linear(p, opts).unwrap();
+    let mut x = [1.0, 1.0];
+    let mut next = [0.0; 2];
+    let (mut candidate_steps, mut allocs) = (0, 0);
+    for k in 0..30 {
+        let ((mode, iters, u0), a) = count(|| {
+            let r = c.step(&x).unwrap();
+            (r.mode, r.solver_iterations, r.control[0])
+        });
+        if k > 0 && iters == 0 {
+            allocs += a;
+            if matches!(mode, Mode::Recomputed | Mode::Restarted) {
+                candidate_steps += 1;
+            }
+        }
+        model.step(&x, &[u0], &mut next);
+        x = next;
+        if k == 1 {
+            x[0] -= 0.05;
+            x[1] += 0.03;
+        }
+    }
+    assert!(candidate_steps >= 1, "the pulse was settled by a candidate");
+    assert_eq!(allocs, 0, "allocations on solver-free steps");
+}

@@ -22,15 +22,26 @@ fn quick_bench_on_planar2_has_the_documented_json() {
         paths,
         [
             "suboptimal-warm-start",
+            "suboptimal-local",
+            "suboptimal-candidate",
             "suboptimal-recompute",
             "optimal-classical",
             "optimal-dual-mode"
         ]
     );
+    let mut timed = 0;
     for r in rows {
         assert_eq!(r["robot"], "planar2");
         assert_eq!(r["horizon"], 10);
-        assert!(r["samples"].as_u64().unwrap() >= 1, "{r}");
+        let samples = r["samples"].as_u64().unwrap();
+        timed += samples;
+        if samples == 0 {
+            // A path that did not occur has no figures (NaN, serialised as null).
+            for key in ["median_us", "p99_us", "max_us"] {
+                assert!(r[key].is_null(), "{key} in {r}");
+            }
+            continue;
+        }
         for key in ["median_us", "p99_us", "max_us"] {
             let v = r[key].as_f64().unwrap();
             assert!(v.is_finite() && v > 0.0, "{key} = {v} in {r}");
@@ -43,6 +54,10 @@ fn quick_bench_on_planar2_has_the_documented_json() {
         );
         assert!(med <= p99 && p99 <= max, "{r}");
     }
+    // The classical baseline solves at every step; the suboptimal rows (all but failed
+    // steps) plus both baselines are at least that.
+    assert!(rows[4]["samples"].as_u64().unwrap() == BenchSettings::quick().steps as u64);
+    assert!(timed >= BenchSettings::quick().steps as u64);
     let ratio = json["ratio_optimal_over_suboptimal"].as_f64().unwrap();
     assert!(ratio.is_finite() && ratio > 0.0, "ratio {ratio}");
     assert_eq!(json["ratio_case"], "planar2 N=10");

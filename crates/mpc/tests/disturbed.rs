@@ -61,8 +61,10 @@ fn check(name: &str, rs: &[StepReport], pulse_at: usize) {
 
 #[test]
 fn pulse_triggers_conic_recompute() {
+    // Candidates off: the plain algorithm goes from the failed warm start to clarabel.
     let opts = SuboptimalOptions {
         mu: 0.5,
+        candidates: false,
         ..SuboptimalOptions::default()
     };
     for dual in [false, true] {
@@ -80,19 +82,57 @@ fn pulse_triggers_conic_recompute() {
         );
         // A small pulse leaves a plan meeting the decrease: recomputed, not restarted.
         assert_eq!(rs[2].mode, Mode::Recomputed);
+        assert!(rs[2].solver_iterations > 0, "clarabel ran");
+    }
+}
+
+#[test]
+fn pulse_is_absorbed_by_the_corrected_shift() {
+    // Candidates on (the default), dual-mode: after the pulse the shifted plan fails, and
+    // C1 (shifted plan plus the local law on the deviation from the previous prediction)
+    // is tried before any solver. Where no input saturates, the deviation of C1's
+    // prediction from the previous one obeys e_{j+1} = (A - BK) e_j (linear model, u_j =
+    // v_j - K e_j): checked at stage 1 against the previous step's prediction.
+    let opts = SuboptimalOptions {
+        mu: 0.5,
+        ..SuboptimalOptions::default()
+    };
+    let p = example1_problem(true).unwrap();
+    let k_gain = match &p.terminal {
+        feasible_mpc::Terminal::Set { k, .. } => k.clone(),
+        feasible_mpc::Terminal::Origin => unreachable!("dual-mode problem"),
+    };
+    let (a, b) = (p.model.a().clone(), p.model.b().clone());
+    let mut c = SuboptimalMpc::new_linear(p, opts).unwrap();
+    let rs = run(&mut c, 2, [-0.05, 0.03], 40);
+    check("candidates dual", &rs, 2);
+    let r = &rs[2];
+    assert_eq!(r.mode, Mode::Recomputed);
+    assert_eq!(r.solver_iterations, 0, "no solver ran");
+    assert!(r.certificate);
+    let prev = &rs[1].predicted;
+    let e0 = nalgebra::DVector::from_iterator(2, (0..2).map(|i| r.predicted[i] - prev[2 + i]));
+    let e1 = nalgebra::DVector::from_iterator(2, (0..2).map(|i| r.predicted[2 + i] - prev[4 + i]));
+    let u_ok = r.plan[0].abs() < 0.5 - 1e-9;
+    if u_ok {
+        let expect = (&a - &b * &k_gain) * &e0;
+        assert!((e1 - expect).amax() < 1e-12, "C1 deviation dynamics");
     }
 }
 
 #[test]
 fn pulse_triggers_sqp_recompute_on_linear_model() {
-    // The SQP path on a linear model (its linearisation is exact, so it must succeed too).
+    // The SQP path on a linear model (its linearisation is exact, so it must succeed too);
+    // candidates off so that the SQP search itself is exercised at the pulse.
     let opts = SuboptimalOptions {
         mu: 0.5,
+        candidates: false,
         ..SuboptimalOptions::default()
     };
     let mut c = SuboptimalMpc::new_nonlinear(example1_problem(true).unwrap(), opts).unwrap();
     let rs = run(&mut c, 2, [-0.05, 0.03], 40);
     check("sqp dual", &rs, 2);
+    assert!(rs[2].solver_iterations > 0, "the SQP search ran");
 }
 
 #[test]

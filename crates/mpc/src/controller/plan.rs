@@ -1,6 +1,6 @@
 //! The MPC problem data shared by all controllers, and the allocation-free plan check.
 
-use crate::constraint::{BoxConstraints, CHECK_TOL, Terminal};
+use crate::constraint::{BoxConstraints, CHECK_TOL, ORIGIN_TOL, Terminal};
 use crate::cost::QuadraticCost;
 use crate::error::MpcError;
 use crate::model::{PredictionModel, rollout};
@@ -36,6 +36,15 @@ pub struct PlanEval {
     pub terminal_level: f64,
 }
 
+/// What a plan of the wrong size (or a failed rollout) evaluates to.
+const INVALID_PLAN: PlanEval = PlanEval {
+    feasible: false,
+    violation: f64::INFINITY,
+    phi: f64::NAN,
+    full_cost: f64::NAN,
+    terminal_level: f64::NAN,
+};
+
 impl<M: PredictionModel> MpcProblem<M> {
     /// Validate dimensions and the horizon.
     pub fn validate(&self) -> Result<(), MpcError> {
@@ -69,16 +78,21 @@ impl<M: PredictionModel> MpcProblem<M> {
 
     /// Roll `plan` out from `x0` into `states` and check it (allocation-free).
     pub fn evaluate(&self, x0: &[f64], plan: &[f64], states: &mut [f64]) -> PlanEval {
+        let m = self.nu();
+        if plan.len() != self.horizon * m || !rollout(&self.model, x0, plan, states) {
+            return INVALID_PLAN;
+        }
+        self.check_rolled(plan, states)
+    }
+
+    /// Check `plan` against `states` that are already its rollout on the model (as written
+    /// by [`Self::local_law_plan`]); the same checks as [`Self::evaluate`] without the
+    /// second rollout.
+    pub fn check_rolled(&self, plan: &[f64], states: &[f64]) -> PlanEval {
         let (n, m) = (self.nx(), self.nu());
         let nh = self.horizon;
-        if plan.len() != nh * m || !rollout(&self.model, x0, plan, states) {
-            return PlanEval {
-                feasible: false,
-                violation: f64::INFINITY,
-                phi: f64::NAN,
-                full_cost: f64::NAN,
-                terminal_level: f64::NAN,
-            };
+        if plan.len() != nh * m || states.len() != (nh + 1) * n {
+            return INVALID_PLAN;
         }
         let mut violation: f64 = 0.0;
         let mut phi = 0.0;
@@ -100,8 +114,14 @@ impl<M: PredictionModel> MpcProblem<M> {
         let x_n = &states[nh * n..(nh + 1) * n];
         violation = violation.max(self.bounds.x_violation(x_n));
         let boxes_ok = violation <= CHECK_TOL;
+        // One level evaluation decides both the report and the check (`satisfied` is
+        // `level <= ORIGIN_TOL` for x_N = 0 and `level <= 1 + CHECK_TOL` for W).
         let level = self.terminal.level(x_n);
-        let terminal_ok = self.terminal.satisfied(x_n);
+        let terminal_ok = x_n.iter().all(|v| v.is_finite())
+            && match self.terminal {
+                Terminal::Origin => level <= ORIGIN_TOL,
+                Terminal::Set { .. } => level <= 1.0 + CHECK_TOL,
+            };
         let terminal_violation = match self.terminal {
             Terminal::Origin => level,
             Terminal::Set { .. } => (level - 1.0).max(0.0),

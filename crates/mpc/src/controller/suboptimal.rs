@@ -4,11 +4,25 @@
 //! 1. warm start `pi = {v_{k|k-1}, .., v_{k+N-2|k-1}, h_L(x_{k+N-1|k-1})}` (`h_L = 0` for
 //!    Algorithm 1), accepted if it satisfies (7), the stability constraint and
 //!    `phi(x_k, pi) <= phi_{k-1} - mu L(x_{k-1}, u_{k-1})` → `warm-start`;
-//! 2. otherwise search for a plan meeting all of that → `recomputed` (linear model: one
-//!    conic problem, [`crate::qp::ConicMpc`]; otherwise the SQP search of [`super::SqpOptions`]);
+//! 2. otherwise search for a plan meeting all of that → `recomputed`. With
+//!    [`SuboptimalOptions::candidates`] (default, dual-mode only) two solver-free
+//!    candidates are checked first: C1, the shifted plan with the local law acting on the
+//!    deviation from the previous prediction (`u_j = v_{j+1|k-1} - K (x_j - x_{j+1|k-1})`,
+//!    saturated), and C2, the local-law rollout from `x_k`; then the solver (linear model:
+//!    one conic problem, [`crate::qp::ConicMpc`]; otherwise the SQP search of
+//!    [`super::SqpOptions`]). The search is skipped when the bound is below `x_k'Qx_k`,
+//!    a lower bound of `phi(x_k, pi)` for every plan (`x_k` is outside `W`);
 //! 3. otherwise give the decrease up and search for any feasible plan → `restarted`
-//!    (this is also what happens at time 0, where there is no decrease to meet);
+//!    (this is also what happens at time 0, where there is no decrease to meet). With
+//!    candidates on, a feasible plan already checked this step is taken first: the guess
+//!    (if feasible it is exactly what the proximity problem returns), else C1, else C2;
+//!    only then the solver;
 //! 4. otherwise apply the declared [`Fallback`] → `failed`.
+//!
+//! The candidates change how a plan is found, never what is accepted: every plan is rolled
+//! out on the model and checked against (7), the stability constraint and (for
+//! `recomputed`) the decrease before it is accepted. `StepReport::solver_iterations` is 0
+//! when no solver ran.
 //!
 //! Inside `W` (Algorithm 2) the local law is applied → `local`. Every candidate, whatever
 //! produced it, is rolled out on the model and checked before it is accepted.
@@ -25,6 +39,7 @@ use super::plan::{MpcProblem, PlanEval};
 use super::sqp::{SqpOptions, SqpPlanner};
 use super::{Controller, Mode, StepReport, check_state};
 use crate::constraint::Terminal;
+use crate::cost::quad_form;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::qp::{ConicMpc, ConicSpec, Objective};
@@ -54,6 +69,9 @@ pub struct SuboptimalOptions {
     pub sqp: SqpOptions,
     /// Declared fallback when no feasible plan exists.
     pub fallback: Fallback,
+    /// Try the solver-free candidates before the solver when the shifted plan fails (see
+    /// the module docs); `false` gives the plain algorithm (solver straight away).
+    pub candidates: bool,
 }
 
 impl Default for SuboptimalOptions {
@@ -64,6 +82,7 @@ impl Default for SuboptimalOptions {
             improve_iterations: 0,
             sqp: SqpOptions::default(),
             fallback: Fallback::SaturatedGuess,
+            candidates: true,
         }
     }
 }
@@ -95,6 +114,10 @@ pub struct SuboptimalMpc<M> {
     work: Vec<f64>,
     work_states: Vec<f64>,
     ubuf: Vec<f64>,
+    dx: Vec<f64>,
+    /// A feasible plan seen this step that missed the decrease (restart candidate).
+    spare: Vec<f64>,
+    spare_states: Vec<f64>,
     report: StepReport,
 }
 
@@ -105,6 +128,11 @@ impl<M> std::fmt::Debug for SuboptimalMpc<M> {
             .field("opts", &self.opts)
             .finish()
     }
+}
+
+/// The plan passes (7), the stability constraint and, when there is a bound, the decrease.
+fn meets(e: &PlanEval, bound: Option<f64>, tol: f64) -> bool {
+    e.feasible && bound.is_none_or(|b| e.phi <= b + tol)
 }
 
 fn validate_opts(opts: &SuboptimalOptions) -> Result<(), MpcError> {
@@ -231,6 +259,9 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             work: vec![0.0; nh * m],
             work_states: vec![0.0; (nh + 1) * n],
             ubuf: vec![0.0; m],
+            dx: vec![0.0; n],
+            spare: vec![0.0; nh * m],
+            spare_states: vec![0.0; (nh + 1) * n],
             report: StepReport::new(n, m, nh),
         }
     }
@@ -281,6 +312,17 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         }
     }
 
+    /// Polish (classical, linear) and check the plan in `work` on the model.
+    fn check_work(&mut self, x: &[f64], polish_limit: f64) -> PlanEval {
+        let mut work = std::mem::take(&mut self.work);
+        let mut ws = std::mem::take(&mut self.work_states);
+        self.polish(x, &mut work, &mut ws, polish_limit);
+        let e = self.problem.evaluate(x, &work, &mut ws);
+        self.work = work;
+        self.work_states = ws;
+        e
+    }
+
     fn accept_work(
         &mut self,
         x: &[f64],
@@ -288,14 +330,36 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         tol: f64,
         polish_limit: f64,
     ) -> Option<PlanEval> {
-        let mut work = std::mem::take(&mut self.work);
-        let mut ws = std::mem::take(&mut self.work_states);
-        self.polish(x, &mut work, &mut ws, polish_limit);
-        let e = self.problem.evaluate(x, &work, &mut ws);
-        self.work = work;
-        self.work_states = ws;
-        let decrease_ok = bound.is_none_or(|b| e.phi <= b + tol);
-        (e.feasible && decrease_ok).then_some(e)
+        let e = self.check_work(x, polish_limit);
+        meets(&e, bound, tol).then_some(e)
+    }
+
+    /// Candidate C1 into `work`: the shifted plan with the local law acting on the
+    /// deviation from the previous prediction, `u_j = v_{j+1|k-1} - K (x_j - x_{j+1|k-1})`
+    /// (the last stage becomes `h_L(x_{N-1})`), saturated into `U`, rolled out on the model.
+    fn corrected_shift(&mut self, x: &[f64]) {
+        let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        self.work_states[..n].copy_from_slice(x);
+        for j in 0..nh {
+            let (done, rest) = self.work_states.split_at_mut((j + 1) * n);
+            let xj = &done[j * n..];
+            let predicted = &self.prev_states[(j + 1) * n..(j + 2) * n];
+            for ((d, a), p) in self.dx.iter_mut().zip(xj).zip(predicted) {
+                *d = a - p;
+            }
+            self.problem.terminal.local_law(&self.dx, &mut self.ubuf);
+            let uj = &mut self.work[j * m..(j + 1) * m];
+            for ((u, g), c) in uj.iter_mut().zip(&self.guess[j * m..]).zip(&self.ubuf) {
+                *u = g + c;
+            }
+            self.problem.bounds.saturate_u(uj);
+            self.problem.model.step(xj, uj, &mut rest[..n]);
+        }
+    }
+
+    fn keep_spare(&mut self) {
+        self.spare.copy_from_slice(&self.work);
+        self.spare_states.copy_from_slice(&self.work_states);
     }
 
     fn finish(&mut self, x: &[f64], k: usize, mode: Mode, eval: PlanEval, bound: Option<f64>) {
@@ -341,7 +405,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         if self.problem.terminal.set().is_some_and(|w| w.contains(x)) {
             self.problem
                 .local_law_plan(x, &mut self.work, &mut self.work_states);
-            let eval = self.problem.evaluate(x, &self.work, &mut self.work_states);
+            let eval = self.problem.check_rolled(&self.work, &self.work_states);
             let bound = self
                 .has_prev
                 .then_some(self.prev_phi - self.opts.mu * self.prev_l);
@@ -367,19 +431,65 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         let mut iters = 0u32;
         let mut time = 0.0;
         let mut outcome: Option<(Mode, PlanEval)> = None;
+        // A feasible plan that missed the decrease, kept for the restart (`spare`).
+        let mut spare: Option<PlanEval> = None;
+        let candidates = self.opts.candidates;
         if self.has_prev {
             self.work.copy_from_slice(&self.guess);
-            if let Some(e) = self.accept_work(x, bound, tol, WARM_POLISH_LIMIT) {
+            let e = self.check_work(x, WARM_POLISH_LIMIT);
+            if meets(&e, bound, tol) {
                 outcome = Some((Mode::WarmStart, e));
+            } else if candidates && e.feasible {
+                // The guess is feasible: it is its own closest feasible plan, i.e. exactly
+                // what the proximity restart would return.
+                self.keep_spare();
+                spare = Some(e);
             }
         }
-        if outcome.is_none() && bound.is_some() {
+        // phi(x, pi) >= theta(x) L(x, u_0) >= x'Qx (x is outside W here): a bound below
+        // that cannot be met by any plan, so the decrease search is skipped.
+        let reachable = outcome.is_none()
+            && bound.is_some_and(|b| b + tol >= quad_form(self.problem.cost.q(), x));
+        let has_law = self.problem.terminal.set().is_some();
+        if candidates && has_law && outcome.is_none() {
+            // C1 (needs the previous prediction), then C2: the local-law rollout from x.
+            for c in 0..2 {
+                if c == 0 && !self.has_prev {
+                    continue;
+                }
+                if c == 0 {
+                    self.corrected_shift(x);
+                } else {
+                    let (work, ws) = (&mut self.work, &mut self.work_states);
+                    self.problem.local_law_plan(x, work, ws);
+                }
+                // Both candidates wrote their own rollout on the model (dual-mode: no
+                // x_N = 0 projection applies).
+                let e = self.problem.check_rolled(&self.work, &self.work_states);
+                if reachable && meets(&e, bound, tol) {
+                    outcome = Some((Mode::Recomputed, e));
+                    break;
+                }
+                if e.feasible && spare.is_none() {
+                    self.keep_spare();
+                    spare = Some(e);
+                }
+            }
+        }
+        if outcome.is_none() && reachable {
             let (found, it, t) = self.plan_search(x, bound);
             iters += it;
             time += t;
             if found && let Some(e) = self.accept_work(x, bound, tol, f64::INFINITY) {
                 outcome = Some((Mode::Recomputed, e));
             }
+        }
+        if outcome.is_none()
+            && let Some(e) = spare
+        {
+            self.work.copy_from_slice(&self.spare);
+            self.work_states.copy_from_slice(&self.spare_states);
+            outcome = Some((Mode::Restarted, e));
         }
         if outcome.is_none() {
             let (found, it, t) = self.plan_search(x, None);
