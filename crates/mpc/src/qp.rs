@@ -17,6 +17,17 @@
 //! The decrease row uses the *full* quadratic cost. Since `theta <= 1`, a plan whose full
 //! cost meets the bound also meets it with the dual-mode cost (15); the true `phi` is
 //! evaluated afterwards by the controller. This is conservative, never unsafe.
+//!
+//! Why the decrease cone is kept (issue 7): with the *cost* objective the cone would be
+//! redundant (the minimiser of the full cost `J` over the feasible plans meets `J <= c` iff
+//! some feasible plan does, and `phi <= J`), but the suboptimal recompute minimises the
+//! distance to the warm start, which the paper's examples rely on (Example 1: the
+//! suboptimal plan is the one closest to the local-law rollout). The cone does not make the
+//! KKT system dense either: clarabel expands a large second-order cone into two sparse
+//! columns (arm7, N = 20: KKT 1963 x 1963 with the cone, nnz(L) ~ 11.7k; 1555 x 1555
+//! without, nnz(L) ~ 11.3k). What a solve costs is 12-17 interior-point iterations of
+//! that factorisation; the controller avoids solves instead (solver-free candidates, see
+//! `controller::suboptimal`).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
