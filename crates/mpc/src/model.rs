@@ -46,7 +46,10 @@ const LANES: usize = 8;
 /// `acc += col[off..off + LANES] * v` on a fixed-width block (vectorises; no-op if short).
 #[inline(always)]
 fn accumulate(acc: &mut [f64; LANES], col: &[f64], off: usize, v: f64) {
-    if let Some(c) = col.get(off..off + LANES).and_then(|c| <&[f64; LANES]>::try_from(c).ok()) {
+    if let Some(c) = col
+        .get(off..off + LANES)
+        .and_then(|c| <&[f64; LANES]>::try_from(c).ok())
+    {
         for k in 0..LANES {
             acc[k] += c[k] * v;
         }
