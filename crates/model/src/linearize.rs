@@ -253,6 +253,16 @@ impl DiscreteMap {
         &self.robot
     }
 
+    /// The parameters the map integrates with.
+    pub fn parameters(&self) -> &Parameters {
+        &self.params
+    }
+
+    /// RK4 substeps per sample.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
     /// Replaces the parameters the map integrates with (the input offset
     /// `g(q*)` stays that of the nominal model it was built with).
     pub fn set_parameters(&mut self, params: &Parameters) -> Result<(), ModelError> {
