@@ -35,12 +35,20 @@ pub struct Interval {
 
 #[inline]
 fn down(v: f64) -> f64 {
-    if v.is_nan() { f64::NEG_INFINITY } else { v.next_down() }
+    if v.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        v.next_down()
+    }
 }
 
 #[inline]
 fn up(v: f64) -> f64 {
-    if v.is_nan() { f64::INFINITY } else { v.next_up() }
+    if v.is_nan() {
+        f64::INFINITY
+    } else {
+        v.next_up()
+    }
 }
 
 impl Interval {

@@ -166,10 +166,7 @@ impl<T: Scalar> XPose<T> {
         XInertia {
             m: i.m,
             h: vadd(&rh, &[self.t[0] * i.m, self.t[1] * i.m, self.t[2] * i.m]),
-            i: msub(
-                &msub(&msub(&rir, &mm(&srh, &st)), &mm(&st, &srh)),
-                &stst_m,
-            ),
+            i: msub(&msub(&msub(&rir, &mm(&srh, &st)), &mm(&st, &srh)), &stst_m),
         }
     }
 }
@@ -210,14 +207,22 @@ fn inertia_mul<T: Scalar>(i: &Inertia, v: &XMotion<T>) -> XForce<T> {
     XForce {
         n: vadd(&cmv(&i.rotational, &v.w), &cross(&h, &v.v)),
         f: vsub(
-            &[v.v[0].scale(i.mass), v.v[1].scale(i.mass), v.v[2].scale(i.mass)],
+            &[
+                v.v[0].scale(i.mass),
+                v.v[1].scale(i.mass),
+                v.v[2].scale(i.mass),
+            ],
             &cross(&h, &v.w),
         ),
     }
 }
 
 /// Variable inertia times a constant motion subspace `s`.
-fn xinertia_mul_const<T: Scalar>(i: &XInertia<T>, s_w: &Vector3<f64>, s_v: &Vector3<f64>) -> XForce<T> {
+fn xinertia_mul_const<T: Scalar>(
+    i: &XInertia<T>,
+    s_w: &Vector3<f64>,
+    s_v: &Vector3<f64>,
+) -> XForce<T> {
     let sw = cvec::<T>(s_w);
     let sv = cvec::<T>(s_v);
     XForce {
@@ -344,7 +349,11 @@ impl IntervalMap {
                 }
             })
             .collect();
-        let offset_impl: Vec<Interval> = map.tau_gravity().iter().map(|g| Interval::point(*g)).collect();
+        let offset_impl: Vec<Interval> = map
+            .tau_gravity()
+            .iter()
+            .map(|g| Interval::point(*g))
+            .collect();
         let mut out = IntervalMap {
             bodies,
             dof: n,
@@ -360,9 +369,17 @@ impl IntervalMap {
         let zero = vec![Interval::ZERO; n];
         let mut g = vec![Interval::ZERO; n];
         out.bias(&q, &zero, &mut g);
-        for ((e, gi), fp) in out.offset_enclosing.iter_mut().zip(&g).zip(map.tau_gravity()) {
+        for ((e, gi), fp) in out
+            .offset_enclosing
+            .iter_mut()
+            .zip(&g)
+            .zip(map.tau_gravity())
+        {
             let scale = 1.0 + fp.abs();
-            if !(gi.is_finite() && gi.width() <= 1e-9 * scale && gi.contains_near(*fp, 1e-9 * scale)) {
+            if !(gi.is_finite()
+                && gi.width() <= 1e-9 * scale
+                && gi.contains_near(*fp, 1e-9 * scale))
+            {
                 return Err(ModelError::Numerical {
                     what: "IntervalMap::new",
                     fault: format!(
@@ -471,7 +488,8 @@ impl IntervalMap {
                     let rj: M3<T> = std::array::from_fn(|i| {
                         std::array::from_fn(|j| {
                             let id = if i == j { 1.0 } else { 0.0 };
-                            T::cst(id) + s.scale(body.axis_skew[(i, j)])
+                            T::cst(id)
+                                + s.scale(body.axis_skew[(i, j)])
                                 + omc.scale(body.axis_skew2[(i, j)])
                         })
                     });
@@ -480,7 +498,11 @@ impl IntervalMap {
                         t: cvec::<T>(&body.t0),
                     }
                 } else {
-                    let t: V3<T> = [qb.scale(body.axis.x), qb.scale(body.axis.y), qb.scale(body.axis.z)];
+                    let t: V3<T> = [
+                        qb.scale(body.axis.x),
+                        qb.scale(body.axis.y),
+                        qb.scale(body.axis.z),
+                    ];
                     XPose {
                         r: cmat::<T>(&body.r0),
                         t: vadd(&cmv(&body.r0, &t), &cvec::<T>(&body.t0)),
@@ -556,7 +578,11 @@ impl IntervalMap {
         }
         for body in &self.bodies {
             if body.damping != 0.0 {
-                let qdb = qd.get(body.dof).copied().unwrap_or(T::cst(0.0)).scale(body.multiplier);
+                let qdb = qd
+                    .get(body.dof)
+                    .copied()
+                    .unwrap_or(T::cst(0.0))
+                    .scale(body.multiplier);
                 if let Some(o) = qdd.get_mut(body.dof) {
                     *o = *o - qdb.scale(body.damping).scale(body.multiplier);
                 }

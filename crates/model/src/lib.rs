@@ -65,9 +65,9 @@ mod xml;
 
 pub use error::{ModelError, UrdfError, UrdfErrorKind};
 pub use inspect::{InspectReport, inspect};
-pub use joint::{Joint, JointKind, JointLimits, Mimic};
 pub use interval::{Dual, Interval, Scalar};
 pub use interval_dynamics::{ClosedLoopEnclosure, GravityOffset, IntervalMap};
+pub use joint::{Joint, JointKind, JointLimits, Mimic};
 pub use linearize::{DiscreteMap, Linearization};
 pub use link::{Geometry, Link, LinkInertial, Shape};
 pub use parameters::{DEFAULT_FRICTION_VELOCITY, Parameters, Payload, STANDARD_GRAVITY};

@@ -83,15 +83,21 @@ fn check_point_agreement(robot: &Robot, q_target: &[f64], seed: u64) {
     let mut params = robot.nominal_parameters();
     let damping = params.damping().to_vec();
     params.clear_damping_and_friction();
-    for (name, d) in robot.joint_names().iter().zip(damping.iter().chain(std::iter::repeat(&0.1))) {
-        params.set_damping(robot, name, d.max(0.05)).unwrap_or_else(|e| panic!("{e}"));
+    for (name, d) in robot
+        .joint_names()
+        .iter()
+        .zip(damping.iter().chain(std::iter::repeat(&0.1)))
+    {
+        params
+            .set_damping(robot, name, d.max(0.05))
+            .unwrap_or_else(|e| panic!("{e}"));
     }
     let dt = 0.01;
     let substeps = DiscreteMap::recommended_substeps(robot, &params, q_target, dt)
         .unwrap_or_else(|e| panic!("{e}"))
         .max(2);
-    let mut map = DiscreteMap::new(robot, &params, q_target, dt, substeps)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let mut map =
+        DiscreteMap::new(robot, &params, q_target, dt, substeps).unwrap_or_else(|e| panic!("{e}"));
     let imap = IntervalMap::new(&map).unwrap_or_else(|e| panic!("{e}"));
     let (n, m) = (map.state_dim(), map.input_dim());
     let mut rng = Rng(seed);
@@ -99,22 +105,36 @@ fn check_point_agreement(robot: &Robot, q_target: &[f64], seed: u64) {
         let x = rng.vec(n, 0.2);
         let u = rng.vec(m, 0.5);
         let mut point = vec![0.0; n];
-        map.step(&x, &u, &mut point).unwrap_or_else(|e| panic!("{e}"));
-        let mut encl = vec![Interval::ZERO; n];
-        imap.step_box(&degenerate(&x), &degenerate(&u), GravityOffset::Implementation, &mut encl)
+        map.step(&x, &u, &mut point)
             .unwrap_or_else(|e| panic!("{e}"));
+        let mut encl = vec![Interval::ZERO; n];
+        imap.step_box(
+            &degenerate(&x),
+            &degenerate(&u),
+            GravityOffset::Implementation,
+            &mut encl,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
         for i in 0..n {
             // The point map's rounding differs from the exact map by ~1e-15; the
             // degenerate enclosure is narrow and within 1e-9 of the point value.
             assert!(encl[i].width() < 1e-9, "width {} at {i}", encl[i].width());
-            assert!(encl[i].contains_near(point[i], 1e-9), "{:?} vs {}", encl[i], point[i]);
+            assert!(
+                encl[i].contains_near(point[i], 1e-9),
+                "{:?} vs {}",
+                encl[i],
+                point[i]
+            );
         }
         // Jacobian in x at the point (u held): duals vs central differences (step 1e-5:
         // truncation ~ eps^2 |f'''| ~ 1e-10, rounding ~ 1e-16 / 1e-5).
         let xd: Vec<Dual> = (0..n)
             .map(|j| Dual::variable(Interval::point(x[j]), j, n).unwrap_or_else(|e| panic!("{e}")))
             .collect();
-        let ud: Vec<Dual> = u.iter().map(|v| Dual::constant(Interval::point(*v))).collect();
+        let ud: Vec<Dual> = u
+            .iter()
+            .map(|v| Dual::constant(Interval::point(*v)))
+            .collect();
         let mut out = vec![Dual::constant(Interval::ZERO); n];
         imap.step_generic(&xd, &ud, GravityOffset::Implementation, &mut out)
             .unwrap_or_else(|e| panic!("{e}"));
@@ -159,17 +179,21 @@ fn box_enclosure_contains_point_values_and_jacobians() {
     let robot = load("../../robots/planar2.urdf");
     let params = robot.nominal_parameters();
     let q_target = [0.5, 0.3];
-    let mut map = DiscreteMap::new(&robot, &params, &q_target, 0.02, 10)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let mut map =
+        DiscreteMap::new(&robot, &params, &q_target, 0.02, 10).unwrap_or_else(|e| panic!("{e}"));
     let imap = IntervalMap::new(&map).unwrap_or_else(|e| panic!("{e}"));
     let n = 4;
     let k = DMatrix::from_row_slice(2, 4, &[30.0, 5.0, 8.0, 1.0, 4.0, 20.0, 1.0, 6.0]);
     let half = [0.05, 0.04, 0.3, 0.2];
     let lo: Vec<f64> = half.iter().map(|h| -h).collect();
-    let encl = imap.closed_loop_enclosure(&lo, &half, &k).unwrap_or_else(|e| panic!("{e}"));
+    let encl = imap
+        .closed_loop_enclosure(&lo, &half, &k)
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut rng = Rng(7);
     let g = |map: &mut DiscreteMap, x: &[f64]| {
-        let u: Vec<f64> = (0..2).map(|r| -(0..n).map(|j| k[(r, j)] * x[j]).sum::<f64>()).collect();
+        let u: Vec<f64> = (0..2)
+            .map(|r| -(0..n).map(|j| k[(r, j)] * x[j]).sum::<f64>())
+            .collect();
         let mut out = vec![0.0; n];
         map.step(x, &u, &mut out).unwrap_or_else(|e| panic!("{e}"));
         out
@@ -178,7 +202,12 @@ fn box_enclosure_contains_point_values_and_jacobians() {
         let x: Vec<f64> = half.iter().map(|h| rng.symmetric(*h)).collect();
         let gx = g(&mut map, &x);
         for i in 0..n {
-            assert!(encl.value[i].contains_near(gx[i], 1e-12), "{:?} {}", encl.value[i], gx[i]);
+            assert!(
+                encl.value[i].contains_near(gx[i], 1e-12),
+                "{:?} {}",
+                encl.value[i],
+                gx[i]
+            );
         }
         let eps = 1e-6;
         for j in 0..n {
@@ -198,7 +227,9 @@ fn box_enclosure_contains_point_values_and_jacobians() {
     // about 10x smaller (at most 0.2x here).
     let small: Vec<f64> = half.iter().map(|h| 0.1 * h).collect();
     let lo_s: Vec<f64> = small.iter().map(|h| -h).collect();
-    let encl_s = imap.closed_loop_enclosure(&lo_s, &small, &k).unwrap_or_else(|e| panic!("{e}"));
+    let encl_s = imap
+        .closed_loop_enclosure(&lo_s, &small, &k)
+        .unwrap_or_else(|e| panic!("{e}"));
     for (big, sm) in encl.jacobian.iter().zip(&encl_s.jacobian) {
         assert!(sm.width() <= 0.2 * big.width() + 1e-12, "{sm:?} vs {big:?}");
     }
@@ -209,9 +240,11 @@ fn nonzero_friction_is_refused() {
     let robot = load("../../robots/planar2.urdf");
     let mut params = robot.nominal_parameters();
     let name = robot.joint_names()[0].clone();
-    params.set_friction(&robot, &name, 0.5).unwrap_or_else(|e| panic!("{e}"));
-    let map = DiscreteMap::new(&robot, &params, &[0.5, 0.3], 0.02, 10)
+    params
+        .set_friction(&robot, &name, 0.5)
         .unwrap_or_else(|e| panic!("{e}"));
+    let map =
+        DiscreteMap::new(&robot, &params, &[0.5, 0.3], 0.02, 10).unwrap_or_else(|e| panic!("{e}"));
     let err = IntervalMap::new(&map).map(|_| ()).err();
     assert!(err.is_some_and(|e| e.to_string().contains("friction")));
 }

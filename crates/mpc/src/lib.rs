@@ -44,6 +44,7 @@ pub mod moas;
 pub mod model;
 pub mod qp;
 pub mod report;
+pub mod robot_certify;
 pub mod robot_model;
 pub mod terminal_set;
 

@@ -22,6 +22,11 @@ pub trait PredictionModel {
     /// the ball `{z = (x, u) : ||z||_2 <= radius}` (the Appendix's constant `c`), or `None`
     /// when the model cannot certify one. Linear models return `Some(0.0)`.
     fn jacobian_lipschitz(&self, radius: f64) -> Option<f64>;
+    /// A certifier of the Appendix decrease condition for this (nonlinear) model, used by
+    /// [`crate::terminal_set::appendix_ellipsoid`] instead of [`Self::jacobian_lipschitz`].
+    fn decrease_certifier(&self) -> Option<&dyn crate::terminal_set::DecreaseCertifier> {
+        None
+    }
     /// The model as `(A, B)` when it is linear (enables the one-shot conic recompute).
     fn as_linear(&self) -> Option<&LinearModel> {
         None

@@ -4,9 +4,11 @@
 //!   at `(q*, 0)` as a [`LinearModel`] (the prediction model of the design).
 //! * [`RobotModel`]: the robot's nonlinear discrete map `x+ = f_h(x, u)` (RK4, from
 //!   [`feasible_model::DiscreteMap`]) as a nonlinear [`PredictionModel`], with Jacobians by
-//!   central differences. It certifies no Jacobian Lipschitz constant (`None`), so the
-//!   Appendix ellipsoid cannot be certified for it; use the linear model for the terminal
-//!   set and this map for checks, SQP recomputes or as a plant.
+//!   central differences. It certifies no Jacobian Lipschitz constant (`None`); instead it
+//!   carries a [`RobotCertifier`] (interval mean-value enclosure, [`crate::robot_certify`]),
+//!   so the Appendix ellipsoid of this map has a level certified for the NONLINEAR map.
+//!   A map with Coulomb friction has no certifier (the smoothed `tanh` is not enclosed):
+//!   the ellipsoid is then refused with that reason.
 
 use std::cell::RefCell;
 
@@ -14,6 +16,8 @@ use feasible_model::{DiscreteMap, Linearization};
 
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
+use crate::robot_certify::{CertifyOptions, RobotCertifier};
+use crate::terminal_set::DecreaseCertifier;
 
 /// `(A, B)` of a linearisation as a linear prediction model.
 pub fn robot_linear_model(lin: &Linearization) -> Result<LinearModel, MpcError> {
@@ -35,6 +39,7 @@ pub struct RobotModel {
     buf: RefCell<Buffers>,
     n: usize,
     m: usize,
+    certifier: Result<RobotCertifier, String>,
     /// Relative finite-difference step of the Jacobians.
     pub fd_step: f64,
 }
@@ -43,7 +48,10 @@ impl RobotModel {
     /// Wrap a discrete map (state `(q - q*, qd)`, input `tau - g(q*)`).
     pub fn new(map: DiscreteMap) -> Self {
         let (n, m) = (map.state_dim(), map.input_dim());
+        let certifier =
+            RobotCertifier::new(&map, CertifyOptions::default()).map_err(|e| e.to_string());
         Self {
+            certifier,
             map: RefCell::new(map),
             buf: RefCell::new(Buffers {
                 xp: vec![0.0; n],
@@ -55,6 +63,18 @@ impl RobotModel {
             m,
             fd_step: 1e-6,
         }
+    }
+
+    /// The work limits of the nonlinear terminal certificate (sub-box budget, bisection).
+    pub fn set_certify_options(&mut self, options: CertifyOptions) {
+        if let Ok(c) = &mut self.certifier {
+            c.options = options;
+        }
+    }
+
+    /// The interval certifier, or why there is none.
+    pub fn certifier(&self) -> Result<&RobotCertifier, &str> {
+        self.certifier.as_ref().map_err(|e| e.as_str())
     }
 
     fn eval(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
@@ -117,7 +137,29 @@ impl PredictionModel for RobotModel {
     fn jacobian_lipschitz(&self, _radius: f64) -> Option<f64> {
         None
     }
+    fn decrease_certifier(&self) -> Option<&dyn DecreaseCertifier> {
+        Some(self)
+    }
     fn name(&self) -> &str {
         "robot-rk4"
+    }
+}
+
+impl DecreaseCertifier for RobotModel {
+    fn certify_decrease(
+        &self,
+        k: &nalgebra::DMatrix<f64>,
+        p: &nalgebra::DMatrix<f64>,
+        f: &nalgebra::DMatrix<f64>,
+        q: &nalgebra::DMatrix<f64>,
+        alpha_max: f64,
+    ) -> Result<(f64, String), MpcError> {
+        match &self.certifier {
+            Ok(c) => c.certify_decrease(k, p, f, q, alpha_max),
+            Err(why) => Err(MpcError::Invalid {
+                what: "robot nonlinear terminal certificate",
+                why: format!("{why}; alpha is certified for the linear model only"),
+            }),
+        }
     }
 }

@@ -82,11 +82,43 @@ fn admissible_level(limit_lo: f64, limit_hi: f64, var: f64) -> f64 {
     }
 }
 
-/// The Appendix construction for `model` (linearised at the origin), weights `Q, R`.
+/// A certifier of the Appendix decrease condition for a nonlinear map that has no Jacobian
+/// Lipschitz constant (e.g. the robot's RK4 map, [`crate::robot_certify`]).
+pub trait DecreaseCertifier {
+    /// The largest level `alpha` in `(0, alpha_max]` certified (by the certifier's own
+    /// method) to give `V(g(x)) - V(x) <= -x'Qx/4` on `{x'Px <= alpha}`, `V = x'Px/2`,
+    /// `g(x) = f(x, -Kx)`, for `P` solving `P = F'PF + Q`; `0` when none is; with a text
+    /// saying how.
+    fn certify_decrease(
+        &self,
+        k: &DMatrix<f64>,
+        p: &DMatrix<f64>,
+        f: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        alpha_max: f64,
+    ) -> Result<(f64, String), MpcError>;
+}
+
+/// The Appendix construction for `model` (linearised at the origin), weights `Q, R`. A model
+/// with a [`PredictionModel::decrease_certifier`] is certified by it, otherwise by the
+/// Taylor-remainder bound.
 pub fn appendix_ellipsoid(
     model: &dyn PredictionModel,
     cost: &QuadraticCost,
     bounds: &BoxConstraints,
+) -> Result<EllipsoidCertificate, MpcError> {
+    appendix_ellipsoid_with(model, cost, bounds, model.decrease_certifier())
+}
+
+/// [`appendix_ellipsoid`] with `K`, `P` designed on `model` and the decrease condition
+/// certified by `certifier` (for another, nonlinear map with the same origin linearisation,
+/// e.g. the robot's RK4 map for its ZOH linear model); `None`: as [`appendix_ellipsoid`]
+/// without a certifier. The level is `min(alpha certified, alpha of (22))`.
+pub fn appendix_ellipsoid_with(
+    model: &dyn PredictionModel,
+    cost: &QuadraticCost,
+    bounds: &BoxConstraints,
+    certifier: Option<&dyn DecreaseCertifier>,
 ) -> Result<EllipsoidCertificate, MpcError> {
     let (n, m) = (model.nx(), model.nu());
     bounds.validate(n, m)?;
@@ -106,12 +138,49 @@ pub fn appendix_ellipsoid(
         let c1 = 0.5 * c * (1.0 + k_norm * k_norm);
         Some(p_norm * (f_norm * c1 * r + 0.5 * c1 * c1 * r * r) <= 0.25 * lq_min)
     };
-    let (alpha_decrease, decrease_text) = match model.jacobian_lipschitz(1.0) {
-        Some(c) if c == 0.0 && model.jacobian_lipschitz(1e6) == Some(0.0) => (
+    let pinv = sym_inverse(&p)?;
+    let mut alpha_state = f64::INFINITY;
+    for i in 0..n {
+        alpha_state = alpha_state.min(admissible_level(
+            bounds.x_min[i],
+            bounds.x_max[i],
+            pinv[(i, i)],
+        ));
+    }
+    let mut alpha_input = f64::INFINITY;
+    for i in 0..m {
+        let ki = k.row(i);
+        let var = (ki * &pinv * ki.transpose())[(0, 0)];
+        alpha_input = alpha_input.min(admissible_level(bounds.u_min[i], bounds.u_max[i], var));
+    }
+    let (alpha_decrease, decrease_text) = match (certifier, model.jacobian_lipschitz(1.0)) {
+        (Some(cert), _) => {
+            let alpha_22 = alpha_state.min(alpha_input);
+            if !alpha_22.is_finite() {
+                return Err(MpcError::Invalid {
+                    what: "appendix ellipsoid bounds",
+                    why: "no finite state or input bound: W_alpha would be unbounded".into(),
+                });
+            }
+            let (level, text) = cert.certify_decrease(&k, &p, &f, cost.q(), alpha_22)?;
+            if !(level > 0.0) {
+                return Err(MpcError::Numerical {
+                    what: "appendix ellipsoid",
+                    why: format!("{text}; alpha is certified for the linear model only"),
+                });
+            }
+            (
+                level,
+                format!(
+                    "{text}; alpha_linear (22 alone) = {alpha_22:.6e}, alpha_nonlinear = {level:.6e}"
+                ),
+            )
+        }
+        (None, Some(c)) if c == 0.0 && model.jacobian_lipschitz(1e6) == Some(0.0) => (
             f64::INFINITY,
             "linear model: V(g(x)) - V(x) = -x'Qx/2 <= -x'Qx/4 for every alpha".to_string(),
         ),
-        Some(_) => {
+        (None, Some(_)) => {
             let mut lo = 0.0;
             let mut hi = 1e-6;
             while hi < 1e6 && holds(hi) == Some(true) {
@@ -141,7 +210,7 @@ pub fn appendix_ellipsoid(
                 ),
             )
         }
-        None => {
+        (None, None) => {
             return Err(MpcError::Invalid {
                 what: "appendix ellipsoid model",
                 why: format!(
@@ -151,21 +220,6 @@ pub fn appendix_ellipsoid(
             });
         }
     };
-    let pinv = sym_inverse(&p)?;
-    let mut alpha_state = f64::INFINITY;
-    for i in 0..n {
-        alpha_state = alpha_state.min(admissible_level(
-            bounds.x_min[i],
-            bounds.x_max[i],
-            pinv[(i, i)],
-        ));
-    }
-    let mut alpha_input = f64::INFINITY;
-    for i in 0..m {
-        let ki = k.row(i);
-        let var = (ki * &pinv * ki.transpose())[(0, 0)];
-        alpha_input = alpha_input.min(admissible_level(bounds.u_min[i], bounds.u_max[i], var));
-    }
     let alpha = alpha_decrease.min(alpha_state).min(alpha_input);
     if !alpha.is_finite() {
         return Err(MpcError::Invalid {
@@ -173,7 +227,7 @@ pub fn appendix_ellipsoid(
             why: "no finite state or input bound: W_alpha would be unbounded".into(),
         });
     }
-    let binding = if alpha == alpha_decrease {
+    let binding = if alpha_decrease < alpha_state.min(alpha_input) {
         "the decrease condition"
     } else if alpha == alpha_state {
         "W ⊂ X"

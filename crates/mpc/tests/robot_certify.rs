@@ -1,0 +1,184 @@
+//! The Appendix ellipsoid certified for the robot's NONLINEAR RK4 map (interval mean-value
+//! enclosure), with an independent sampled check of the decrease condition.
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use feasible_model::{DiscreteMap, Robot};
+use feasible_mpc::robot_certify::{CertifyOptions, RobotCertifier, robot_terminal_design};
+use feasible_mpc::robot_model::{RobotModel, robot_linear_model};
+use feasible_mpc::terminal_set::appendix_ellipsoid;
+use feasible_mpc::{BoxConstraints, PredictionModel, QuadraticCost};
+use nalgebra::{DMatrix, DVector};
+
+fn robot(name: &str) -> Robot {
+    Robot::from_urdf_file(format!(
+        "{}/../../robots/{name}.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+}
+
+/// Joint-limit boxes in controller coordinates (as the scenario crate builds them).
+fn joint_bounds(r: &Robot, q_target: &[f64], tau_g: &[f64]) -> BoxConstraints {
+    let lim = r.limits();
+    let n = lim.len();
+    let mut b = BoxConstraints {
+        x_min: vec![0.0; 2 * n],
+        x_max: vec![0.0; 2 * n],
+        u_min: vec![0.0; n],
+        u_max: vec![0.0; n],
+    };
+    for i in 0..n {
+        b.x_min[i] = lim[i].lower - q_target[i];
+        b.x_max[i] = lim[i].upper - q_target[i];
+        b.x_min[n + i] = -lim[i].velocity;
+        b.x_max[n + i] = lim[i].velocity;
+        b.u_min[i] = -lim[i].effort - tau_g[i];
+        b.u_max[i] = lim[i].effort - tau_g[i];
+    }
+    b
+}
+
+struct Setup {
+    map: DiscreteMap,
+    lin: feasible_mpc::LinearModel,
+    cost: QuadraticCost,
+    bounds: BoxConstraints,
+}
+
+fn setup(name: &str, q_target: &[f64], dt: f64, q_pos: f64) -> Setup {
+    let r = robot(name);
+    let params = r.nominal_parameters();
+    let lin = r.linearize(&params, q_target, dt).unwrap();
+    let substeps = DiscreteMap::recommended_substeps(&r, &params, q_target, dt).unwrap();
+    let map = DiscreteMap::new(&r, &params, q_target, dt, substeps).unwrap();
+    let n = q_target.len();
+    let q: Vec<f64> = (0..2 * n)
+        .map(|i| if i < n { q_pos } else { 1.0 })
+        .collect();
+    let cost = QuadraticCost::new(
+        DMatrix::from_diagonal(&DVector::from_vec(q)),
+        DMatrix::identity(n, n) * 0.01,
+    )
+    .unwrap();
+    let bounds = joint_bounds(&r, q_target, &lin.tau_gravity);
+    Setup {
+        map,
+        lin: robot_linear_model(&lin).unwrap(),
+        cost,
+        bounds,
+    }
+}
+
+/// Independent necessary-condition check: at points on and inside the certified ellipsoid,
+/// evaluate `DiscreteMap::step` (f64) and test `V(g(x)) - V(x) <= -x'Qx/4`, `V = x'Px/2`.
+/// Returns the worst ratio `(V(g) - V(x)) / (-x'Qx/4)` (>= 1 when the condition holds).
+fn sampled_worst_ratio(
+    map: &DiscreteMap,
+    k: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    alpha: f64,
+    samples: usize,
+) -> f64 {
+    let mut map = map.clone();
+    let n = p.nrows();
+    let l = p.clone().cholesky().unwrap().l();
+    let lit = l.transpose().try_inverse().unwrap();
+    let mut seed = 0x1234_5678_u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+    };
+    let mut worst = f64::INFINITY;
+    for s in 0..samples {
+        // Direction uniform on the sphere (Box-Muller), radius: the surface for half the
+        // samples, uniform in radius otherwise; x = L^-T y has x'Px = |y|^2.
+        let mut y = DVector::zeros(n);
+        for i in 0..n {
+            let (u1, u2) = (uniform().max(1e-300), uniform());
+            y[i] = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+        }
+        let radius = if s % 2 == 0 { 1.0 } else { uniform().max(1e-3) };
+        y *= radius * alpha.sqrt() / y.norm();
+        let x = &lit * &y;
+        let u = -(k * &x);
+        let mut gx = vec![0.0; n];
+        map.step(x.as_slice(), u.as_slice(), &mut gx).unwrap();
+        let gx = DVector::from_vec(gx);
+        let dv = 0.5 * (gx.dot(&(p * &gx)) - x.dot(&(p * &x)));
+        let need = -0.25 * x.dot(&(q * &x));
+        worst = worst.min(dv / need);
+    }
+    worst
+}
+
+#[test]
+fn planar2_nonlinear_level_is_positive_below_the_linear_one_and_samples_decrease() {
+    let s = setup("planar2", &[0.5, 0.3], 0.01, 100.0);
+    let model = RobotModel::new(s.map.clone());
+    let cert = appendix_ellipsoid(&model, &s.cost, &s.bounds).unwrap_or_else(|e| panic!("{e}"));
+    println!("planar2: {}", cert.verified);
+    let alpha_22 = cert.alpha_state.min(cert.alpha_input);
+    assert!(
+        cert.alpha > 0.0 && cert.alpha <= alpha_22,
+        "{} vs {alpha_22}",
+        cert.alpha
+    );
+    assert!(cert.alpha == cert.alpha_decrease.min(alpha_22));
+    assert!(
+        cert.verified.contains("interval mean-value enclosure"),
+        "{}",
+        cert.verified
+    );
+    // The certificate is sufficient, so the condition must hold at every sample (and
+    // with V(g) - V(x) ~ -x'Qx/2 near the origin, the ratio is about 2).
+    let worst = sampled_worst_ratio(&s.map, &cert.k, &cert.p, s.cost.q(), cert.alpha, 400);
+    assert!(worst >= 1.0, "sampled decrease fails: ratio {worst}");
+}
+
+#[test]
+fn arm3_level_for_the_zoh_design_is_certified_for_the_rk4_map() {
+    // As the arm3 scenarios: dt = 10 ms, Q = diag(100 I, I), R = 0.01 I, K and P on the ZOH
+    // linear model, the level certified for the RK4 map.
+    let s = setup("arm3", &[0.3, 0.6, 0.9], 0.01, 100.0);
+    let certifier = RobotCertifier::new(&s.map, CertifyOptions::default()).unwrap();
+    let design = robot_terminal_design(&s.lin, &certifier, &s.cost, &s.bounds)
+        .unwrap_or_else(|e| panic!("{e}"));
+    println!(
+        "arm3: alpha {:?}; {}",
+        design.report.alpha, design.report.verified
+    );
+    let alpha = design.report.alpha.unwrap();
+    let lin_only = appendix_ellipsoid(&s.lin, &s.cost, &s.bounds).unwrap();
+    assert!(
+        alpha > 0.0 && alpha <= lin_only.alpha,
+        "{alpha} vs {}",
+        lin_only.alpha
+    );
+    let p = DMatrix::from_row_iterator(6, 6, design.report.p.iter().flatten().copied());
+    let k = DMatrix::from_row_iterator(3, 6, design.report.k.iter().flatten().copied());
+    let worst = sampled_worst_ratio(&s.map, &k, &p, s.cost.q(), alpha, 200);
+    assert!(worst >= 1.0, "sampled decrease fails: ratio {worst}");
+}
+
+#[test]
+fn friction_refuses_the_nonlinear_certificate_with_the_reason() {
+    let r = robot("planar2");
+    let mut params = r.nominal_parameters();
+    let name = r.joint_names()[0].clone();
+    params.set_friction(&r, &name, 0.3).unwrap();
+    let map = DiscreteMap::new(&r, &params, &[0.5, 0.3], 0.01, 4).unwrap();
+    let model = RobotModel::new(map);
+    assert_eq!(model.nx(), 4);
+    let s = setup("planar2", &[0.5, 0.3], 0.01, 100.0);
+    let err = appendix_ellipsoid(&model, &s.cost, &s.bounds)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("friction") && err.contains("linear model only"),
+        "{err}"
+    );
+}
