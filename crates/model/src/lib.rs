@@ -49,6 +49,8 @@ mod error;
 pub mod expm;
 mod gravity_derivative;
 mod inspect;
+pub mod interval;
+pub mod interval_dynamics;
 mod jacobian;
 mod joint;
 mod linearize;
@@ -63,6 +65,8 @@ mod xml;
 
 pub use error::{ModelError, UrdfError, UrdfErrorKind};
 pub use inspect::{InspectReport, inspect};
+pub use interval::{Dual, Interval, Scalar};
+pub use interval_dynamics::{ClosedLoopEnclosure, GravityOffset, IntervalMap};
 pub use joint::{Joint, JointKind, JointLimits, Mimic};
 pub use linearize::{DiscreteMap, Linearization};
 pub use link::{Geometry, Link, LinkInertial, Shape};
