@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
 use feasible_ipc::RunSpec;
-use feasible_runner::{RunError, RunOptions, default_timeouts};
+use feasible_runner::{PlantReport, RunError, RunOptions, default_timeouts};
 use feasible_scenario::{RunSummary, Scenario};
 
 use crate::exit::{ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, OK};
@@ -54,14 +54,26 @@ pub struct SimLoopArgs {
     #[arg(long, value_name = "PATH.jsonl")]
     pub trace: Option<PathBuf>,
     /// Run plant, controller and recorder in this process (same code, no shared memory).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "realtime")]
     pub single_process: bool,
+    /// Real-time mode: the plant is paced by the wall clock at its step, each control
+    /// has a deadline, a stale control is held for at most `[realtime] max_stale_periods`
+    /// periods, then the plant applies the declared safe fallback (robots only).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Override the scenario's `duration_s` (seconds of simulated time).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// The run id (iceoryx2 service prefix `feasible/<ID>`; default: a fresh one). A run
+    /// started with the id of a killed run first removes that run's leftover shared memory.
+    #[arg(long, value_name = "ID")]
+    pub run_id: Option<String>,
     /// Internal: run one role of a run.
     #[arg(long, hide = true, value_enum, requires = "run_id")]
     pub role: Option<RoleArg>,
-    /// Internal: the run id shared by the three roles.
+    /// Internal: where the plant role writes its report (JSON).
     #[arg(long, hide = true)]
-    pub run_id: Option<String>,
+    pub plant_report: Option<PathBuf>,
 }
 
 /// A temporary folder removed on drop.
@@ -87,8 +99,20 @@ fn write_default() -> anyhow::Result<(TempDir, PathBuf)> {
     Ok((guard, scenario))
 }
 
-fn load(path: &Path) -> Result<Scenario, Failure> {
-    feasible_scenario::load(path).map_err(Failure::bad_input)
+fn load(path: &Path, duration: Option<f64>) -> Result<Scenario, Failure> {
+    let mut s = feasible_scenario::load(path).map_err(Failure::bad_input)?;
+    if let Some(d) = duration {
+        if !(d.is_finite() && d >= s.controller.dt) {
+            return Err(Failure::bad_input(anyhow!(
+                "--duration {d}: must be a number of seconds of at least one control period \
+                 (dt = {} s)",
+                s.controller.dt
+            )));
+        }
+        s.duration_s = d;
+        s.steps = ((d / s.controller.dt) - 1e-9).ceil().max(1.0) as usize;
+    }
+    Ok(s)
 }
 
 fn run_failure(e: RunError) -> Failure {
@@ -111,27 +135,43 @@ pub fn run(a: &SimLoopArgs) -> Result<u8, Failure> {
             (Some(t), p)
         }
     };
-    let scenario = load(&scenario_path)?;
+    let scenario = load(&scenario_path, a.duration)?;
     let recording = a
         .record
         .clone()
         .unwrap_or_else(|| feasible_record::default_path(&scenario.name));
     let started = Instant::now();
     let summary = if a.single_process {
+        // (clap rejects --single-process with --realtime)
         let opts = RunOptions {
             recording: Some(recording.clone()),
             trace: a.trace.clone(),
             summary_json: a.summary_json.clone(),
         };
-        feasible_runner::run_in_process(&scenario, &opts)
+        let summary = feasible_runner::run_in_process(&scenario, &opts)
             .map_err(run_failure)?
-            .summary
+            .summary;
+        Outcome {
+            summary,
+            plant: None,
+        }
     } else {
         run_processes(a, &scenario, &scenario_path, &recording)?
     };
-    print_summary(&summary, started.elapsed());
-    let passed = summary.expectations.as_ref().is_none_or(|e| e.passed);
+    print_summary(&summary.summary, started.elapsed());
+    print_plant(&summary.plant);
+    let passed = summary
+        .summary
+        .expectations
+        .as_ref()
+        .is_none_or(|e| e.passed);
     Ok(if passed { OK } else { EXPECTATIONS_FAILED })
+}
+
+/// What a run produced: the recorder's summary and the plant's report.
+struct Outcome {
+    summary: RunSummary,
+    plant: Option<PlantReport>,
 }
 
 fn run_processes(
@@ -139,26 +179,49 @@ fn run_processes(
     scenario: &Scenario,
     scenario_path: &Path,
     recording: &Path,
-) -> Result<RunSummary, Failure> {
+) -> Result<Outcome, Failure> {
     // Ctrl-C is latched (iceoryx2's handler) instead of killing the supervisor: the roles
     // receive it too, stop cleanly, and the recorder finishes the file.
     let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
-    let run_id = RunSpec::unique_id();
+    let run_id = a.run_id.clone().unwrap_or_else(RunSpec::unique_id);
+    let spec = RunSpec::new(&run_id).map_err(Failure::bad_input)?;
+    // Shared memory left by a killed run (every role SIGKILLed) belongs to dead nodes:
+    // remove it before the roles start (each role's endpoint does it again).
+    match feasible_ipc::cleanup_stale_resources(spec.config()) {
+        Ok(r) if r.cleaned > 0 || r.failed > 0 => eprintln!(
+            "sim-loop: removed the shared memory of {} dead iceoryx2 node(s) left by a killed \
+             run{}",
+            r.cleaned,
+            if r.failed > 0 {
+                format!(" ({} could not be removed)", r.failed)
+            } else {
+                String::new()
+            }
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("sim-loop: cannot clean stale iceoryx2 resources: {e}"),
+    }
     let exe = std::env::current_exe()
         .context("cannot find the sim-loop executable to start the roles")
         .map_err(Failure::aborted)?;
-    let own_summary = a.summary_json.is_none();
-    let summary_path = a
-        .summary_json
-        .clone()
-        .unwrap_or_else(|| std::env::temp_dir().join(format!("feasible-summary-{run_id}.json")));
+    let summary_path = std::env::temp_dir().join(format!("feasible-summary-{run_id}.json"));
+    let report_path = std::env::temp_dir().join(format!("feasible-plant-{run_id}.json"));
+    let _ = std::fs::remove_file(&summary_path);
+    let _ = std::fs::remove_file(&report_path);
     let role = |name: &str| {
         let mut c = Command::new(&exe);
         c.arg(scenario_path)
             .args(["--role", name, "--run-id", &run_id]);
+        if let Some(d) = a.duration {
+            c.arg("--duration").arg(d.to_string());
+        }
+        if a.realtime {
+            c.arg("--realtime");
+        }
         c
     };
-    let plant = role("plant");
+    let mut plant = role("plant");
+    plant.arg("--plant-report").arg(&report_path);
     let mut controller = role("controller");
     if let Some(t) = &a.trace {
         controller.arg("--trace").arg(t);
@@ -186,27 +249,78 @@ fn run_processes(
     }
     // A generous wall-clock bound: the connect timeout plus 30x the simulated duration.
     let overall = Duration::from_secs(90) + Duration::from_secs_f64(30.0 * scenario.duration_s);
-    let outcomes = supervise::wait_all(roles, overall, Duration::from_secs(1));
+    // Who keeps going when a role fails: without the recorder, plant and controller run
+    // to the end (the recorder is never on the control path); in real time, without the
+    // controller, the plant runs to the end on its fallback. Otherwise the survivors get
+    // one second to notice the lost peer themselves.
+    let realtime = a.realtime;
+    let grace = move |failed: &str| match failed {
+        "recorder" => overall,
+        "controller" if realtime => overall,
+        _ => Duration::from_secs(1),
+    };
+    let outcomes = supervise::wait_all(roles, overall, &grace);
     let ctrl_c = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
     let failed: Vec<&supervise::RoleOutcome> = outcomes.iter().filter(|o| !o.success()).collect();
+    let plant_report = PlantReport::read(&report_path).ok();
+    let _ = std::fs::remove_file(&report_path);
+    let recorder_lost = failed.iter().any(|o| o.name == "recorder");
     let summary_text = std::fs::read_to_string(&summary_path);
-    let summary = match &summary_text {
-        Ok(t) => serde_json::from_str::<RunSummary>(t)
+    let _ = std::fs::remove_file(&summary_path);
+    let mut summary_value: Result<serde_json::Value, String> = match &summary_text {
+        Ok(t) => serde_json::from_str::<serde_json::Value>(t)
             .map_err(|e| format!("cannot read the summary {}: {e}", summary_path.display())),
         Err(e) => Err(format!(
             "the recorder wrote no summary {}: {e}",
             summary_path.display()
         )),
     };
-    if own_summary {
-        let _ = std::fs::remove_file(&summary_path);
+    if recorder_lost && summary_value.is_err() {
+        // What is known without the recorder: the plant's side.
+        summary_value = Ok(serde_json::json!({
+            "scenario": scenario.name,
+            "steps": plant_report.as_ref().map_or(0, |r| r.steps),
+            "duration_s": plant_report.as_ref().map_or(0.0, |r| r.steps as f64 * scenario.controller.dt),
+            "plant": scenario.plant.kind.as_str(),
+            "recording": recording,
+        }));
     }
+    if let Ok(serde_json::Value::Object(o)) = &mut summary_value {
+        if recorder_lost {
+            o.insert("recorder_lost".into(), serde_json::Value::Bool(true));
+        }
+        if let Some(r) = plant_report.as_ref().filter(|r| r.realtime)
+            && let Ok(serde_json::Value::Object(extra)) = serde_json::to_value(r)
+        {
+            for (k, v) in extra {
+                if k != "steps" {
+                    o.insert(k, v);
+                }
+            }
+        }
+    }
+    if let (Some(p), Ok(v)) = (&a.summary_json, &summary_value) {
+        let text = serde_json::to_string_pretty(v).unwrap_or_default();
+        if let Err(e) = std::fs::write(p, text + "\n") {
+            eprintln!("sim-loop: cannot write the summary {}: {e}", p.display());
+        }
+    }
+    let summary = summary_value.and_then(|v| {
+        serde_json::from_value::<RunSummary>(v)
+            .map_err(|e| format!("cannot read the recorder's summary: {e}"))
+    });
     if failed.is_empty() && !ctrl_c {
-        return summary.map_err(|e| Failure::aborted(anyhow!(e)));
+        return summary
+            .map(|summary| Outcome {
+                summary,
+                plant: plant_report,
+            })
+            .map_err(|e| Failure::aborted(anyhow!(e)));
     }
     if let Ok(s) = &summary {
         print_summary(s, Duration::ZERO);
     }
+    print_plant(&plant_report);
     if failed.iter().any(|o| o.code == Some(i32::from(BAD_INPUT))) {
         return Err(Failure::bad_input(anyhow!(
             "{}: rejected by the {} role (see its message above)",
@@ -218,7 +332,7 @@ fn run_processes(
                 .join(" and ")
         )));
     }
-    let why: Vec<String> = failed
+    let mut why: Vec<String> = failed
         .iter()
         .map(|o| match (o.killed, o.code) {
             (true, _) => format!("the {} role was stopped by the supervisor", o.name),
@@ -226,6 +340,25 @@ fn run_processes(
             (false, None) => format!("the {} role was killed by a signal", o.name),
         })
         .collect();
+    if recorder_lost {
+        let plant_ok = outcomes.iter().any(|o| o.name == "plant" && o.success());
+        let steps = plant_report.as_ref().map_or(0, |r| r.steps);
+        eprintln!(
+            "sim-loop: the recorder was lost: the recording {} is cut short and the summary \
+             has no step data; control {} ({steps} of {} steps)",
+            recording.display(),
+            if plant_ok {
+                "ran to the end"
+            } else {
+                "did not finish"
+            },
+            scenario.steps
+        );
+        why.push(format!(
+            "recorder lost, control ran {steps} of {} steps",
+            scenario.steps
+        ));
+    }
     // The role that died on a signal (killed from outside) is the cause; otherwise the
     // first that failed in launch order.
     let first = failed
@@ -249,6 +382,37 @@ fn run_processes(
     })
 }
 
+/// Prints the plant's real-time figures (nothing for lockstep runs).
+fn print_plant(r: &Option<PlantReport>) {
+    let Some(r) = r.as_ref().filter(|r| r.realtime) else {
+        return;
+    };
+    println!(
+        "  real time              plant {:.0} Hz, control {:.0} Hz, {} fallback after {} stale period(s)",
+        r.plant_rate_hz, r.control_rate_hz, r.fallback, r.max_stale_periods
+    );
+    println!(
+        "  deadlines              {} missed, {} late controls, {} overruns",
+        r.deadline_misses, r.late_controls, r.overruns
+    );
+    println!(
+        "  fallback steps         {}{}",
+        r.fallback_steps,
+        r.first_fallback_step
+            .map_or_else(String::new, |k| format!(" (from step {k})"))
+    );
+    let l = &r.loop_latency_us;
+    println!(
+        "  loop latency (us)      p50 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1} ({} controls)",
+        l.p50, l.p99, l.p999, l.max, l.samples
+    );
+    let j = &r.step_jitter_us;
+    println!(
+        "  step jitter (us)       p50 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1}",
+        j.p50, j.p99, j.p999, j.max
+    );
+}
+
 fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
     // Latch Ctrl-C from the start (before the endpoints exist, e.g. while the terminal set
     // is designed), so that every role stops through its own bounded waits.
@@ -262,13 +426,19 @@ fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
         .scenario
         .clone()
         .ok_or_else(|| Failure::bad_input(anyhow!("--role needs the scenario file")))?;
-    let scenario = load(&path)?;
+    let scenario = load(&path, a.duration)?;
     let run_id = a.run_id.as_deref().unwrap_or_default();
     let spec = RunSpec::new(run_id)
         .map_err(Failure::bad_input)?
         .with_timeouts(default_timeouts());
     let result = match role {
-        RoleArg::Plant => feasible_runner::run_plant_role(&scenario, &spec),
+        RoleArg::Plant => feasible_runner::run_plant_role_reporting(
+            &scenario,
+            &spec,
+            a.realtime,
+            a.plant_report.as_deref(),
+        )
+        .map(|_| ()),
         RoleArg::Controller => {
             feasible_runner::run_controller_role(&scenario, &spec, a.trace.as_deref())
         }
@@ -279,9 +449,13 @@ fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
                 summary_json: a.summary_json.clone(),
             };
             let mut progress = Progress::new();
-            let r = feasible_runner::run_recorder_role(&scenario, &spec, &opts, &mut |k, n| {
-                progress.show(k, n)
-            });
+            let r = feasible_runner::run_recorder_role_with(
+                &scenario,
+                &spec,
+                &opts,
+                a.realtime,
+                &mut |k, n| progress.show(k, n),
+            );
             progress.done();
             r.map(|_| ())
         }

@@ -49,15 +49,16 @@ pub fn spawn(name: &'static str, mut command: Command) -> std::io::Result<RolePr
 ///
 /// * `overall` bounds the whole run (a scenario's simulated duration turned into a
 ///   generous wall-clock limit by the caller);
-/// * `grace` is how long the survivors get, once one role has failed, to notice the
-///   lost peer and exit by themselves before they are killed.
+/// * `grace(name)` is how long the survivors get, once the role `name` has failed first,
+///   to notice the lost peer (or finish without it) and exit by themselves before they
+///   are killed.
 pub fn wait_all(
     mut roles: Vec<RoleProcess>,
     overall: Duration,
-    grace: Duration,
+    grace: &dyn Fn(&str) -> Duration,
 ) -> Vec<RoleOutcome> {
     let start = Instant::now();
-    let mut first_failure: Option<Instant> = None;
+    let mut first_failure: Option<(Instant, Duration)> = None;
     let mut killed = vec![false; roles.len()];
     loop {
         let mut running = 0;
@@ -66,14 +67,14 @@ pub fn wait_all(
                 match role.child.try_wait() {
                     Ok(Some(status)) => {
                         if !status.success() && first_failure.is_none() {
-                            first_failure = Some(Instant::now());
+                            first_failure = Some((Instant::now(), grace(role.name)));
                         }
                         role.status = Some(status);
                     }
                     Ok(None) => running += 1,
                     Err(_) => {
                         // The child cannot be queried: treat it as gone.
-                        first_failure.get_or_insert_with(Instant::now);
+                        first_failure.get_or_insert_with(|| (Instant::now(), grace(role.name)));
                     }
                 }
             }
@@ -81,7 +82,7 @@ pub fn wait_all(
         if running == 0 {
             break;
         }
-        let past_grace = first_failure.is_some_and(|t| t.elapsed() > grace);
+        let past_grace = first_failure.is_some_and(|(t, g)| t.elapsed() > g);
         if past_grace || start.elapsed() > overall {
             for (i, role) in roles.iter_mut().enumerate() {
                 if role.status.is_none() {

@@ -54,7 +54,7 @@ pub mod control_flags {
 /// not sent on every step).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("feasible::State.v1")]
+#[type_name("feasible::State.v2")]
 pub struct State {
     /// Step number `k`, starting at 0.
     pub seq: u64,
@@ -76,6 +76,10 @@ pub struct State {
     pub reserved: u32,
     /// Current values of the scenario's scheduled parameters `alpha(t)`.
     pub params: [f64; MAX_JOINTS],
+    /// The input the plant applied over the previous step (mean over its integration
+    /// steps; `n` entries). Lockstep: the control of the previous step; real time: the
+    /// fresh, held or fallback input. Zero at step 0.
+    pub applied: [f64; MAX_JOINTS],
 }
 
 /// The control for step `seq`, published by the controller in reply to [`State`] `seq`.
@@ -290,6 +294,7 @@ impl State {
             n_params: 0,
             reserved: 0,
             params: [0.0; MAX_JOINTS],
+            applied: [0.0; MAX_JOINTS],
         }
     }
 
@@ -354,6 +359,30 @@ impl State {
         Ok(self)
     }
 
+    /// Sets the input applied over the previous step (length must equal `n`).
+    pub fn with_applied(mut self, u: &[f64]) -> Result<State, MessageError> {
+        if u.len() != self.n as usize {
+            return Err(MessageError::LengthMismatch {
+                message: "State",
+                field: "applied",
+                len: u.len(),
+                expected: self.n as usize,
+            });
+        }
+        fill("State", "applied", &mut self.applied, u)?;
+        Ok(self)
+    }
+
+    /// Whether the plant applied its safe fallback during the step that led here.
+    pub const fn fallback_applied(&self) -> bool {
+        self.flags & state_flags::FALLBACK_APPLIED != 0
+    }
+
+    /// The valid entries of the input applied over the previous step.
+    pub fn applied(&self) -> &[f64] {
+        valid(&self.applied, self.n)
+    }
+
     /// Sets the current scheduled parameter values (at most [`MAX_JOINTS`]).
     pub fn with_params(mut self, p: &[f64]) -> Result<State, MessageError> {
         self.n_params = fill("State", "params", &mut self.params, p)?;
@@ -393,6 +422,7 @@ impl State {
         check_finite("State", "t", std::slice::from_ref(&self.t))?;
         check_finite("State", "q", self.q())?;
         check_finite("State", "qd", self.qd())?;
+        check_finite("State", "applied", self.applied())?;
         check_finite("State", "disturbance", self.disturbance())?;
         check_finite("State", "params", self.params())
     }
@@ -518,8 +548,8 @@ mod tests {
     fn layouts_are_fixed_and_hole_free() {
         // Sizes computed by hand from the field list; a change here breaks the wire format
         // (bump the type name's `.vN` when that is intended).
-        // State: 8 + 8 + 4 + 4 + 3*16*8 + 4 + 4 + 16*8 = 544.
-        assert_eq!(size_of::<State>(), 544);
+        // State: 8 + 8 + 4 + 4 + 3*16*8 + 4 + 4 + 16*8 + 16*8 = 672.
+        assert_eq!(size_of::<State>(), 672);
         // Control: 8 + 4 + 4 + 16*8 + 1 + 7 = 152.
         assert_eq!(size_of::<Control>(), 152);
         // Diagnostics: 8 + 4*8 + 8 + 4 + 1 + 3 = 56.
@@ -541,7 +571,7 @@ mod tests {
         assert_eq!(
             names,
             [
-                "feasible::State.v1",
+                "feasible::State.v2",
                 "feasible::Control.v1",
                 "feasible::Diagnostics.v1"
             ]

@@ -192,6 +192,33 @@ impl PlantEndpoint {
         Ok(ControlPoll::Missed)
     }
 
+    /// Real time, never blocking: drains the control stream and returns the newest valid
+    /// control stamped at most `seq` that arrived since the last call (`None` if none).
+    /// Counted like [`Self::poll_control`]'s receipts (on time when stamped `seq`, late
+    /// when older); no deadline is counted. No allocation.
+    pub fn take_control(&mut self, seq: u64) -> Result<Option<Control>, IpcError> {
+        let mut newest: Option<Control> = None;
+        while let Some(control) = self.control.try_receive() {
+            let awaited = self.classify(control, seq)?;
+            let c = awaited.or((control.seq < seq).then_some(control));
+            if let Some(c) = c
+                && newest.is_none_or(|n| n.seq < c.seq)
+            {
+                newest = Some(c);
+            }
+        }
+        Ok(newest)
+    }
+
+    /// Whether the controller's node is lost (dead or gone). Allocates (it lists the
+    /// nodes): call it only when controls stop arriving.
+    pub fn controller_lost(&self) -> Result<Option<PeerLoss>, IpcError> {
+        Ok(match self.base.presence_of(Role::Controller)? {
+            Presence::Lost(loss) => Some(loss),
+            Presence::Alive => None,
+        })
+    }
+
     /// Sorts a received control: `Some` if it is the awaited one.
     fn classify(&mut self, control: Control, seq: u64) -> Result<Option<Control>, IpcError> {
         control.validate().map_err(|source| IpcError::BadMessage {

@@ -85,6 +85,33 @@ pub enum RunError {
         /// Step index.
         k: u64,
     },
+    /// Real time: the controller was lost; the plant ran to the end on its fallback.
+    #[error(
+        "plant role: the controller was lost at step {k} ({loss}); last control received: {}; \
+         the plant applied the {fallback} fallback from step {} to the end of the run ({steps} steps)",
+        last_control.map_or_else(|| "none".to_owned(), |s| format!("step {s}")),
+        first_fallback.map_or_else(|| "-".to_owned(), |s| s.to_string())
+    )]
+    ControllerLost {
+        /// The period at whose deadline the loss was detected.
+        k: u64,
+        /// How the controller was lost.
+        loss: feasible_ipc::PeerLoss,
+        /// `seq` of the last control received.
+        last_control: Option<u64>,
+        /// First period with the fallback applied.
+        first_fallback: Option<u64>,
+        /// The fallback's name.
+        fallback: &'static str,
+        /// Periods run.
+        steps: u64,
+    },
+    /// The safe fallback could not be evaluated (gravity of the nominal model).
+    #[error("plant role: safe fallback: {source}")]
+    Fallback {
+        /// The model's error.
+        source: ModelError,
+    },
     /// The recording could not be written.
     #[error("recording: {source}")]
     Record {

@@ -26,13 +26,17 @@
 //! step `k` is the one the plant applied over the period that led to `x_k`. Solve times
 //! are the wall-clock time of the controller's step (data only, never asserted).
 //!
-//! Real-time mode (issue 6) is not implemented yet: the plant role is lockstep
-//! ([`feasible_ipc::PlantEndpoint::exchange`]); [`feasible_ipc::PlantEndpoint::poll_control`]
-//! with a per-step deadline is the hook for it.
+//! Real-time mode (issue 6, `sim-loop --realtime`): [`run_plant_role_realtime`] paces the
+//! plant by the wall clock at its integration step, waits for each control until its
+//! deadline, holds a stale control for at most `[realtime] max_stale_periods` periods and
+//! then applies the declared safe fallback (gravity compensation plus damping, or brake),
+//! flagged in the states it publishes and so in the recording
+//! ([`run_recorder_role_with`]); its counters ([`PlantReport`]) go into the summary.
 
 mod error;
 mod in_process;
 mod plant;
+mod realtime;
 mod roles;
 mod setup;
 mod sink;
@@ -41,7 +45,11 @@ mod trace;
 pub use error::RunError;
 pub use in_process::{RunOptions, RunOutput, run_in_process, status_bits, write_summary};
 pub use plant::{build_plant, split_state};
-pub use roles::{default_timeouts, run_controller_role, run_plant_role, run_recorder_role};
+pub use realtime::{LatencyUs, PlantReport, run_plant_role_realtime};
+pub use roles::{
+    default_timeouts, run_controller_role, run_plant_role, run_plant_role_reporting,
+    run_recorder_role, run_recorder_role_with,
+};
 pub use setup::{
     ControlOutcome, ControllerSetup, Coordinates, Frame, LEVEL_TOLERANCE, LoopController,
     ORIGIN_TOLERANCE, build_controller, step_mode, terminal_level,

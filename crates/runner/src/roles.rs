@@ -20,6 +20,7 @@ use feasible_scenario::{ModelSpec, RunSummary, Scenario, StepMode};
 use crate::error::RunError;
 use crate::in_process::{RunOptions, status_bits, write_summary};
 use crate::plant::{build_plant, split_state};
+use crate::realtime::PlantReport;
 use crate::setup::{LoopController, build_controller, step_mode};
 use crate::sink::{RunSink, SinkStep, control_mode, from_control_mode};
 use crate::trace::{TraceRecord, TraceWriter};
@@ -35,7 +36,7 @@ pub fn default_timeouts() -> Timeouts {
     }
 }
 
-fn ipc(role: &'static str) -> impl Fn(IpcError) -> RunError {
+pub(crate) fn ipc(role: &'static str) -> impl Fn(IpcError) -> RunError {
     move |source| RunError::Ipc { role, source }
 }
 
@@ -43,7 +44,7 @@ fn is_robot(s: &Scenario) -> bool {
     matches!(s.model, ModelSpec::Urdf(_))
 }
 
-fn state_message(
+pub(crate) fn state_message(
     k: u64,
     t: f64,
     plant_state: &[f64],
@@ -70,10 +71,47 @@ fn state_message(
         .map_err(msg)
 }
 
+/// `state` with the input applied over the step before it (robots: `n` joints).
+pub(crate) fn with_applied(state: State, u: &[f64], k: u64) -> Result<State, RunError> {
+    state.with_applied(u).map_err(|source| RunError::Message {
+        role: "plant",
+        k,
+        source,
+    })
+}
+
 /// The plant role: steps the scenario's plant, publishing each state and applying the
 /// control stamped with its step (absolute torques for a robot). Ends the run with the
 /// final state and the end-of-run marker, also when the plant itself fails.
 pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
+    run_plant_lockstep(s, spec, &mut PlantReport::default())
+}
+
+/// The plant role, lockstep ([`run_plant_role`]) or real time
+/// ([`crate::run_plant_role_realtime`]); writes its [`PlantReport`] to `report` (if
+/// given) also when the run fails.
+pub fn run_plant_role_reporting(
+    s: &Scenario,
+    spec: &RunSpec,
+    realtime: bool,
+    report: Option<&Path>,
+) -> Result<PlantReport, RunError> {
+    if realtime {
+        return crate::realtime::run_plant_role_realtime(s, spec, report);
+    }
+    let mut rep = PlantReport {
+        plant_rate_hz: 1.0 / s.plant.step_s,
+        control_rate_hz: 1.0 / s.controller.dt,
+        ..PlantReport::default()
+    };
+    let result = run_plant_lockstep(s, spec, &mut rep);
+    if let Some(p) = report {
+        rep.write(p)?;
+    }
+    result.map(|()| rep)
+}
+
+fn run_plant_lockstep(s: &Scenario, spec: &RunSpec, rep: &mut PlantReport) -> Result<(), RunError> {
     let mut plant = build_plant(s)?;
     let robot = is_robot(s);
     let dt = s.controller.dt;
@@ -81,9 +119,10 @@ pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
     ep.wait_for_controller().map_err(ipc("plant"))?;
     ep.wait_for_recorder().map_err(ipc("plant"))?;
     let steps = s.steps as u64;
+    let mut prev_u = vec![0.0; plant.input_dim()];
     for k in 0..steps {
         let t = k as f64 * dt;
-        let state = state_message(
+        let mut state = state_message(
             k,
             t,
             plant.state(),
@@ -91,7 +130,13 @@ pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
             plant.parameter_values(),
             robot,
         )?;
+        if robot && k > 0 {
+            state = with_applied(state, &prev_u, k)?;
+        }
         let control = ep.exchange(&state).map_err(ipc("plant"))?;
+        for (p, &u) in prev_u.iter_mut().zip(control.u()) {
+            *p = u;
+        }
         // The end-of-run marker takes the next seq: the controller ignores a state
         // whose seq is not newer than the last one it handled.
         if control.flags & control_flags::SHUTDOWN != 0 {
@@ -102,9 +147,11 @@ pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
             let _ = ep.finish(k + 1, t);
             return Err(RunError::PlantStep { k, source });
         }
+        rep.steps = k + 1;
+        rep.last_control_seq = Some(k);
     }
     let t = steps as f64 * dt;
-    let last = state_message(
+    let mut last = state_message(
         steps,
         t,
         plant.state(),
@@ -112,6 +159,9 @@ pub fn run_plant_role(s: &Scenario, spec: &RunSpec) -> Result<(), RunError> {
         plant.parameter_values(),
         robot,
     )?;
+    if robot && steps > 0 {
+        last = with_applied(last, &prev_u, steps)?;
+    }
     ep.publish_state(&last).map_err(ipc("plant"))?;
     ep.finish(steps + 1, t).map_err(ipc("plant"))
 }
@@ -248,6 +298,24 @@ pub fn run_recorder_role(
     opts: &RunOptions,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RunSummary, RunError> {
+    run_recorder_role_with(s, spec, opts, false, progress)
+}
+
+/// [`run_recorder_role`], for a lockstep (`realtime = false`) or a real-time run.
+///
+/// Real time: step `k` is recorded once state `k + 1` is in (its applied input is what
+/// the plant applied over period `k`: the fresh, held or fallback input, so `u` is the
+/// plant's, not the controller's), together with control and diagnostics `k` if they
+/// arrived; a step whose control never came (the controller lost) is recorded with mode
+/// `failed`. A step whose period had the plant's fallback carries
+/// [`step_status::FALLBACK`], and the first such step an error event.
+pub fn run_recorder_role_with(
+    s: &Scenario,
+    spec: &RunSpec,
+    opts: &RunOptions,
+    realtime: bool,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RunSummary, RunError> {
     // The same controller set-up as the controller role (for the frame and the terminal
     // set, so that x_K's membership of W is decided the same way); the controller itself
     // is dropped.
@@ -273,7 +341,8 @@ pub fn run_recorder_role(
     )?;
     let steps = s.steps as u64;
     let dt = s.controller.dt;
-    let result = record_loop(spec, &frame, &mut sink, steps, n, m, progress);
+    let lag = realtime.then_some(s.realtime.max_stale_periods as u64 + 2);
+    let result = record_loop(spec, &frame, &mut sink, steps, (n, m), lag, progress);
     let (x_final, abort) = match result {
         Ok(x) => (x, None),
         Err(e) => {
@@ -303,13 +372,17 @@ pub fn run_recorder_role(
 }
 
 /// Returns the final state `x_K` (controller coordinates) if it was received.
+///
+/// `lag`: `None` in lockstep (a step is recorded when its state, diagnostics and control
+/// are in); `Some(L)` in real time (see [`run_recorder_role_with`]; a step still waiting
+/// for its control when state `k + L` is in is recorded without it).
 fn record_loop(
     spec: &RunSpec,
     frame: &crate::setup::Frame,
     sink: &mut RunSink,
     steps: u64,
-    n: usize,
-    m: usize,
+    (n, m): (usize, usize),
+    lag: Option<u64>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Option<Vec<f64>>, RunError> {
     let mut ep = RecorderEndpoint::create(spec).map_err(ipc("recorder"))?;
@@ -318,10 +391,14 @@ fn record_loop(
     let mut inbox: Vec<Record> = Vec::with_capacity(64);
     let mut next = 0u64;
     let mut x_final: Option<Vec<f64>> = None;
+    let mut final_state: Option<State> = None;
+    let mut newest_state: Option<u64> = None;
+    let mut fallback_reported = false;
     let mut x = vec![0.0; n];
     let mut u = vec![0.0; m];
     loop {
         let status = ep.poll(|r| inbox.push(r));
+        let finished = matches!(status, Ok(RecorderStatus::Finished));
         for r in inbox.drain(..) {
             match r {
                 // The end-of-run marker carries no state: it must not replace x_K.
@@ -330,8 +407,13 @@ fn record_loop(
                     let mut xf = vec![0.0; n];
                     frame.coords.state_from_q_qd(st.q(), st.qd(), &mut xf);
                     x_final = Some(xf);
+                    final_state = Some(st);
+                    newest_state = Some(st.seq);
                 }
-                Record::State(st) => pending.entry(st.seq).or_default().state = Some(st),
+                Record::State(st) => {
+                    newest_state = Some(newest_state.map_or(st.seq, |s| s.max(st.seq)));
+                    pending.entry(st.seq).or_default().state = Some(st);
+                }
                 Record::Control(c) => pending.entry(c.seq).or_default().control = Some(c),
                 Record::Diagnostics(d) => pending.entry(d.seq).or_default().diagnostics = Some(d),
             }
@@ -339,19 +421,58 @@ fn record_loop(
         // Emit complete steps in order; a step lost to ring overwrite is skipped once a
         // later one is complete.
         while let Some((&k, p)) = pending.first_key_value() {
-            let (Some(st), Some(c), Some(d)) = (p.state, p.control, p.diagnostics) else {
-                break;
+            let (st, c, d) = (p.state, p.control, p.diagnostics);
+            let next_state = pending
+                .get(&(k + 1))
+                .and_then(|q| q.state)
+                .or(final_state.filter(|f| f.seq == k + 1));
+            let step = match lag {
+                None => match (st, c, d) {
+                    (Some(st), Some(c), Some(d)) => Some((st, Some(c), Some(d))),
+                    _ => break,
+                },
+                Some(lag) => {
+                    let overdue = finished || newest_state.is_some_and(|s| s >= k + lag);
+                    let complete = c.is_some() && d.is_some() && next_state.is_some();
+                    if !(complete || overdue) {
+                        break;
+                    }
+                    st.map(|st| (st, c, d))
+                }
             };
             pending.pop_first();
+            let Some((st, c, d)) = step else {
+                continue; // real time: the state of this step was lost
+            };
             if k < next {
                 continue;
             }
             next = k + 1;
             frame.coords.state_from_q_qd(st.q(), st.qd(), &mut x);
-            frame.coords.input_from_plant(c.u(), &mut u);
-            let mode = ControlMode::from_code(d.mode)
+            let fallback = lag.is_some() && next_state.is_some_and(|s| s.fallback_applied());
+            match (lag, next_state, c) {
+                (Some(_), Some(ns), _) => frame.coords.input_from_plant(ns.applied(), &mut u),
+                (_, _, Some(c)) => frame.coords.input_from_plant(c.u(), &mut u),
+                _ => u.iter_mut().for_each(|v| *v = f64::NAN),
+            }
+            let mode = d
+                .and_then(|d| ControlMode::from_code(d.mode))
                 .map(from_control_mode)
                 .unwrap_or(StepMode::Failed);
+            let mut status = d.map_or(0, |d| d.status);
+            if fallback {
+                status |= step_status::FALLBACK;
+                if !fallback_reported {
+                    fallback_reported = true;
+                    sink.event(
+                        k,
+                        st.t,
+                        EventLevel::Error,
+                        "the plant applied its safe fallback (no fresh control)",
+                    );
+                }
+            }
+            let nan = f64::NAN;
             sink.push(&SinkStep {
                 k,
                 t: st.t,
@@ -362,12 +483,12 @@ fn record_loop(
                 disturbance: st.disturbance(),
                 parameters: st.params(),
                 mode,
-                phi: d.phi,
-                decrease: d.decrease,
-                mu_l: d.mu_l,
-                terminal_level: d.terminal_level,
-                status: d.status,
-                solve_time_us: d.solve_time_ns as f64 / 1e3,
+                phi: d.map_or(nan, |d| d.phi),
+                decrease: d.map_or(nan, |d| d.decrease),
+                mu_l: d.map_or(nan, |d| d.mu_l),
+                terminal_level: d.map_or(nan, |d| d.terminal_level),
+                status,
+                solve_time_us: d.map_or(0.0, |d| d.solve_time_ns as f64 / 1e3),
             })?;
         }
         progress(sink.steps(), steps);

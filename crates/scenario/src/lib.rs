@@ -53,9 +53,10 @@ pub use expect::{
 };
 pub use spec::{
     Algorithm, BoxBounds, Constraints, ControllerSpec, DisturbanceSpec, Fallback, JointLimits,
-    LinearModel, LocalLaw, ModelSpec, PaperModel, PaperModelSpec, PlantKind, PlantSpec, Scenario,
-    ScheduleSpec, TerminalSet, TerminalSpec, UrdfModel,
+    LinearModel, LocalLaw, ModelSpec, PaperModel, PaperModelSpec, PlantKind, PlantSpec,
+    RealtimeSpec, SafeFallback, Scenario, ScheduleSpec, TerminalSet, TerminalSpec, UrdfModel,
 };
+pub use spec::{DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING, DEFAULT_MAX_STALE_PERIODS};
 pub use values::CountRange;
 
 use locate::{Locator, line_col};

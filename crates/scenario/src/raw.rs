@@ -9,7 +9,7 @@ use feasible_plant::spec::{DisturbanceSpec, ScheduleSpec};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::spec::{Algorithm, Fallback, LocalLaw, PaperModel, PlantKind};
+use crate::spec::{Algorithm, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback};
 use crate::values::{CountRange, FlexVec, Weight};
 
 /// The top level.
@@ -23,6 +23,18 @@ pub(crate) struct RawScenario {
     pub controller: Spanned<RawController>,
     pub plant: Spanned<RawPlant>,
     pub expect: Spanned<RawExpect>,
+    /// `[realtime]` (optional: used by `sim-loop --realtime`).
+    pub realtime: Option<Spanned<RawRealtime>>,
+}
+
+/// `[realtime]`: the plant's deadline and fallback policy in real-time mode.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRealtime {
+    pub max_stale_periods: Option<Spanned<i64>>,
+    pub fallback: Option<Spanned<SafeFallback>>,
+    pub damping: Option<Spanned<FlexVec>>,
+    pub deadline_fraction: Option<Spanned<f64>>,
 }
 
 /// Which kind of model `[model]` declares.

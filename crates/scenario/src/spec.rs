@@ -37,6 +37,78 @@ pub struct Scenario {
     pub plant: PlantSpec,
     /// What the run must show.
     pub expect: Expectations,
+    /// Real-time policy (`[realtime]`; defaults when the section is absent).
+    pub realtime: RealtimeSpec,
+}
+
+/// The plant's safe fallback in real-time mode, applied once the last control is stale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SafeFallback {
+    /// `tau = g(q) - Kd qd`: gravity of the nominal model at the current `q`, plus joint damping.
+    #[default]
+    GravityDamping,
+    /// `tau = g(q) - 10 Kd qd`: the same law with ten times the damping (stops the joints).
+    Brake,
+}
+
+impl SafeFallback {
+    /// The word used in scenario files and summaries.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SafeFallback::GravityDamping => "gravity-damping",
+            SafeFallback::Brake => "brake",
+        }
+    }
+
+    /// Factor applied to the declared damping (1 for `gravity-damping`, 10 for `brake`).
+    pub fn damping_factor(self) -> f64 {
+        match self {
+            SafeFallback::GravityDamping => 1.0,
+            SafeFallback::Brake => 10.0,
+        }
+    }
+}
+
+/// Default joint damping of the real-time fallback, N·m·s/rad.
+pub const DEFAULT_FALLBACK_DAMPING: f64 = 1.0;
+/// Default number of control periods a stale control is held.
+pub const DEFAULT_MAX_STALE_PERIODS: usize = 2;
+/// Default deadline of a control, as a fraction of the plant step.
+pub const DEFAULT_DEADLINE_FRACTION: f64 = 0.5;
+
+/// `[realtime]`, validated.
+///
+/// In real-time mode the plant publishes state `k` at the wall-clock instant of its
+/// step `k S` (`S` = plant steps per control period) and waits at most
+/// `deadline_fraction * step_s` for the control stamped `k`. Control `j` is *fresh* for
+/// period `j` and may be *held* over periods `j+1 ..= j+max_stale_periods`; from period
+/// `j + max_stale_periods + 1` on, without a newer control, the plant applies `fallback`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RealtimeSpec {
+    /// Whether the file has a `[realtime]` section.
+    pub declared: bool,
+    /// Control periods a stale control may be held.
+    pub max_stale_periods: usize,
+    /// The safe fallback.
+    pub fallback: SafeFallback,
+    /// Joint damping `Kd` per joint (N·m·s/rad; one per joint of the robot, empty otherwise).
+    pub damping: Vec<f64>,
+    /// Deadline of the control after the state's publication, as a fraction of the plant step.
+    pub deadline_fraction: f64,
+}
+
+impl RealtimeSpec {
+    /// The defaults for `joints` joints (the section absent).
+    pub fn defaults(joints: usize) -> RealtimeSpec {
+        RealtimeSpec {
+            declared: false,
+            max_stale_periods: DEFAULT_MAX_STALE_PERIODS,
+            fallback: SafeFallback::GravityDamping,
+            damping: vec![DEFAULT_FALLBACK_DAMPING; joints],
+            deadline_fraction: DEFAULT_DEADLINE_FRACTION,
+        }
+    }
 }
 
 /// The paper's named nonlinear models.

@@ -8,11 +8,13 @@ mod controller;
 mod expect;
 mod model;
 mod plant;
+mod realtime;
 
 use controller::validate_controller;
 use expect::validate_expect;
 use model::validate_model;
 use plant::validate_plant;
+use realtime::validate_realtime;
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -443,6 +445,9 @@ pub(crate) fn validate(
         validate_plant(&mut cx, &raw.plant, m, dt, duration_s, dir)
     });
     let expect = validate_expect(&mut cx, &raw.expect, duration_s);
+    let realtime = model
+        .as_ref()
+        .and_then(|m| validate_realtime(&mut cx, raw.realtime.as_ref(), m));
 
     let mut steps = 0;
     if let (Some(d), Some(c)) = (duration_s, controller.as_ref()) {
@@ -472,8 +477,8 @@ pub(crate) fn validate(
     if let Some(e) = ScenarioError::from_list(file, cx.errors) {
         return Err(e);
     }
-    match (model, controller, plant, expect, duration_s) {
-        (Some(m), Some(c), Some(p), Some(e), Some(d)) => Ok(Scenario {
+    match (model, controller, plant, expect, duration_s, realtime) {
+        (Some(m), Some(c), Some(p), Some(e), Some(d), Some(rt)) => Ok(Scenario {
             path: file.to_path_buf(),
             name,
             description: raw.description,
@@ -484,6 +489,7 @@ pub(crate) fn validate(
             controller: c,
             plant: p,
             expect: e,
+            realtime: rt,
         }),
         // Every `None` above pushed an error, so this is unreachable in practice;
         // report it rather than panic.

@@ -1,0 +1,460 @@
+//! The plant role in real-time mode (`sim-loop --realtime`, issue 6 item 1).
+//!
+//! The plant is paced by the wall clock at its integration step `h = plant.step_s`:
+//! plant step `i` starts at the absolute instant `T0 + i h` (sleep until shortly before
+//! it, then spin; deadlines are absolute, so the loop does not drift). With
+//! `S = dt / h` plant steps per control period, at plant step `k S` the plant publishes
+//! state `k` and waits for the control stamped `k` until `T0 + k S h +
+//! deadline_fraction h` (a blocking wait on the control stream's event). Then it
+//! integrates the `S` plant steps of period `k`, one per tick, checking for newly
+//! arrived controls before each (a control that arrives late is applied from the next
+//! plant step on).
+//!
+//! Staleness: control `j` is fresh in period `j` and may be held over periods
+//! `j + 1 ..= j + max_stale_periods`; in a period `k > j + max_stale_periods` (or before
+//! any control arrived) the plant applies the scenario's safe fallback, recomputed at
+//! every plant step from the current state: `tau = g(q) - f Kd qd`, clamped to the
+//! joint effort limits, with `g` the nominal model's gravity at the current `q`, `Kd`
+//! `[realtime] damping` and `f` 1 (`gravity-damping`) or 10 (`brake`). The state that
+//! ends a period in which the fallback was applied carries
+//! [`feasible_ipc::state_flags::FALLBACK_APPLIED`].
+//!
+//! The clock starts when control 0 has arrived (step 0 is a lockstep exchange: the
+//! controller's first plan may take long to compute; a real robot would stay braked).
+//! A lost controller does not stop the plant: it keeps its clock to the end of the
+//! scenario on the fallback, publishes the final state and the end-of-run marker, then
+//! reports the loss as an error ([`RunError::ControllerLost`]).
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use feasible_ipc::{Control, ControlPoll, PlantEndpoint, RunSpec, control_flags, state_flags};
+use feasible_model::DynamicsWorkspace;
+use feasible_scenario::{Constraints, ModelSpec, Scenario};
+use serde::{Deserialize, Serialize};
+
+use crate::error::RunError;
+use crate::plant::build_plant;
+use crate::roles::{ipc, state_message};
+
+/// Spin (instead of sleeping) for the last part of every wait for a plant step.
+const SPIN: Duration = Duration::from_micros(150);
+
+/// Percentiles of a latency, microseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct LatencyUs {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
+    /// Largest.
+    pub max: f64,
+    /// Number of samples.
+    pub samples: u64,
+}
+
+impl LatencyUs {
+    /// Percentiles (nearest rank) of `v` (sorted in place).
+    pub fn of(v: &mut [f64]) -> LatencyUs {
+        if v.is_empty() {
+            return LatencyUs::default();
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |p: f64| {
+            let i = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+            v.get(i).copied().unwrap_or(f64::NAN)
+        };
+        LatencyUs {
+            p50: at(0.5),
+            p99: at(0.99),
+            p999: at(0.999),
+            max: v.last().copied().unwrap_or(f64::NAN),
+            samples: v.len() as u64,
+        }
+    }
+}
+
+/// What the plant role reports about its run (written as JSON by `sim-loop`'s plant role
+/// and merged into the run's summary by the supervisor).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantReport {
+    /// Whether the run was real-time.
+    pub realtime: bool,
+    /// Control periods the plant completed.
+    pub steps: u64,
+    /// Plant steps per second (`1 / step_s`).
+    pub plant_rate_hz: f64,
+    /// Control periods per second (`1 / dt`).
+    pub control_rate_hz: f64,
+    /// Control periods in which the safe fallback was applied (at least one plant step).
+    pub fallback_steps: u64,
+    /// First such period.
+    pub first_fallback_step: Option<u64>,
+    /// The fallback (`gravity-damping` or `brake`).
+    pub fallback: String,
+    /// Periods a stale control may be held.
+    pub max_stale_periods: u64,
+    /// `seq` of the newest control the plant received.
+    pub last_control_seq: Option<u64>,
+    /// Controls received after their deadline.
+    pub late_controls: u64,
+    /// Periods whose control had not arrived by its deadline (including every period
+    /// after the controller was lost).
+    pub deadline_misses: u64,
+    /// Plant steps that started more than one plant step after their scheduled instant.
+    pub overruns: u64,
+    /// From the publication of state `k` to the plant's receipt of control `k`, for every
+    /// control `k` received (a late one is noticed at the plant step boundary after it
+    /// arrived).
+    pub loop_latency_us: LatencyUs,
+    /// Lateness of each plant step's start against its absolute schedule.
+    pub step_jitter_us: LatencyUs,
+    /// The period at whose deadline the controller was found lost.
+    pub controller_lost_at_step: Option<u64>,
+}
+
+impl PlantReport {
+    /// Writes the report as JSON.
+    pub fn write(&self, path: &Path) -> Result<(), RunError> {
+        let io = |source| RunError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let text = serde_json::to_string_pretty(self).map_err(|e| io(std::io::Error::other(e)))?;
+        std::fs::write(path, text + "\n").map_err(io)
+    }
+
+    /// Reads a report written by [`PlantReport::write`].
+    pub fn read(path: &Path) -> Result<PlantReport, RunError> {
+        let io = |source| RunError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let text = std::fs::read_to_string(path).map_err(io)?;
+        serde_json::from_str(&text).map_err(|e| io(std::io::Error::other(e)))
+    }
+}
+
+/// Sleeps, then spins, until `t`.
+fn wait_until(t: Instant) {
+    loop {
+        let now = Instant::now();
+        if now >= t {
+            return;
+        }
+        let left = t - now;
+        if left > SPIN {
+            std::thread::sleep(left - SPIN);
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// The safe fallback law, allocation-free after construction.
+struct SafeLaw {
+    robot: feasible_model::Robot,
+    params: feasible_model::Parameters,
+    ws: DynamicsWorkspace,
+    gains: Vec<f64>,
+    tau_max: Vec<f64>,
+    g: Vec<f64>,
+}
+
+impl SafeLaw {
+    fn of(s: &Scenario) -> Result<SafeLaw, RunError> {
+        let unsupported = |reason: &str| RunError::Unsupported {
+            file: s.path.clone(),
+            field: "realtime".into(),
+            reason: reason.to_owned(),
+        };
+        let ModelSpec::Urdf(u) = &s.model else {
+            return Err(unsupported(
+                "real-time mode needs a robot (`[model] kind = \"urdf\"`): its fallback is \
+                 gravity compensation plus joint damping",
+            ));
+        };
+        let dof = u.robot.dof();
+        let tau_max = match &s.controller.constraints {
+            Constraints::Joint(j) => j.tau_max.iter().copied().collect(),
+            Constraints::Box(_) => vec![f64::INFINITY; dof],
+        };
+        let f = s.realtime.fallback.damping_factor();
+        let gains: Vec<f64> = (0..dof)
+            .map(|i| {
+                f * s
+                    .realtime
+                    .damping
+                    .get(i)
+                    .copied()
+                    .unwrap_or(feasible_scenario::DEFAULT_FALLBACK_DAMPING)
+            })
+            .collect();
+        Ok(SafeLaw {
+            params: u.robot.nominal_parameters(),
+            ws: DynamicsWorkspace::new(&u.robot),
+            robot: u.robot.clone(),
+            gains,
+            tau_max,
+            g: vec![0.0; dof],
+        })
+    }
+
+    /// `tau = clamp(g(q) - f Kd qd, ±tau_max)`.
+    fn torque(&mut self, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<(), RunError> {
+        self.robot
+            .gravity_torque(&self.params, q, &mut self.ws, &mut self.g)
+            .map_err(|source| RunError::Fallback { source })?;
+        for (i, t) in tau.iter_mut().enumerate() {
+            let g = self.g.get(i).copied().unwrap_or(0.0);
+            let v = qd.get(i).copied().unwrap_or(0.0);
+            let k = self.gains.get(i).copied().unwrap_or(0.0);
+            let lim = self.tau_max.get(i).copied().unwrap_or(f64::INFINITY);
+            *t = (g - k * v).clamp(-lim, lim);
+        }
+        Ok(())
+    }
+}
+
+/// The plant role in real-time mode (see the module docs). Writes `report` (if given)
+/// at the end, also when the run ends with an error.
+pub fn run_plant_role_realtime(
+    s: &Scenario,
+    spec: &RunSpec,
+    report: Option<&Path>,
+) -> Result<PlantReport, RunError> {
+    let mut law = SafeLaw::of(s)?;
+    let mut plant = build_plant(s)?;
+    let dt = s.controller.dt;
+    let h = s.plant.step_s;
+    let sub = s.plant.substeps.max(1);
+    let steps = s.steps as u64;
+    let mut rep = PlantReport {
+        realtime: true,
+        plant_rate_hz: 1.0 / h,
+        control_rate_hz: 1.0 / dt,
+        fallback: s.realtime.fallback.as_str().to_owned(),
+        max_stale_periods: s.realtime.max_stale_periods as u64,
+        ..PlantReport::default()
+    };
+    // Set-up allocations: the latency samples of the whole run.
+    let mut latency: Vec<f64> = Vec::with_capacity(s.steps + 1);
+    let mut jitter: Vec<f64> = Vec::with_capacity(s.steps.saturating_mul(sub) + 1);
+    let result = realtime_loop(
+        s,
+        spec,
+        &mut law,
+        plant.as_mut(),
+        &mut rep,
+        (&mut latency, &mut jitter),
+        (dt, h, sub, steps),
+    );
+    rep.loop_latency_us = LatencyUs::of(&mut latency);
+    rep.step_jitter_us = LatencyUs::of(&mut jitter);
+    if let Some(p) = report {
+        rep.write(p)?;
+    }
+    result.map(|()| rep)
+}
+
+fn realtime_loop(
+    s: &Scenario,
+    spec: &RunSpec,
+    law: &mut SafeLaw,
+    plant: &mut dyn feasible_plant::Plant,
+    rep: &mut PlantReport,
+    (latency, jitter): (&mut Vec<f64>, &mut Vec<f64>),
+    (dt, h, sub, steps): (f64, f64, usize, u64),
+) -> Result<(), RunError> {
+    let n = plant.input_dim();
+    let max_stale = s.realtime.max_stale_periods as u64;
+    let step = Duration::from_secs_f64(h);
+    let deadline_after = Duration::from_secs_f64(h * s.realtime.deadline_fraction);
+    let mut ep = PlantEndpoint::create(spec).map_err(ipc("plant"))?;
+    ep.wait_for_controller().map_err(ipc("plant"))?;
+    ep.wait_for_recorder().map_err(ipc("plant"))?;
+    let mut tau = vec![0.0; n];
+    let mut applied = vec![0.0; n];
+    let mut disturbance = vec![0.0; plant.applied_disturbance().len()];
+    let mut held: Option<Control> = None;
+    let mut lost: Option<feasible_ipc::PeerLoss> = None;
+    let mut fallback_prev = false;
+    let mut t0 = Instant::now();
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let tick0 = k.saturating_mul(sub as u64);
+        let scheduled = t0 + step.mul_f64(tick0 as f64);
+        if k > 0 {
+            wait_until(scheduled);
+            let late = Instant::now().saturating_duration_since(scheduled);
+            jitter.push(late.as_secs_f64() * 1e6);
+            if late > step {
+                rep.overruns += 1;
+            }
+        }
+        if ep.termination_requested() {
+            let _ = ep.finish(k, t);
+            return Err(ipc("plant")(feasible_ipc::IpcError::TerminationRequested {
+                run_id: spec.run_id().to_owned(),
+                role: feasible_ipc::Role::Plant,
+            }));
+        }
+        let mut state = state_message(
+            k,
+            t,
+            plant.state(),
+            &disturbance,
+            plant.parameter_values(),
+            true,
+        )?;
+        if k > 0 {
+            state = state
+                .with_applied(&applied)
+                .map_err(|source| RunError::Message {
+                    role: "plant",
+                    k,
+                    source,
+                })?;
+        }
+        if fallback_prev {
+            state.flags |= state_flags::FALLBACK_APPLIED;
+        }
+        ep.publish_state(&state).map_err(ipc("plant"))?;
+        let published = Instant::now();
+        let mut fresh = false;
+        if k == 0 {
+            // Lockstep for step 0; the clock starts when its control is in.
+            let c = ep.wait_control(0).map_err(ipc("plant"))?;
+            latency.push(published.elapsed().as_secs_f64() * 1e6);
+            held = Some(c);
+            fresh = true;
+            t0 = Instant::now();
+        } else if lost.is_none() {
+            let deadline = scheduled + deadline_after;
+            match ep.poll_control(k, deadline).map_err(ipc("plant"))? {
+                ControlPoll::OnTime(c) => {
+                    latency.push(published.elapsed().as_secs_f64() * 1e6);
+                    held = Some(c);
+                    fresh = true;
+                }
+                ControlPoll::Late(c) => {
+                    if held.is_none_or(|hc| hc.seq < c.seq) {
+                        held = Some(c);
+                    }
+                }
+                ControlPoll::Missed => {}
+                ControlPoll::PeerLost(loss) => {
+                    lost = Some(loss);
+                    rep.controller_lost_at_step = Some(k);
+                    eprintln!(
+                        "sim-loop[plant]: step {k}: the controller was lost ({loss}); \
+                         the plant holds its last control for at most {max_stale} period(s), \
+                         then applies the {} fallback to the end of the run",
+                        s.realtime.fallback.as_str()
+                    );
+                }
+            }
+        } else {
+            rep.deadline_misses += 1;
+        }
+        if let Some(c) = held
+            && c.flags & control_flags::SHUTDOWN != 0
+        {
+            let _ = ep.finish(k + 1, t);
+            return Err(RunError::ControllerShutdown { k });
+        }
+        applied.iter_mut().for_each(|v| *v = 0.0);
+        disturbance.iter_mut().for_each(|v| *v = 0.0);
+        let mut fallback_now = false;
+        for j in 0..sub {
+            if j > 0 {
+                let at = t0 + step.mul_f64((tick0 + j as u64) as f64);
+                wait_until(at);
+                let late = Instant::now().saturating_duration_since(at);
+                jitter.push(late.as_secs_f64() * 1e6);
+                if late > step {
+                    rep.overruns += 1;
+                }
+                if lost.is_none()
+                    && let Some(c) = ep.take_control(k).map_err(ipc("plant"))?
+                    && held.is_none_or(|hc| hc.seq < c.seq)
+                {
+                    if c.seq == k && !fresh {
+                        // Control k after its deadline: late, applied from here on.
+                        latency.push(published.elapsed().as_secs_f64() * 1e6);
+                        rep.late_controls += 1;
+                        fresh = true;
+                    }
+                    held = Some(c);
+                }
+            }
+            let usable = held.filter(|c| k.saturating_sub(c.seq) <= max_stale);
+            match usable {
+                Some(c) => {
+                    for (d, &u) in tau.iter_mut().zip(c.u()) {
+                        *d = u;
+                    }
+                }
+                None => {
+                    let (q, qd) = plant.state().split_at(n);
+                    law.torque(q, qd, &mut tau)?;
+                    fallback_now = true;
+                }
+            }
+            if let Err(source) = plant.advance(&tau, h) {
+                let _ = ep.finish(k + 1, t);
+                return Err(RunError::PlantStep { k, source });
+            }
+            let w = 1.0 / sub as f64;
+            for (a, &u) in applied.iter_mut().zip(&tau) {
+                *a += w * u;
+            }
+            for (a, &d) in disturbance.iter_mut().zip(plant.applied_disturbance()) {
+                *a += w * d;
+            }
+        }
+        if fallback_now {
+            rep.fallback_steps += 1;
+            rep.first_fallback_step.get_or_insert(k);
+        }
+        fallback_prev = fallback_now;
+        rep.steps = k + 1;
+    }
+    let t_end = steps as f64 * dt;
+    let mut last = state_message(
+        steps,
+        t_end,
+        plant.state(),
+        &disturbance,
+        plant.parameter_values(),
+        true,
+    )?
+    .with_applied(&applied)
+    .map_err(|source| RunError::Message {
+        role: "plant",
+        k: steps,
+        source,
+    })?;
+    if fallback_prev {
+        last.flags |= state_flags::FALLBACK_APPLIED;
+    }
+    ep.publish_state(&last).map_err(ipc("plant"))?;
+    ep.finish(steps + 1, t_end).map_err(ipc("plant"))?;
+    let stats = ep.stats();
+    rep.late_controls += stats.late_controls;
+    rep.deadline_misses += stats.deadline_misses;
+    rep.last_control_seq = held.map(|c| c.seq);
+    if let Some(loss) = lost {
+        return Err(RunError::ControllerLost {
+            k: rep.controller_lost_at_step.unwrap_or(0),
+            loss,
+            last_control: rep.last_control_seq,
+            first_fallback: rep.first_fallback_step,
+            fallback: s.realtime.fallback.as_str(),
+            steps,
+        });
+    }
+    Ok(())
+}
