@@ -1,0 +1,331 @@
+//! Faults of a real run, through the real `sim-loop` binary and its three role processes
+//! (issue 6 item 1):
+//!
+//! * the controller SIGKILLed mid-run in real-time mode: the plant applies its safe
+//!   fallback within `max_stale_periods + 1` control periods of the last control it
+//!   received, counted in steps by the plant's own clock, keeps its clock to the end,
+//!   and the run ends with exit 3 and an error naming the controller; the recording is
+//!   complete and decodes;
+//! * the recorder SIGKILLed: control runs to the end, the loss is reported on stderr and
+//!   in the summary (`recorder_lost`), exit 3;
+//! * every role of a run SIGKILLed: the next run with the same run id removes the
+//!   leftover shared memory and succeeds.
+//!
+//! Nothing here asserts a speed: rates are slow (plant 200 Hz, control 50 Hz) and every
+//! wall-clock figure is a generous cap on how long we wait, never a pass criterion.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+/// Cap for any single run (generous: a loaded 2-core machine).
+const RUN_CAP: Duration = Duration::from_secs(180);
+/// Cap for a run to get going.
+const START_CAP: Duration = Duration::from_secs(90);
+/// `step_status::FALLBACK`.
+const FALLBACK_BIT: u32 = 1 << 3;
+
+/// planar2 on the analytic plant at 200 Hz, LQR at 50 Hz (cheap in debug builds), a
+/// `[realtime]` section holding a stale control for one period, then braking.
+fn planar2_realtime(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
+    let urdf = repo().join("robots/planar2.urdf");
+    let text = format!(
+        r#"name = "{name}"
+description = "planar2 holding q* under LQR; real-time fault tests (tests/realtime_faults.rs)."
+duration_s = {duration_s}
+
+[model]
+kind = "urdf"
+urdf = "{urdf}"
+target_q = [0.6, -0.8]
+initial_q = [0.55, -0.75]
+initial_qd = [0.0, 0.0]
+
+[controller]
+algorithm = "lqr"
+dt = 0.02
+Q = [100.0, 100.0, 1.0, 1.0]
+R = [1.0, 1.0]
+
+[plant]
+kind = "analytic"
+step_s = 0.005
+
+[realtime]
+max_stale_periods = 1
+fallback = "gravity-damping"
+damping = 2.0
+deadline_fraction = 0.5
+
+[expect]
+"#,
+        urdf = urdf.display()
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write scenario");
+    path
+}
+
+/// `(pid, cmdline)` of the processes whose command line has `--run-id <id>` and, if
+/// given, `--role <role>`.
+fn role_pids(run_id: &str, role: Option<&str>) -> Vec<u32> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for e in entries.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .filter(|a| !a.is_empty())
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        let value = |flag: &str| {
+            args.windows(2)
+                .find(|w| w[0] == flag)
+                .map(|w| w[1].clone())
+        };
+        if value("--run-id").as_deref() == Some(run_id)
+            && value("--role").is_some()
+            && role.is_none_or(|r| value("--role").as_deref() == Some(r))
+        {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+fn kill9(pid: u32) {
+    let status = std::process::Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .status()
+        .expect("run kill");
+    assert!(status.success(), "kill -KILL {pid}");
+}
+
+fn trace_lines(path: &Path) -> usize {
+    std::fs::read_to_string(path)
+        .map(|t| t.lines().filter(|l| l.ends_with('}')).count())
+        .unwrap_or(0)
+}
+
+/// Waits until `role` of `run_id` runs and the controller traced `min_steps` steps.
+fn wait_running(run: &mut Running, run_id: &str, role: &str, trace: &Path, min_steps: usize) -> u32 {
+    let started = Instant::now();
+    loop {
+        if let Some(&pid) = role_pids(run_id, Some(role)).first()
+            && trace_lines(trace) >= min_steps
+        {
+            return pid;
+        }
+        if let Ok(Some(status)) = run.child.try_wait() {
+            panic!("sim-loop ended ({status}) before the {role} could be killed");
+        }
+        if started.elapsed() > START_CAP {
+            run.kill_group();
+            panic!("the run did not get going within {START_CAP:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn unique(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    format!("{tag}-{}-{nanos:x}", std::process::id())
+}
+
+fn u64_of(v: &serde_json::Value, key: &str) -> u64 {
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("summary `{key}`: expected an integer, got {}", v[key]))
+}
+
+#[test]
+fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
+    let dir = scratch("rt-kill-controller");
+    // 6 s of simulated time = 300 control periods of 20 ms, 4 plant steps each.
+    let scenario = planar2_realtime(&dir, "rt-kill-controller", 6.0);
+    let files = RunFiles::in_dir(&dir, "run");
+    let run_id = unique("rtkc");
+    let args = [
+        scenario.to_str().expect("utf-8"),
+        "--realtime",
+        "--run-id",
+        &run_id,
+        "--record",
+        files.rrd.to_str().expect("utf-8"),
+        "--summary-json",
+        files.summary.to_str().expect("utf-8"),
+        "--trace",
+        files.trace.to_str().expect("utf-8"),
+    ];
+    let mut run = start(SIM_LOOP, &args, &repo());
+    let controller = wait_running(&mut run, &run_id, "controller", &files.trace, 10);
+    kill9(controller);
+    let out = run.wait_capped(RUN_CAP);
+    eprintln!("{}", out.describe());
+
+    assert!(!out.timed_out, "{}", out.describe());
+    assert_eq!(out.code, Some(3), "{}", out.describe());
+    assert!(!out.stderr.contains("panicked"), "{}", out.describe());
+    let last = out.stderr_lines().last().map(|l| (*l).to_owned()).unwrap_or_default();
+    assert!(
+        last.starts_with("sim-loop: ") && last.contains("controller"),
+        "final line does not name the controller: {last}"
+    );
+    assert!(
+        out.stderr.contains("the controller was lost"),
+        "the plant does not report the lost controller:\n{}",
+        out.stderr
+    );
+
+    // The plant's own counts (its clock: control periods).
+    let summary = read_json(&files.summary);
+    let steps = u64_of(&summary, "steps");
+    // 6 s / 20 ms: the plant kept its clock to the end of the scenario.
+    assert_eq!(steps, 300, "{summary}");
+    let max_stale = u64_of(&summary, "max_stale_periods");
+    assert_eq!(max_stale, 1);
+    let last_control = u64_of(&summary, "last_control_seq");
+    assert!(last_control < steps, "{summary}");
+    let fallback_steps = u64_of(&summary, "fallback_steps");
+    // From period last_control + max_stale + 1 on, every period is on the fallback:
+    // at least that many fallback periods (more if the controller was ever late before).
+    let bound = last_control + max_stale + 1;
+    assert!(bound - last_control <= 2, "the declared bound is two periods");
+    assert!(
+        fallback_steps >= steps - bound,
+        "fallback in {fallback_steps} periods, expected every period from {bound} to {steps}: {summary}"
+    );
+    assert!(summary["controller_lost_at_step"].as_u64().is_some(), "{summary}");
+
+    // The recording is complete, decodes, and flags the fallback in every step from the
+    // bound to the end (status bit FALLBACK).
+    let rec = feasible_record::read_recording(&files.rrd).expect("read the recording");
+    assert!(rec.complete, "recording incomplete: {:?}", rec.decode_error);
+    let status = rec
+        .scalar_series("/status/code")
+        .unwrap_or_else(|| panic!("no /status/code in {:?}", rec.entities.keys()));
+    assert_eq!(status.len() as u64, steps, "one status per step");
+    let flagged: Vec<u64> = status
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, c))| (*c as u32) & FALLBACK_BIT != 0)
+        .map(|(k, _)| k as u64)
+        .collect();
+    assert_eq!(flagged.len() as u64, fallback_steps, "recording vs summary");
+    for k in bound..steps {
+        assert!(
+            flagged.binary_search(&k).is_ok(),
+            "step {k} (>= {bound}) is not flagged fallback; flagged: {flagged:?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn killed_recorder_lets_control_finish_and_reports_the_loss() {
+    let dir = scratch("rt-kill-recorder");
+    // Lockstep: the recorder is off the control path in either mode; lockstep keeps
+    // this test independent of the machine's load.
+    let scenario = planar2_realtime(&dir, "rt-kill-recorder", 20.0);
+    let files = RunFiles::in_dir(&dir, "run");
+    let run_id = unique("rtkr");
+    let args = [
+        scenario.to_str().expect("utf-8"),
+        "--run-id",
+        &run_id,
+        "--record",
+        files.rrd.to_str().expect("utf-8"),
+        "--summary-json",
+        files.summary.to_str().expect("utf-8"),
+        "--trace",
+        files.trace.to_str().expect("utf-8"),
+    ];
+    let mut run = start(SIM_LOOP, &args, &repo());
+    let recorder = wait_running(&mut run, &run_id, "recorder", &files.trace, 5);
+    kill9(recorder);
+    let out = run.wait_capped(RUN_CAP);
+    eprintln!("{}", out.describe());
+    assert!(!out.timed_out, "{}", out.describe());
+    assert_eq!(out.code, Some(3), "{}", out.describe());
+    assert!(
+        out.stderr.contains("the recorder was lost") && out.stderr.contains("ran to the end"),
+        "{}",
+        out.describe()
+    );
+    // 20 s / 20 ms = 1000 steps: the controller answered every one (its trace).
+    assert_eq!(trace_lines(&files.trace), 1000, "{}", out.describe());
+    let summary = read_json(&files.summary);
+    assert_eq!(summary["recorder_lost"], serde_json::Value::Bool(true), "{summary}");
+    assert_eq!(u64_of(&summary, "steps"), 1000, "{summary}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
+    let dir = scratch("rt-leftover");
+    let long = planar2_realtime(&dir, "rt-leftover", 2000.0);
+    let short = planar2_realtime(&dir, "rt-leftover-next", 0.4);
+    let files = RunFiles::in_dir(&dir, "killed");
+    let run_id = unique("rtlo");
+    let args = [
+        long.to_str().expect("utf-8"),
+        "--run-id",
+        &run_id,
+        "--record",
+        files.rrd.to_str().expect("utf-8"),
+        "--trace",
+        files.trace.to_str().expect("utf-8"),
+    ];
+    let mut run = start(SIM_LOOP, &args, &repo());
+    wait_running(&mut run, &run_id, "plant", &files.trace, 5);
+    // SIGKILL the supervisor first (so it cannot react), then every role.
+    kill9(run.pid());
+    for pid in role_pids(&run_id, None) {
+        kill9(pid);
+    }
+    let _ = run.wait_capped(Duration::from_secs(10));
+    let spec = feasible_ipc::RunSpec::new(&run_id).expect("run id");
+    let before = feasible_ipc::run_residue(&spec).expect("residue");
+    assert!(
+        !before.nodes.is_empty(),
+        "the killed run left no node behind (nothing to clean): {before:?}"
+    );
+    assert!(before.nodes.iter().all(|(_, alive)| !alive), "{before:?}");
+
+    let next = RunFiles::in_dir(&dir, "next");
+    let args = [
+        short.to_str().expect("utf-8"),
+        "--run-id",
+        &run_id,
+        "--record",
+        next.rrd.to_str().expect("utf-8"),
+        "--summary-json",
+        next.summary.to_str().expect("utf-8"),
+    ];
+    let out = run_capped(SIM_LOOP, &args, &repo(), RUN_CAP);
+    eprintln!("{}", out.describe());
+    assert_eq!(out.code, Some(0), "{}", out.describe());
+    assert!(
+        out.stderr.contains("removed the shared memory of"),
+        "{}",
+        out.describe()
+    );
+    // 0.4 s / 20 ms.
+    assert_eq!(u64_of(&read_json(&next.summary), "steps"), 20);
+    let after = feasible_ipc::run_residue(&spec).expect("residue");
+    assert!(after.is_empty(), "residue after the second run: {after:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
