@@ -1,9 +1,19 @@
 //! `feasible terminal-set`: the terminal set `W` of a controller — gain `K`,
 //! Lyapunov matrix `P`, level `alpha`, disturbance margin and how each was verified.
+//!
+//! For a URDF scenario with the Appendix ellipsoid and the LQR law it also certifies a level
+//! for the robot's NONLINEAR RK4 map (interval mean-value enclosure,
+//! `feasible_mpc::robot_certify`) and says whether the controller's level is within it.
 
 use std::path::PathBuf;
 
-use feasible_mpc::{PaperExample, TerminalSetReport, terminal_set_report};
+use feasible_model::DiscreteMap;
+use feasible_mpc::robot_certify::{CertifyOptions, RobotCertifier, robot_terminal_design};
+use feasible_mpc::{
+    BoxConstraints, LinearModel, PaperExample, QuadraticCost, TerminalSetReport,
+    terminal_set_report,
+};
+use feasible_scenario::{LocalLaw, ModelSpec, Scenario, TerminalSet};
 
 use crate::exit::{Failure, OK};
 
@@ -19,17 +29,47 @@ pub struct TerminalSetArgs {
     /// Print one JSON object (keys kind, K, P, alpha, disturbance_margin, verified).
     #[arg(long)]
     pub json: bool,
+    /// Sub-box budget per tried level of the nonlinear certificate (robots; 0: skip it).
+    #[arg(long, value_name = "N", default_value_t = 32)]
+    pub certify_boxes: usize,
+}
+
+/// The nonlinear-map certificate of a robot scenario's ellipsoid.
+#[derive(Debug, serde::Serialize)]
+struct NonlinearReport {
+    /// Level certified for the RK4 map (min with (22)).
+    alpha: Option<f64>,
+    /// The controller's level (from its linear prediction model).
+    controller_alpha: Option<f64>,
+    /// Whether the controller's level is within the certified one.
+    controller_alpha_certified: bool,
+    /// RK4 substeps of the map certified.
+    substeps: usize,
+    /// Wall time of the certificate (s).
+    seconds: f64,
+    /// How, or why not.
+    verified: String,
 }
 
 /// Runs `feasible terminal-set`.
 pub fn run(a: &TerminalSetArgs) -> Result<u8, Failure> {
+    let mut nonlinear = None;
     let report = match (&a.paper, &a.scenario) {
         (Some(name), _) => {
             let example = PaperExample::from_name(name)
                 .map_err(|e| Failure::bad_input(anyhow::anyhow!("--paper: {e}")))?;
             terminal_set_report(example).map_err(Failure::aborted)?
         }
-        (None, Some(path)) => scenario_report(path)?,
+        (None, Some(path)) => {
+            let scenario = feasible_scenario::load(path).map_err(Failure::bad_input)?;
+            let report = feasible_runner::build_controller(&scenario)
+                .map(|setup| setup.report)
+                .map_err(Failure::bad_input)?;
+            if a.certify_boxes > 0 {
+                nonlinear = robot_nonlinear(&scenario, &report, a.certify_boxes)?;
+            }
+            report
+        }
         (None, None) => {
             return Err(Failure::bad_input(anyhow::anyhow!(
                 "give a scenario file or --paper NAME"
@@ -37,19 +77,112 @@ pub fn run(a: &TerminalSetArgs) -> Result<u8, Failure> {
         }
     };
     if a.json {
-        let text = serde_json::to_string_pretty(&report).map_err(Failure::aborted)?;
+        let mut value = serde_json::to_value(&report).map_err(Failure::aborted)?;
+        if let (Some(nl), Some(obj)) = (&nonlinear, value.as_object_mut()) {
+            obj.insert(
+                "nonlinear".into(),
+                serde_json::to_value(nl).map_err(Failure::aborted)?,
+            );
+        }
+        let text = serde_json::to_string_pretty(&value).map_err(Failure::aborted)?;
         println!("{text}");
     } else {
         print_report(&report);
+        if let Some(nl) = &nonlinear {
+            print_nonlinear(nl);
+        }
     }
     Ok(OK)
 }
 
-fn scenario_report(path: &std::path::Path) -> Result<TerminalSetReport, Failure> {
-    let scenario = feasible_scenario::load(path).map_err(Failure::bad_input)?;
-    feasible_runner::build_controller(&scenario)
-        .map(|setup| setup.report)
-        .map_err(Failure::bad_input)
+/// The level certified for the robot's nonlinear RK4 map (URDF scenarios with the Appendix
+/// ellipsoid and the LQR law; `None` otherwise).
+fn robot_nonlinear(
+    s: &Scenario,
+    report: &TerminalSetReport,
+    max_boxes: usize,
+) -> Result<Option<NonlinearReport>, Failure> {
+    let (ModelSpec::Urdf(u), TerminalSet::Ellipsoid, LocalLaw::Lqr) = (
+        &s.model,
+        &s.controller.terminal.set,
+        s.controller.terminal.local_law,
+    ) else {
+        return Ok(None);
+    };
+    let start = std::time::Instant::now();
+    let frame = feasible_runner::Frame::of(s).map_err(Failure::bad_input)?;
+    let Some(lin) = &frame.linearization else {
+        return Ok(None);
+    };
+    let params = u.robot.nominal_parameters();
+    let dt = s.controller.dt;
+    let substeps = DiscreteMap::recommended_substeps(&u.robot, &params, &u.target_q, dt)
+        .map_err(Failure::aborted)?;
+    let map =
+        DiscreteMap::new(&u.robot, &params, &u.target_q, dt, substeps).map_err(Failure::aborted)?;
+    let b = &frame.bounds;
+    let bounds = BoxConstraints {
+        u_min: b.u_min.iter().copied().collect(),
+        u_max: b.u_max.iter().copied().collect(),
+        x_min: b.x_min.iter().copied().collect(),
+        x_max: b.x_max.iter().copied().collect(),
+    };
+    let cost = QuadraticCost::new(s.controller.q.clone(), s.controller.r.clone())
+        .map_err(Failure::aborted)?;
+    let model = LinearModel::new(lin.a.clone(), lin.b.clone()).map_err(Failure::aborted)?;
+    let options = CertifyOptions {
+        max_boxes,
+        ..CertifyOptions::default()
+    };
+    let outcome = RobotCertifier::new(&map, options)
+        .and_then(|c| robot_terminal_design(&model, &c, &cost, &bounds));
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(Some(match outcome {
+        Ok(design) => {
+            let alpha = design.report.alpha;
+            NonlinearReport {
+                alpha,
+                controller_alpha: report.alpha,
+                controller_alpha_certified: matches!(
+                    (alpha, report.alpha),
+                    (Some(nl), Some(c)) if c <= nl
+                ),
+                substeps,
+                seconds,
+                verified: design.report.verified,
+            }
+        }
+        Err(e) => NonlinearReport {
+            alpha: None,
+            controller_alpha: report.alpha,
+            controller_alpha_certified: false,
+            substeps,
+            seconds,
+            verified: e.to_string(),
+        },
+    }))
+}
+
+fn print_nonlinear(nl: &NonlinearReport) {
+    match nl.alpha {
+        Some(alpha) => println!(
+            "nonlinear RK4 map ({} substeps): alpha certified = {alpha:.6e}; the controller's \
+             alpha {} ({:.1} s)",
+            nl.substeps,
+            if nl.controller_alpha_certified {
+                "is within it"
+            } else {
+                "is NOT within it: certified for the linear model only"
+            },
+            nl.seconds
+        ),
+        None => println!(
+            "nonlinear RK4 map ({} substeps): no level certified; the controller's alpha is \
+             certified for the linear model only ({:.1} s)",
+            nl.substeps, nl.seconds
+        ),
+    }
+    println!("nonlinear certificate: {}", nl.verified);
 }
 
 fn print_report(r: &TerminalSetReport) {

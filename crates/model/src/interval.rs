@@ -120,12 +120,12 @@ impl Interval {
 
     /// Whether `v` is a member.
     pub fn contains(&self, v: f64) -> bool {
-        self.lo <= v && v <= self.hi
+        (self.lo..=self.hi).contains(&v)
     }
 
     /// Whether `v` is within `tol` of the interval.
     pub fn contains_near(&self, v: f64, tol: f64) -> bool {
-        self.lo - tol <= v && v <= self.hi + tol
+        (self.lo - tol..=self.hi + tol).contains(&v)
     }
 
     /// Whether both ends are finite.
@@ -158,7 +158,7 @@ impl Interval {
     }
 
     /// `self / d`; an error when `d` contains 0.
-    pub fn div(self, d: Interval) -> Result<Interval, ModelError> {
+    pub fn checked_div(self, d: Interval) -> Result<Interval, ModelError> {
         if d.lo <= 0.0 && d.hi >= 0.0 {
             return Err(ModelError::Numerical {
                 what: "interval division",
@@ -196,7 +196,7 @@ impl Interval {
         // including one only widens the enclosure.
         let near = |t: f64| {
             let tol = 1e-12 * (1.0 + t.abs());
-            t >= self.lo - tol && t <= self.hi + tol
+            (self.lo - tol..=self.hi + tol).contains(&t)
         };
         let k0 = ((self.lo - FRAC_PI_2) / PI).floor() as i64 - 1;
         let k1 = ((self.hi - FRAC_PI_2) / PI).ceil() as i64 + 1;
@@ -304,7 +304,7 @@ pub trait Scalar:
     /// `(sin, cos)`.
     fn sin_cos(self) -> (Self, Self);
     /// `self / d`; an error when `d` may be 0.
-    fn div(self, d: Self) -> Result<Self, ModelError>;
+    fn try_div(self, d: Self) -> Result<Self, ModelError>;
     /// The value enclosure.
     fn value(&self) -> Interval;
 }
@@ -319,8 +319,8 @@ impl Scalar for Interval {
     fn sin_cos(self) -> (Self, Self) {
         Interval::sin_cos(self)
     }
-    fn div(self, d: Self) -> Result<Self, ModelError> {
-        Interval::div(self, d)
+    fn try_div(self, d: Self) -> Result<Self, ModelError> {
+        Interval::checked_div(self, d)
     }
     fn value(&self) -> Interval {
         *self
@@ -478,9 +478,9 @@ impl Scalar for Dual {
         let (s, c) = self.v.sin_cos();
         let mut ds = self.d;
         let mut dc = self.d;
-        for i in 0..self.len {
-            ds[i] = c * self.d[i];
-            dc[i] = -(s * self.d[i]);
+        for ((a, b), d) in ds.iter_mut().zip(dc.iter_mut()).zip(&self.d).take(self.len) {
+            *a = c * *d;
+            *b = -(s * *d);
         }
         (
             Dual {
@@ -495,8 +495,8 @@ impl Scalar for Dual {
             },
         )
     }
-    fn div(self, o: Self) -> Result<Self, ModelError> {
-        let v = self.v.div(o.v)?;
+    fn try_div(self, o: Self) -> Result<Self, ModelError> {
+        let v = self.v.checked_div(o.v)?;
         let len = self.len.max(o.len);
         let mut d = [Interval::ZERO; DUAL_CAPACITY];
         for (i, di) in d.iter_mut().enumerate().take(len) {
@@ -506,7 +506,7 @@ impl Scalar for Dual {
                 (true, false) => self.d[i],
                 _ => -(v * o.d[i]),
             };
-            *di = num.div(o.v)?;
+            *di = num.checked_div(o.v)?;
         }
         Ok(Dual { v, d, len })
     }
@@ -535,9 +535,11 @@ mod tests {
     #[test]
     fn division_by_zero_interval_is_an_error() {
         let a = Interval::point(1.0);
-        assert!(a.div(Interval { lo: -1.0, hi: 1.0 }).is_err());
-        assert!(a.div(Interval::ZERO).is_err());
-        let q = a.div(Interval::point(3.0)).unwrap_or(Interval::ENTIRE);
+        assert!(a.checked_div(Interval { lo: -1.0, hi: 1.0 }).is_err());
+        assert!(a.checked_div(Interval::ZERO).is_err());
+        let q = a
+            .checked_div(Interval::point(3.0))
+            .unwrap_or(Interval::ENTIRE);
         assert!(q.contains(1.0 / 3.0) && q.width() < 1e-15);
     }
 }

@@ -12,6 +12,8 @@
 //! rounding errors (about `1e-16` relative) are not part of it. Coulomb friction (the
 //! smoothed `tanh`) is not enclosed: a map with nonzero friction is refused.
 
+#![allow(clippy::needless_range_loop)] // dense small-matrix kernels read clearer indexed
+
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::dynamics::check_len;
@@ -604,7 +606,7 @@ impl IntervalMap {
                 });
             }
             for i in k + 1..n {
-                let l = m[i * n + k].div(piv)?;
+                let l = m[i * n + k].try_div(piv)?;
                 for j in k + 1..n {
                     m[i * n + j] = m[i * n + j] - l * m[k * n + j];
                 }
@@ -616,7 +618,7 @@ impl IntervalMap {
             for j in k + 1..n {
                 s = s - m[k * n + j] * qdd[j];
             }
-            qdd[k] = s.div(m[k * n + k])?;
+            qdd[k] = s.try_div(m[k * n + k])?;
         }
         Ok(())
     }
@@ -651,7 +653,7 @@ impl IntervalMap {
         let h = self.dt / self.substeps as f64;
         let hi = Interval::point(h);
         let half_h = hi.scale(0.5);
-        let sixth_h = hi.div(Interval::point(6.0))?;
+        let sixth_h = hi.checked_div(Interval::point(6.0))?;
         let (th, tsix) = (T::from_interval(half_h), T::from_interval(sixth_h));
         let th_full = T::from_interval(hi);
         let mut k: [Vec<T>; 4] = std::array::from_fn(|_| vec![T::cst(0.0); 2 * n]);

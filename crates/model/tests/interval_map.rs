@@ -2,6 +2,8 @@
 //! robot map agrees with `DiscreteMap::step` on degenerate intervals, and its dual-interval
 //! Jacobian encloses the point Jacobians (central differences of `DiscreteMap::step`).
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{Rng, load};
@@ -34,7 +36,7 @@ proptest! {
         prop_assert!(x.scale(k).contains(px * k));
         let (sx, cx) = x.sin_cos();
         prop_assert!(sx.contains(px.sin()) && cx.contains(px.cos()));
-        match x.div(y) {
+        match x.checked_div(y) {
             Ok(q) => prop_assert!(!y.contains(0.0) && q.contains(px / py)),
             Err(_) => prop_assert!(y.contains(0.0)),
         }
@@ -51,7 +53,7 @@ proptest! {
         let (s, c) = x.sin_cos();
         prop_assert!(s.tangent()[0].contains(a.cos()) || s.tangent()[0].contains_near(a.cos(), 1e-15));
         prop_assert!(c.tangent()[0].contains_near(-a.sin(), 1e-15));
-        let q = x.div(y).unwrap_or_else(|e| panic!("{e}"));
+        let q = x.try_div(y).unwrap_or_else(|e| panic!("{e}"));
         prop_assert!(q.tangent()[0].contains_near(1.0 / b, 1e-14));
         prop_assert!(q.tangent()[1].contains_near(-a / (b * b), 1e-14));
     }

@@ -30,6 +30,8 @@
 //! report states `||g(0)||_P` and the radius `rho_0 = gamma / (c - delta)`
 //! (`c = sqrt(a^2 + s) - a`) above which the decrease also holds for that map.
 
+#![allow(clippy::needless_range_loop)] // dense small-matrix kernels read clearer indexed
+
 use feasible_model::{DiscreteMap, GravityOffset, Interval, IntervalMap};
 use nalgebra::DMatrix;
 

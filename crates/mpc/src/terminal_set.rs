@@ -163,7 +163,7 @@ pub fn appendix_ellipsoid_with(
                 });
             }
             let (level, text) = cert.certify_decrease(&k, &p, &f, cost.q(), alpha_22)?;
-            if !(level > 0.0) {
+            if level.is_nan() || level <= 0.0 {
                 return Err(MpcError::Numerical {
                     what: "appendix ellipsoid",
                     why: format!("{text}; alpha is certified for the linear model only"),

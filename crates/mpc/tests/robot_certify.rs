@@ -1,6 +1,6 @@
 //! The Appendix ellipsoid certified for the robot's NONLINEAR RK4 map (interval mean-value
 //! enclosure), with an independent sampled check of the decrease condition.
-#![allow(clippy::unwrap_used, missing_docs)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop, missing_docs)]
 
 use feasible_model::{DiscreteMap, Robot};
 use feasible_mpc::robot_certify::{CertifyOptions, RobotCertifier, robot_terminal_design};
@@ -136,6 +136,11 @@ fn planar2_nonlinear_level_is_positive_below_the_linear_one_and_samples_decrease
     // with V(g) - V(x) ~ -x'Qx/2 near the origin, the ratio is about 2).
     let worst = sampled_worst_ratio(&s.map, &cert.k, &cert.p, s.cost.q(), cert.alpha, 400);
     assert!(worst >= 1.0, "sampled decrease fails: ratio {worst}");
+    // How conservative (printed, not asserted): the sampled ratio at larger levels.
+    for f in [10.0, 100.0, 1000.0, 6000.0] {
+        let w = sampled_worst_ratio(&s.map, &cert.k, &cert.p, s.cost.q(), f * cert.alpha, 400);
+        println!("planar2: sampled worst ratio at {f} x alpha: {w:.3}");
+    }
 }
 
 #[test]
@@ -181,4 +186,63 @@ fn friction_refuses_the_nonlinear_certificate_with_the_reason() {
         err.contains("friction") && err.contains("linear model only"),
         "{err}"
     );
+}
+
+/// arm7 as in scenarios/arm7-reach-push.toml (finger locked, dt = 10 ms, Q = diag(100 I, I),
+/// R = 0.01 I). Slow in the dev profile: run with
+/// `cargo test --release -p feasible-mpc --test robot_certify arm7 -- --ignored --nocapture`.
+/// Prints the level and the wall time (reported in the session notes, not asserted); asserts
+/// only what any outcome must satisfy.
+#[test]
+#[ignore = "minutes in the dev profile; run in release for the timing"]
+fn arm7_nonlinear_level_report() {
+    let r = robot("arm7").lock(&[("finger_left", 0.02)]).unwrap();
+    let q_target = [0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0];
+    let params = r.nominal_parameters();
+    let dt = 0.01;
+    let lin = r.linearize(&params, &q_target, dt).unwrap();
+    let substeps = DiscreteMap::recommended_substeps(&r, &params, &q_target, dt).unwrap();
+    let map = DiscreteMap::new(&r, &params, &q_target, dt, substeps).unwrap();
+    let n = 7;
+    let q: Vec<f64> = (0..14).map(|i| if i < n { 100.0 } else { 1.0 }).collect();
+    let cost = QuadraticCost::new(
+        DMatrix::from_diagonal(&DVector::from_vec(q)),
+        DMatrix::identity(n, n) * 0.01,
+    )
+    .unwrap();
+    let bounds = joint_bounds(&r, &q_target, &lin.tau_gravity);
+    let model = robot_linear_model(&lin).unwrap();
+    let boxes: usize = std::env::var("ARM7_BOXES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(32);
+    let start = std::time::Instant::now();
+    let certifier = RobotCertifier::new(
+        &map,
+        CertifyOptions {
+            max_boxes: boxes,
+            ..CertifyOptions::default()
+        },
+    )
+    .unwrap();
+    let outcome = robot_terminal_design(&model, &certifier, &cost, &bounds);
+    let secs = start.elapsed().as_secs_f64();
+    let lin_only = appendix_ellipsoid(&model, &cost, &bounds).unwrap();
+    println!(
+        "arm7: substeps {substeps}, budget {boxes}, {secs:.2} s, alpha_linear {:.6e}",
+        lin_only.alpha
+    );
+    match outcome {
+        Ok(d) => {
+            let alpha = d.report.alpha.unwrap();
+            println!("arm7 certified: alpha {alpha:.6e}; {}", d.report.verified);
+            assert!(alpha > 0.0 && alpha <= lin_only.alpha);
+            let p = DMatrix::from_row_iterator(14, 14, d.report.p.iter().flatten().copied());
+            let k = DMatrix::from_row_iterator(7, 14, d.report.k.iter().flatten().copied());
+            let worst = sampled_worst_ratio(&map, &k, &p, cost.q(), alpha, 200);
+            println!("arm7 sampled worst ratio {worst}");
+            assert!(worst >= 1.0);
+        }
+        Err(e) => println!("arm7 NOT certified: {e}"),
+    }
 }
