@@ -15,8 +15,10 @@
 //!    enclosures of `g_x` over sub-boxes covering `W_alpha` (the box
 //!    `|x_i| <= sqrt(alpha (P^-1)_ii)`, bisected on its widest coordinate, P-scaled; sub-boxes
 //!    separated from `W_alpha` by a supporting hyperplane are dropped).
-//! 3. In `y = L'x` (`P = LL'`): `g'Pg - x'Px + x'Qx/2 <= (-s + 2 a delta + delta^2) ||y||^2`
-//!    with `a = ||L'FL^-T||_2`, `s = lambda_min(L^-1 (Q/2 - E) L^-T)` and
+//! 3. In `y = L'x` (`P = LL'`), for a centre `F_c` (the design's `F`, or the midpoint of
+//!    the RK4 closed loop's Jacobian enclosure at 0, whichever leaves more room; `M = J - F_c`,
+//!    `E = F_c'PF_c - P + Q`): `g'Pg - x'Px + x'Qx/2 <= (-s + 2 a delta + delta^2) ||y||^2`
+//!    with `a = ||L'F_cL^-T||_2`, `s = lambda_min(L^-1 (Q/2 - E) L^-T)` and
 //!    `delta >= ||L'ML^-T||_2` over the interval matrix (bounded by the spectral norm of the
 //!    elementwise magnitudes, itself bounded by a Collatz-Wielandt quotient). So
 //!    `2 a delta + delta^2 <= s` certifies the level.
@@ -113,6 +115,7 @@ struct Geometry {
     s: f64,
     c: f64,
     e_norm: f64,
+    centre: &'static str,
 }
 
 const REL_MARGIN: f64 = 1e-9;
@@ -198,47 +201,72 @@ impl RobotCertifier {
         let lt = l.transpose();
         let lit = linv.transpose();
         let pinv = &lit * &linv;
-        let a = norm_2(&(&lt * f * &lit)) * (1.0 + REL_MARGIN) + f64::MIN_POSITIVE;
-        // Lyapunov residual E = F'PF - P + Q in interval arithmetic.
-        let mut e_fro2 = 0.0;
-        for i in 0..n {
-            for j in 0..n {
-                let mut acc = Interval::point(q[(i, j)]) - Interval::point(p[(i, j)]);
-                for r in 0..n {
-                    let mut inner = Interval::ZERO;
-                    for c in 0..n {
-                        inner = inner + Interval::point(p[(r, c)]).scale(f[(c, j)]);
-                    }
-                    acc = acc + inner.scale(f[(r, i)]);
-                }
-                e_fro2 += acc.mag() * acc.mag();
-            }
-        }
         let (lp_min, _) = sym_eig_range(p);
         if lp_min <= 0.0 {
             return Err(num("P has a nonpositive eigenvalue".into()));
         }
-        let e_norm = e_fro2.sqrt() * (1.0 + REL_MARGIN) / (lp_min * (1.0 - S_MARGIN));
-        let (qh, _) = sym_eig_range(&(&linv * (q * 0.5) * &lit));
-        let s = qh * (1.0 - S_MARGIN) - e_norm;
-        if s <= 0.0 {
-            return Err(num(format!(
-                "lambda_min(P^-1/2 (Q/2 - E) P^-1/2) = {s:.3e} <= 0 (Lyapunov residual {e_norm:.3e})"
-            )));
+        // Two centres for g(x) = F_c x + M x: the design's F, and the midpoint of the RK4
+        // closed loop's Jacobian enclosure at 0 (removes the ZOH-vs-RK4 mismatch from M;
+        // its effect then enters exactly through E_c = F_c'PF_c - P + Q). The one leaving
+        // the larger room c - delta(0) is used.
+        let zero = vec![0.0; n];
+        let j0 = self
+            .map
+            .closed_loop_enclosure(&zero, &zero, k)
+            .map_err(model_err)?;
+        let f_mid = DMatrix::from_fn(n, n, |i, j| j0.jacobian[i + j * n].mid());
+        let mut best: Option<(f64, Geometry)> = None;
+        for (centre, fc) in [("F", f.clone()), ("mid J(0)", f_mid)] {
+            let a = norm_2(&(&lt * &fc * &lit)) * (1.0 + REL_MARGIN) + f64::MIN_POSITIVE;
+            // E_c = F_c'PF_c - P + Q in interval arithmetic: midpoint and radius.
+            let mut e_mid = DMatrix::zeros(n, n);
+            let mut e_rad2 = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    let mut acc = Interval::point(q[(i, j)]) - Interval::point(p[(i, j)]);
+                    for r in 0..n {
+                        let mut inner = Interval::ZERO;
+                        for c in 0..n {
+                            inner = inner + Interval::point(p[(r, c)]).scale(fc[(c, j)]);
+                        }
+                        acc = acc + inner.scale(fc[(r, i)]);
+                    }
+                    e_mid[(i, j)] = acc.mid();
+                    let rad = 0.5 * acc.width();
+                    e_rad2 += rad * rad;
+                }
+            }
+            let e_mid = (&e_mid + e_mid.transpose()) * 0.5;
+            let e_norm = e_mid.norm();
+            let rad_bound = e_rad2.sqrt() * (1.0 + REL_MARGIN) / (lp_min * (1.0 - S_MARGIN));
+            let sm = &linv * (q * 0.5 - &e_mid) * &lit;
+            let (smin, smax) = sym_eig_range(&((&sm + sm.transpose()) * 0.5));
+            let s = smin - S_MARGIN * smax.abs().max(smin.abs()) - rad_bound;
+            if s <= 0.0 {
+                continue;
+            }
+            let c = (a * a + s).sqrt() - a;
+            let g = Geometry {
+                n,
+                k: k.clone(),
+                f: fc,
+                p: p.clone(),
+                lt: lt.clone(),
+                lit: lit.clone(),
+                pinv: pinv.clone(),
+                a,
+                s,
+                c,
+                e_norm,
+                centre,
+            };
+            let room = c - Self::delta_of(&g, &j0.jacobian);
+            if best.as_ref().is_none_or(|(r, _)| room > *r) {
+                best = Some((room, g));
+            }
         }
-        let c = (a * a + s).sqrt() - a;
-        Ok(Geometry {
-            n,
-            k: k.clone(),
-            f: f.clone(),
-            p: p.clone(),
-            lt,
-            lit,
-            pinv,
-            a,
-            s,
-            c,
-            e_norm,
+        best.map(|(_, g)| g).ok_or_else(|| {
+            num("lambda_min(P^-1/2 (Q/2 - E_c) P^-1/2) <= 0 for both centres F and mid J(0)".into())
         })
     }
 
@@ -484,13 +512,13 @@ impl RobotCertifier {
                     alpha: chk.alpha,
                     text: format!(
                         "nonlinear map: decrease V(g(x)) - V(x) <= -x'Qx/4 certified by {method} \
-                         over {} sub-boxes covering W_alpha: delta = ||P^1/2 (J - F) P^-1/2|| <= \
-                         {:.3e} <= {:.3e} allowed (a = {:.4}, s = {:.3e}, Lyapunov residual \
-                         {:.1e}); alpha_nonlinear = {:.6e} (largest certified of {tries} levels \
+                         over {} sub-boxes covering W_alpha: delta = ||P^1/2 (J - F_c) P^-1/2|| <= \
+                         {:.3e} <= {:.3e} allowed (centre F_c = {}, a = {:.4}, s = {:.3e}, \
+                         ||F_c'PF_c - P + Q|| = {:.1e}); alpha_nonlinear = {:.6e} (largest certified of {tries} levels \
                          tried, {total} boxes; alpha_max = {alpha_max:.6e}); f64 margins on the \
                          eigen/norm computations; the implemented f64 offset gives \
                          ||g(0)||_P <= {gamma:.1e}, decrease for it on ||x||_P >= {shell:.1e}",
-                        chk.boxes, chk.delta, g.c, g.a, g.s, g.e_norm, chk.alpha,
+                        chk.boxes, chk.delta, g.c, g.centre, g.a, g.s, g.e_norm, chk.alpha,
                     ),
                     check: chk,
                     tries,
