@@ -88,11 +88,7 @@ fn role_pids(run_id: &str, role: Option<&str>) -> Vec<u32> {
             .filter(|a| !a.is_empty())
             .map(|a| String::from_utf8_lossy(a).into_owned())
             .collect();
-        let value = |flag: &str| {
-            args.windows(2)
-                .find(|w| w[0] == flag)
-                .map(|w| w[1].clone())
-        };
+        let value = |flag: &str| args.windows(2).find(|w| w[0] == flag).map(|w| w[1].clone());
         if value("--run-id").as_deref() == Some(run_id)
             && value("--role").is_some()
             && role.is_none_or(|r| value("--role").as_deref() == Some(r))
@@ -118,7 +114,13 @@ fn trace_lines(path: &Path) -> usize {
 }
 
 /// Waits until `role` of `run_id` runs and the controller traced `min_steps` steps.
-fn wait_running(run: &mut Running, run_id: &str, role: &str, trace: &Path, min_steps: usize) -> u32 {
+fn wait_running(
+    run: &mut Running,
+    run_id: &str,
+    role: &str,
+    trace: &Path,
+    min_steps: usize,
+) -> u32 {
     let started = Instant::now();
     loop {
         if let Some(&pid) = role_pids(run_id, Some(role)).first()
@@ -179,7 +181,11 @@ fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
     assert!(!out.timed_out, "{}", out.describe());
     assert_eq!(out.code, Some(3), "{}", out.describe());
     assert!(!out.stderr.contains("panicked"), "{}", out.describe());
-    let last = out.stderr_lines().last().map(|l| (*l).to_owned()).unwrap_or_default();
+    let last = out
+        .stderr_lines()
+        .last()
+        .map(|l| (*l).to_owned())
+        .unwrap_or_default();
     assert!(
         last.starts_with("sim-loop: ") && last.contains("controller"),
         "final line does not name the controller: {last}"
@@ -203,12 +209,18 @@ fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
     // From period last_control + max_stale + 1 on, every period is on the fallback:
     // at least that many fallback periods (more if the controller was ever late before).
     let bound = last_control + max_stale + 1;
-    assert!(bound - last_control <= 2, "the declared bound is two periods");
+    assert!(
+        bound - last_control <= 2,
+        "the declared bound is two periods"
+    );
     assert!(
         fallback_steps >= steps - bound,
         "fallback in {fallback_steps} periods, expected every period from {bound} to {steps}: {summary}"
     );
-    assert!(summary["controller_lost_at_step"].as_u64().is_some(), "{summary}");
+    assert!(
+        summary["controller_lost_at_step"].as_u64().is_some(),
+        "{summary}"
+    );
 
     // The recording is complete, decodes, and flags the fallback in every step from the
     // bound to the end (status bit FALLBACK).
@@ -268,7 +280,11 @@ fn killed_recorder_lets_control_finish_and_reports_the_loss() {
     // 20 s / 20 ms = 1000 steps: the controller answered every one (its trace).
     assert_eq!(trace_lines(&files.trace), 1000, "{}", out.describe());
     let summary = read_json(&files.summary);
-    assert_eq!(summary["recorder_lost"], serde_json::Value::Bool(true), "{summary}");
+    assert_eq!(
+        summary["recorder_lost"],
+        serde_json::Value::Bool(true),
+        "{summary}"
+    );
     assert_eq!(u64_of(&summary, "steps"), 1000, "{summary}");
     std::fs::remove_dir_all(&dir).ok();
 }

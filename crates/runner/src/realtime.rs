@@ -389,6 +389,10 @@ fn realtime_loop(
                     }
                     held = Some(c);
                 }
+                if held.is_some_and(|c| c.flags & control_flags::SHUTDOWN != 0) {
+                    let _ = ep.finish(k + 1, t);
+                    return Err(RunError::ControllerShutdown { k });
+                }
             }
             let usable = held.filter(|c| k.saturating_sub(c.seq) <= max_stale);
             match usable {
