@@ -342,7 +342,7 @@ pub fn run_recorder_role_with(
     let steps = s.steps as u64;
     let dt = s.controller.dt;
     let lag = realtime.then_some(s.realtime.max_stale_periods as u64 + 2);
-    let result = record_loop(spec, &frame, &mut sink, steps, (n, m), lag, progress);
+    let result = record_loop(spec, &frame, &mut sink, steps, (n, m), (lag, dt), progress);
     let (x_final, abort) = match result {
         Ok(x) => (x, None),
         Err(e) => {
@@ -382,7 +382,7 @@ fn record_loop(
     sink: &mut RunSink,
     steps: u64,
     (n, m): (usize, usize),
-    lag: Option<u64>,
+    (lag, dt): (Option<u64>, f64),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Option<Vec<f64>>, RunError> {
     let mut ep = RecorderEndpoint::create(spec).map_err(ipc("recorder"))?;
@@ -394,6 +394,8 @@ fn record_loop(
     let mut final_state: Option<State> = None;
     let mut newest_state: Option<u64> = None;
     let mut fallback_reported = false;
+    let mut last_valid: Option<State> = None;
+    let frame_dt = dt;
     let mut x = vec![0.0; n];
     let mut u = vec![0.0; m];
     loop {
@@ -448,6 +450,34 @@ fn record_loop(
                 continue;
             }
             next = k + 1;
+            // A state the controller refused (non-finite) is recorded with the last valid
+            // state's values (the recording accepts only finite numbers) and its status
+            // says `state-refused`; the event names the step.
+            let st = if st.validate().is_err() {
+                sink.event(
+                    k,
+                    k as f64 * frame_dt,
+                    EventLevel::Error,
+                    "the plant published a non-finite state; the controller refused it \
+                     (recorded with the last valid state's values)",
+                );
+                let mut held = last_valid.unwrap_or(State::zeroed(k, 0.0));
+                held.seq = k;
+                held.t = if st.t.is_finite() {
+                    st.t
+                } else {
+                    k as f64 * frame_dt
+                };
+                held.n = if held.n == 0 {
+                    st.n.min(MAX_JOINTS as u32)
+                } else {
+                    held.n
+                };
+                held
+            } else {
+                last_valid = Some(st);
+                st
+            };
             frame.coords.state_from_q_qd(st.q(), st.qd(), &mut x);
             let fallback = lag.is_some() && next_state.is_some_and(|s| s.fallback_applied());
             match (lag, next_state, c) {
