@@ -34,13 +34,13 @@
 
 #![allow(clippy::needless_range_loop)] // dense small-matrix kernels read clearer indexed
 
-use feasible_model::{DiscreteMap, GravityOffset, Interval, IntervalMap};
+use feasible_model::{DiscreteMap, Dual, GravityOffset, Interval, IntervalMap};
 use nalgebra::DMatrix;
 
 use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
 use crate::cost::QuadraticCost;
 use crate::error::MpcError;
-use crate::lqr::{norm_2, sym_eig_range};
+use crate::lqr::{dlqr, dlyap, norm_2, sym_eig_range};
 use crate::model::LinearModel;
 use crate::report::{TerminalDesign, TerminalSetReport};
 use crate::terminal_set::{DecreaseCertifier, appendix_ellipsoid_with};
@@ -384,6 +384,73 @@ impl RobotCertifier {
         }
     }
 
+    /// The interval map certified.
+    pub fn map(&self) -> &IntervalMap {
+        &self.map
+    }
+
+    /// The Jacobians `A = df_h/dx`, `B = df_h/du` of the certified RK4 map at the origin
+    /// (midpoints of their dual-interval enclosures at the point, offset
+    /// [`GravityOffset::Enclosing`]; the enclosure widths are returned as the largest radius).
+    pub fn jacobians_at_origin(&self) -> Result<(DMatrix<f64>, DMatrix<f64>, f64), MpcError> {
+        let n = self.map.state_dim();
+        let m = self.map.input_dim();
+        let zero = vec![0.0; n];
+        let ja = self
+            .map
+            .closed_loop_enclosure(&zero, &zero, &DMatrix::zeros(m, n))
+            .map_err(model_err)?;
+        let a = DMatrix::from_fn(n, n, |i, j| ja.jacobian[i + j * n].mid());
+        let mut rad = ja
+            .jacobian
+            .iter()
+            .map(|v| 0.5 * v.width())
+            .fold(0.0, f64::max);
+        let x = vec![Dual::constant(Interval::ZERO); n];
+        let u: Vec<Dual> = (0..m)
+            .map(|j| Dual::variable(Interval::ZERO, j, m))
+            .collect::<Result<_, _>>()
+            .map_err(model_err)?;
+        let mut out = vec![Dual::constant(Interval::ZERO); n];
+        self.map
+            .step_generic(&x, &u, GravityOffset::Enclosing, &mut out)
+            .map_err(model_err)?;
+        let mut b = DMatrix::zeros(n, m);
+        for i in 0..n {
+            for j in 0..m {
+                let v = out[i].tangent_at(j);
+                if !v.is_finite() {
+                    return Err(num("the input Jacobian enclosure at 0 is unbounded".into()));
+                }
+                b[(i, j)] = v.mid();
+                rad = rad.max(0.5 * v.width());
+            }
+        }
+        Ok((a, b, rad))
+    }
+
+    /// The check of one level (`max_boxes` sub-boxes at most): the measured `delta` against
+    /// the allowed one, for `K`, `P`, `F` as in [`RobotCertifier::largest_level`].
+    pub fn level_check(
+        &self,
+        k: &DMatrix<f64>,
+        p: &DMatrix<f64>,
+        f: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        alpha: f64,
+        max_boxes: usize,
+    ) -> Result<(LevelCheck, String), MpcError> {
+        let g = self.geometry(k, p, f, q)?;
+        let chk = self.check(&g, alpha, max_boxes.max(1))?;
+        Ok((
+            chk,
+            format!(
+                "centre {}, a = {:.6}, s = {:.6e}, ||E_c|| = {:.3e}",
+                g.centre, g.a, g.s, g.e_norm
+            ),
+        ))
+    }
+
     /// The largest level in `(0, alpha_max]` (of those tried) certified for the decrease
     /// `V(g(x)) - V(x) <= -x'Qx/4` of `g(x) = f_h(x, -Kx)`, for `P` solving
     /// `P = F'PF + Q` (up to the residual, which is accounted for).
@@ -572,16 +639,34 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The Appendix ellipsoid of a robot scenario: `K`, `P` from the ZOH linear model `lin` (as
-/// the controller predicts with), the level certified for the robot's NONLINEAR RK4 map by
-/// `certifier`, `alpha = min(alpha certified, alpha of (22))`.
+/// The Appendix ellipsoid of a robot scenario, designed on the map it is certified for:
+/// `A_rk4 = df_h/dx`, `B_rk4 = df_h/du` of the robot's RK4 map at the origin
+/// ([`RobotCertifier::jacobians_at_origin`]), `K_rk4` from the DARE on them, `P_rk4` from
+/// `P = F'PF + Q` with `F = A_rk4 - B_rk4 K_rk4`, so the certificate's residual is the
+/// curvature alone (no ZOH-vs-RK4 mismatch). The level is certified for the NONLINEAR RK4
+/// map by `certifier`, `alpha = min(alpha certified, alpha of (22))`. `lin` (the ZOH model
+/// the controller predicts with) only serves the comparison stated in the report.
 pub fn robot_terminal_design(
     lin: &LinearModel,
     certifier: &RobotCertifier,
     cost: &QuadraticCost,
     bounds: &BoxConstraints,
 ) -> Result<TerminalDesign, MpcError> {
-    let cert = appendix_ellipsoid_with(lin, cost, bounds, Some(certifier))?;
+    let (a, b, rad) = certifier.jacobians_at_origin()?;
+    let rk4 = LinearModel::new(a, b)?;
+    let cert = appendix_ellipsoid_with(&rk4, cost, bounds, Some(certifier))?;
+    let (az, bz) = crate::terminal_set::linearize_at_origin(lin);
+    let zoh = dlqr(&az, &bz, cost.q(), cost.r())?;
+    let pz = dlyap(&zoh.f, cost.q())?;
+    let rel = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).norm() / y.norm().max(f64::MIN_POSITIVE);
+    let (ra, rb) = (rel(rk4.a(), &az), rel(rk4.b(), &bz));
+    let (rk, rp) = (rel(&cert.k, &zoh.k), rel(&cert.p, &pz));
+    let verified = format!(
+        "K = K_rk4, P = P_rk4: designed on the RK4 map's own Jacobians at 0 (A_rk4, B_rk4 from \
+         dual-interval enclosures, radius <= {rad:.1e}); relative Frobenius differences to the \
+         ZOH design: A {ra:.2e}, B {rb:.2e}, K {rk:.2e}, P {rp:.2e}; {}",
+        cert.verified
+    );
     Ok(TerminalDesign {
         terminal: Terminal::Set {
             set: TerminalSet::Ellipsoid {
@@ -596,7 +681,7 @@ pub fn robot_terminal_design(
             p: rows(&cert.p),
             alpha: Some(cert.alpha),
             disturbance_margin: cert.disturbance_margin,
-            verified: cert.verified,
+            verified,
         },
     })
 }

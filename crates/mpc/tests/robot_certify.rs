@@ -246,3 +246,110 @@ fn arm7_nonlinear_level_report() {
         Err(e) => println!("arm7 NOT certified: {e}"),
     }
 }
+
+/// The delta(alpha) curve (printed, not asserted) for the ZOH design and the RK4 design:
+/// where the floor of the mean-value spread comes from. Run with
+/// `cargo test --release -p feasible-mpc --test robot_certify delta_curve -- --ignored --nocapture`
+/// (`CURVE_ROBOT=arm7` for arm7).
+#[test]
+#[ignore = "diagnostic printout; run in release"]
+fn delta_curve_report() {
+    use feasible_mpc::lqr::{dlqr, dlyap};
+    use feasible_mpc::terminal_set::linearize_at_origin;
+    let which = std::env::var("CURVE_ROBOT").unwrap_or_else(|_| "planar2".into());
+    let s = if which == "arm7" {
+        let r = robot("arm7").lock(&[("finger_left", 0.02)]).unwrap();
+        let q_target = [0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0];
+        let params = r.nominal_parameters();
+        let lin = r.linearize(&params, &q_target, 0.01).unwrap();
+        let sub = DiscreteMap::recommended_substeps(&r, &params, &q_target, 0.01).unwrap();
+        let map = DiscreteMap::new(&r, &params, &q_target, 0.01, sub).unwrap();
+        let q: Vec<f64> = (0..14).map(|i| if i < 7 { 100.0 } else { 1.0 }).collect();
+        let cost = QuadraticCost::new(
+            DMatrix::from_diagonal(&DVector::from_vec(q)),
+            DMatrix::identity(7, 7) * 0.01,
+        )
+        .unwrap();
+        let bounds = joint_bounds(&r, &q_target, &lin.tau_gravity);
+        Setup {
+            map,
+            lin: robot_linear_model(&lin).unwrap(),
+            cost,
+            bounds,
+        }
+    } else {
+        setup("planar2", &[0.5, 0.3], 0.01, 100.0)
+    };
+    let certifier = RobotCertifier::new(&s.map, CertifyOptions::default()).unwrap();
+    let (a_rk4, b_rk4, rad) = certifier.jacobians_at_origin().unwrap();
+    let (a_zoh, b_zoh) = linearize_at_origin(&s.lin);
+    println!(
+        "{which}: ||A_rk4 - A_zoh|| = {:.3e}, ||B_rk4 - B_zoh|| = {:.3e}, radius {rad:.1e}",
+        (&a_rk4 - &a_zoh).norm(),
+        (&b_rk4 - &b_zoh).norm()
+    );
+    let boxes: usize = std::env::var("CURVE_BOXES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    for (name, a, b) in [("ZOH", &a_zoh, &b_zoh), ("RK4", &a_rk4, &b_rk4)] {
+        let lqr = dlqr(a, b, s.cost.q(), s.cost.r()).unwrap();
+        let p = dlyap(&lqr.f, s.cost.q()).unwrap();
+        for e in -10..=0 {
+            let alpha = 10f64.powi(e);
+            match certifier.level_check(&lqr.k, &p, &lqr.f, s.cost.q(), alpha, boxes) {
+                Ok((c, g)) => println!(
+                    "{which} {name} alpha 1e{e}: delta {:.4e} allowed {:.4e} certified {} boxes {} \
+                     sampled-delta {:.4e} ({g})",
+                    c.delta,
+                    c.delta_allowed,
+                    c.certified,
+                    c.boxes,
+                    sampled_delta(&certifier, &lqr.k, &p, alpha, 40)
+                ),
+                Err(err) => println!("{which} {name} alpha 1e{e}: {err}"),
+            }
+        }
+    }
+}
+
+/// A lower bound on the true mean-value spread `sup_W ||L'(J(x) - J(0))L^-T||_2`: the
+/// largest over sampled points on the surface of `W_alpha` (Jacobians at points, enclosure
+/// midpoints).
+fn sampled_delta(
+    certifier: &RobotCertifier,
+    k: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+    alpha: f64,
+    samples: usize,
+) -> f64 {
+    let n = p.nrows();
+    let l = p.clone().cholesky().unwrap().l();
+    let lt = l.transpose();
+    let lit = lt.clone().try_inverse().unwrap();
+    let jac = |x: &[f64]| -> DMatrix<f64> {
+        let e = certifier.map().closed_loop_enclosure(x, x, k).unwrap();
+        DMatrix::from_fn(n, n, |i, j| e.jacobian[i + j * n].mid())
+    };
+    let j0 = jac(&vec![0.0; n]);
+    let mut seed = 0x9e37_79b9_u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+    };
+    let mut worst: f64 = 0.0;
+    for _ in 0..samples {
+        let mut y = DVector::zeros(n);
+        for i in 0..n {
+            let (u1, u2) = (uniform().max(1e-300), uniform());
+            y[i] = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+        }
+        y *= alpha.sqrt() / y.norm();
+        let x = &lit * &y;
+        let d = &lt * (jac(x.as_slice()) - &j0) * &lit;
+        worst = worst.max(d.svd(false, false).singular_values.max());
+    }
+    worst
+}
