@@ -15,6 +15,10 @@
 //!    enclosures of `g_x` over sub-boxes covering `W_alpha` (the box
 //!    `|x_i| <= sqrt(alpha (P^-1)_ii)`, bisected on its widest coordinate, P-scaled; sub-boxes
 //!    separated from `W_alpha` by a supporting hyperplane are dropped).
+//!    Sharper, the integral form `g(x) - F_c x = int_0^1 (J(tx) - F_c) x dt` with `tx` in
+//!    `W_{alpha (k/m)^2}` for `t <= k/m`: `delta` is the mean over `m` shells
+//!    ([`CertifyOptions::shells`]) of the bound below on `W_{alpha (k/m)^2}` (covered by the
+//!    sub-boxes scaled by `k/m`, outward); about `(m+1)/(2m)` of the mean-value `delta`.
 //! 3. In `y = L'x` (`P = LL'`), for a centre `F_c` (the design's `F`, or the midpoint of
 //!    the RK4 closed loop's Jacobian enclosure at 0, whichever leaves more room; `M = J - F_c`,
 //!    `E = F_c'PF_c - P + Q`): `g'Pg - x'Px + x'Qx/2 <= (-s + 2 a delta + delta^2) ||y||^2`
@@ -52,6 +56,9 @@ pub struct CertifyOptions {
     pub max_boxes: usize,
     /// Geometric bisection steps between the best certified and the smallest failed level.
     pub bisection_steps: usize,
+    /// Shells `m` of the integral remainder form (`delta = (1/m) sum_k delta(W_{alpha (k/m)^2})`;
+    /// 1: the plain mean-value form). Each costs one enclosure per sub-box.
+    pub shells: usize,
 }
 
 impl Default for CertifyOptions {
@@ -59,6 +66,7 @@ impl Default for CertifyOptions {
         Self {
             max_boxes: 32,
             bisection_steps: 8,
+            shells: 4,
         }
     }
 }
@@ -330,21 +338,43 @@ impl RobotCertifier {
             vec![(half.iter().map(|h| -h).collect(), half.clone())];
         let mut last = None;
         loop {
-            let mut hull: Option<Vec<Interval>> = None;
-            for (lo, hi) in &boxes {
-                let e = self
-                    .map
-                    .closed_loop_enclosure(lo, hi, &g.k)
-                    .map_err(model_err)?;
-                hull = Some(match hull {
-                    None => e.jacobian,
-                    Some(h) => h.iter().zip(&e.jacobian).map(|(a, b)| a.hull(b)).collect(),
-                });
+            // Integral form g(x) - F_c x = int_0^1 (J(tx) - F_c) x dt: for t in
+            // [(k-1)/m, k/m], tx lies in W_{alpha (k/m)^2}, covered by the boxes scaled by
+            // k/m, so ||L'(g(x) - F_c x)|| <= (1/m) sum_k delta_k ||L'x||.
+            let m = self.options.shells.max(1);
+            let mut delta = 0.0;
+            for shell in 1..=m {
+                let t = shell as f64 / m as f64;
+                let mut hull: Option<Vec<Interval>> = None;
+                for (lo, hi) in &boxes {
+                    let (lo_t, hi_t): (Vec<f64>, Vec<f64>) = if shell == m {
+                        (lo.clone(), hi.clone())
+                    } else {
+                        // Scaled outward (a few ulps), so the scaled boxes still cover.
+                        let out = |v: f64, dir: f64| {
+                            let w = v * t;
+                            w + dir * (w.abs() * 4.0 * f64::EPSILON + f64::MIN_POSITIVE)
+                        };
+                        (
+                            lo.iter().map(|v| out(*v, -1.0)).collect(),
+                            hi.iter().map(|v| out(*v, 1.0)).collect(),
+                        )
+                    };
+                    let e = self
+                        .map
+                        .closed_loop_enclosure(&lo_t, &hi_t, &g.k)
+                        .map_err(model_err)?;
+                    hull = Some(match hull {
+                        None => e.jacobian,
+                        Some(h) => h.iter().zip(&e.jacobian).map(|(a, b)| a.hull(b)).collect(),
+                    });
+                }
+                if let Some(h) = &hull {
+                    delta += Self::delta_of(g, h);
+                }
             }
-            let delta = match &hull {
-                Some(h) => Self::delta_of(g, h),
-                None => 0.0,
-            };
+            // The f64 sum and division get the relative margin.
+            let delta = delta / m as f64 * (1.0 + REL_MARGIN);
             let certified = 2.0 * g.a * delta + delta * delta <= g.s;
             let chk = LevelCheck {
                 alpha,
@@ -565,8 +595,10 @@ impl RobotCertifier {
             * (1.0 + REL_MARGIN);
         let method = format!(
             "interval mean-value enclosure of the closed-loop Jacobian of the RK4 map \
-             ({} substeps; outward-rounded interval/dual arithmetic, exact equilibrium g(0) = 0)",
-            self.map.substeps()
+             ({} substeps; outward-rounded interval/dual arithmetic, exact equilibrium g(0) = 0; \
+             integral remainder form over {} shells)",
+            self.map.substeps(),
+            self.options.shells.max(1)
         );
         Ok(match best {
             Some(chk) => {

@@ -295,6 +295,11 @@ fn delta_curve_report() {
     for (name, a, b) in [("ZOH", &a_zoh, &b_zoh), ("RK4", &a_rk4, &b_rk4)] {
         let lqr = dlqr(a, b, s.cost.q(), s.cost.r()).unwrap();
         let p = dlyap(&lqr.f, s.cost.q()).unwrap();
+        if name == "RK4" {
+            for e in [-10, -8, -6, -4] {
+                loss_breakdown(&certifier, &lqr.k, &p, 10f64.powi(e));
+            }
+        }
         for e in -10..=0 {
             let alpha = 10f64.powi(e);
             match certifier.level_check(&lqr.k, &p, &lqr.f, s.cost.q(), alpha, boxes) {
@@ -352,4 +357,79 @@ fn sampled_delta(
         worst = worst.max(d.svd(false, false).singular_values.max());
     }
     worst
+}
+
+/// Where the interval bound loses (printed, not asserted): the same magnitude-norm bound
+/// `|| |L'| |J - J(0)| |L^-T| ||` of (i) the interval Jacobian enclosure over the box around
+/// `W_alpha`, (ii) the hull of point Jacobians sampled in that box, (iii) the hull of point
+/// Jacobians sampled on the ellipsoid's surface; and (iv) the per-point norm
+/// `max ||L'(J(x) - J(0))L^-T||_2` on the surface.
+fn loss_breakdown(certifier: &RobotCertifier, k: &DMatrix<f64>, p: &DMatrix<f64>, alpha: f64) {
+    use feasible_mpc::robot_certify::magnitude_norm_bound;
+    let n = p.nrows();
+    let l = p.clone().cholesky().unwrap().l();
+    let lt = l.transpose();
+    let lit = lt.clone().try_inverse().unwrap();
+    let pinv = &lit * lit.transpose();
+    let half: Vec<f64> = (0..n).map(|i| (alpha * pinv[(i, i)]).sqrt()).collect();
+    let jac = |lo: &[f64], hi: &[f64]| {
+        certifier
+            .map()
+            .closed_loop_enclosure(lo, hi, k)
+            .unwrap()
+            .jacobian
+    };
+    let j0: Vec<f64> = jac(&vec![0.0; n], &vec![0.0; n])
+        .iter()
+        .map(|v| v.mid())
+        .collect();
+    let bound = |dev: &DMatrix<f64>| magnitude_norm_bound(&(lt.abs() * dev * lit.abs()));
+    let neg: Vec<f64> = half.iter().map(|h| -h).collect();
+    let ib = jac(&neg, &half);
+    let i_dev = DMatrix::from_fn(n, n, |i, j| {
+        (ib[i + j * n].hi() - j0[i + j * n])
+            .abs()
+            .max((ib[i + j * n].lo() - j0[i + j * n]).abs())
+    });
+    let mut seed = 0x51_7cc1_b727_u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+    };
+    let mut box_dev = DMatrix::<f64>::zeros(n, n);
+    let mut ell_dev = DMatrix::<f64>::zeros(n, n);
+    let mut per_point: f64 = 0.0;
+    for s in 0..60 {
+        let xb: Vec<f64> = half
+            .iter()
+            .map(|h| if uniform() < 0.5 { -h } else { *h })
+            .collect();
+        let mut y = DVector::zeros(n);
+        for i in 0..n {
+            let (u1, u2) = (uniform().max(1e-300), uniform());
+            y[i] = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+        }
+        y *= alpha.sqrt() / y.norm();
+        let xe = &lit * &y;
+        for (x, acc) in [(xb.as_slice(), &mut box_dev), (xe.as_slice(), &mut ell_dev)] {
+            let j = jac(x, x);
+            let d = DMatrix::from_fn(n, n, |i, c| j[i + c * n].mid() - j0[i + c * n]);
+            for i in 0..n * n {
+                acc[i] = acc[i].max(d[i].abs());
+            }
+            if s < 60 && std::ptr::eq(x.as_ptr(), xe.as_slice().as_ptr()) {
+                per_point =
+                    per_point.max((&lt * &d * &lit).svd(false, false).singular_values.max());
+            }
+        }
+    }
+    println!(
+        "alpha {alpha:.1e}: (i) interval box {:.3e}, (ii) sampled box hull {:.3e}, \
+         (iii) sampled ellipsoid hull {:.3e}, (iv) per-point {per_point:.3e}",
+        bound(&i_dev),
+        bound(&box_dev),
+        bound(&ell_dev)
+    );
 }
