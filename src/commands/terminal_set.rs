@@ -3,7 +3,8 @@
 //!
 //! For a URDF scenario with the Appendix ellipsoid and the LQR law it also certifies a level
 //! for the robot's NONLINEAR RK4 map (interval mean-value enclosure,
-//! `feasible_mpc::robot_certify`) and says whether the controller's level is within it.
+//! `feasible_mpc::robot_certify`), for `K`, `P` designed on that map's own Jacobians at 0,
+//! and says whether the controller's level is within it.
 
 use std::path::PathBuf;
 
@@ -166,8 +167,9 @@ fn robot_nonlinear(
 fn print_nonlinear(nl: &NonlinearReport) {
     match nl.alpha {
         Some(alpha) => println!(
-            "nonlinear RK4 map ({} substeps): alpha certified = {alpha:.6e}; the controller's \
-             alpha {} ({:.1} s)",
+            "nonlinear RK4 map ({} substeps): alpha certified = {alpha:.6e} for K_rk4, P_rk4 \
+             (designed on the RK4 map's own Jacobians at 0; their difference to the controller's \
+             ZOH K, P is stated below); the controller's alpha {} ({:.1} s)",
             nl.substeps,
             if nl.controller_alpha_certified {
                 "is within it"
