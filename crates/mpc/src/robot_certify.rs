@@ -341,9 +341,12 @@ impl RobotCertifier {
             // Integral form g(x) - F_c x = int_0^1 (J(tx) - F_c) x dt: for t in
             // [(k-1)/m, k/m], tx lies in W_{alpha (k/m)^2}, covered by the boxes scaled by
             // k/m, so ||L'(g(x) - F_c x)|| <= (1/m) sum_k delta_k ||L'x||.
+            // The outer shell first: its share delta_m / m alone failing means no
+            // certificate at this subdivision, and delta_m is reported (the plain bound).
             let m = self.options.shells.max(1);
             let mut delta = 0.0;
-            for shell in 1..=m {
+            let mut outer = 0.0;
+            for shell in (1..=m).rev() {
                 let t = shell as f64 / m as f64;
                 let mut hull: Option<Vec<Interval>> = None;
                 for (lo, hi) in &boxes {
@@ -369,12 +372,19 @@ impl RobotCertifier {
                         Some(h) => h.iter().zip(&e.jacobian).map(|(a, b)| a.hull(b)).collect(),
                     });
                 }
-                if let Some(h) = &hull {
-                    delta += Self::delta_of(g, h);
+                let d = hull.as_ref().map_or(0.0, |h| Self::delta_of(g, h));
+                delta += d;
+                if shell == m {
+                    outer = d;
+                    let share = d / m as f64;
+                    if m > 1 && 2.0 * g.a * share + share * share > g.s {
+                        delta = d * m as f64;
+                        break;
+                    }
                 }
             }
             // The f64 sum and division get the relative margin.
-            let delta = delta / m as f64 * (1.0 + REL_MARGIN);
+            let delta = (delta / m as f64 * (1.0 + REL_MARGIN)).min(outer);
             let certified = 2.0 * g.a * delta + delta * delta <= g.s;
             let chk = LevelCheck {
                 alpha,
