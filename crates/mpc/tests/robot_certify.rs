@@ -246,3 +246,190 @@ fn arm7_nonlinear_level_report() {
         Err(e) => println!("arm7 NOT certified: {e}"),
     }
 }
+
+/// The delta(alpha) curve (printed, not asserted) for the ZOH design and the RK4 design:
+/// where the floor of the mean-value spread comes from. Run with
+/// `cargo test --release -p feasible-mpc --test robot_certify delta_curve -- --ignored --nocapture`
+/// (`CURVE_ROBOT=arm7` for arm7).
+#[test]
+#[ignore = "diagnostic printout; run in release"]
+fn delta_curve_report() {
+    use feasible_mpc::lqr::{dlqr, dlyap};
+    use feasible_mpc::terminal_set::linearize_at_origin;
+    let which = std::env::var("CURVE_ROBOT").unwrap_or_else(|_| "planar2".into());
+    let s = if which == "arm7" {
+        let r = robot("arm7").lock(&[("finger_left", 0.02)]).unwrap();
+        let q_target = [0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0];
+        let params = r.nominal_parameters();
+        let lin = r.linearize(&params, &q_target, 0.01).unwrap();
+        let sub = DiscreteMap::recommended_substeps(&r, &params, &q_target, 0.01).unwrap();
+        let map = DiscreteMap::new(&r, &params, &q_target, 0.01, sub).unwrap();
+        let q: Vec<f64> = (0..14).map(|i| if i < 7 { 100.0 } else { 1.0 }).collect();
+        let cost = QuadraticCost::new(
+            DMatrix::from_diagonal(&DVector::from_vec(q)),
+            DMatrix::identity(7, 7) * 0.01,
+        )
+        .unwrap();
+        let bounds = joint_bounds(&r, &q_target, &lin.tau_gravity);
+        Setup {
+            map,
+            lin: robot_linear_model(&lin).unwrap(),
+            cost,
+            bounds,
+        }
+    } else {
+        setup("planar2", &[0.5, 0.3], 0.01, 100.0)
+    };
+    let certifier = RobotCertifier::new(&s.map, CertifyOptions::default()).unwrap();
+    let (a_rk4, b_rk4, rad) = certifier.jacobians_at_origin().unwrap();
+    let (a_zoh, b_zoh) = linearize_at_origin(&s.lin);
+    println!(
+        "{which}: ||A_rk4 - A_zoh|| = {:.3e}, ||B_rk4 - B_zoh|| = {:.3e}, radius {rad:.1e}",
+        (&a_rk4 - &a_zoh).norm(),
+        (&b_rk4 - &b_zoh).norm()
+    );
+    let boxes: usize = std::env::var("CURVE_BOXES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    for (name, a, b) in [("ZOH", &a_zoh, &b_zoh), ("RK4", &a_rk4, &b_rk4)] {
+        let lqr = dlqr(a, b, s.cost.q(), s.cost.r()).unwrap();
+        let p = dlyap(&lqr.f, s.cost.q()).unwrap();
+        if name == "RK4" {
+            for e in [-10, -8, -6, -4] {
+                loss_breakdown(&certifier, &lqr.k, &p, 10f64.powi(e));
+            }
+        }
+        for e in -10..=0 {
+            let alpha = 10f64.powi(e);
+            match certifier.level_check(&lqr.k, &p, &lqr.f, s.cost.q(), alpha, boxes) {
+                Ok((c, g)) => println!(
+                    "{which} {name} alpha 1e{e}: delta {:.4e} allowed {:.4e} certified {} boxes {} \
+                     sampled-delta {:.4e} ({g})",
+                    c.delta,
+                    c.delta_allowed,
+                    c.certified,
+                    c.boxes,
+                    sampled_delta(&certifier, &lqr.k, &p, alpha, 40)
+                ),
+                Err(err) => println!("{which} {name} alpha 1e{e}: {err}"),
+            }
+        }
+    }
+}
+
+/// A lower bound on the true mean-value spread `sup_W ||L'(J(x) - J(0))L^-T||_2`: the
+/// largest over sampled points on the surface of `W_alpha` (Jacobians at points, enclosure
+/// midpoints).
+fn sampled_delta(
+    certifier: &RobotCertifier,
+    k: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+    alpha: f64,
+    samples: usize,
+) -> f64 {
+    let n = p.nrows();
+    let l = p.clone().cholesky().unwrap().l();
+    let lt = l.transpose();
+    let lit = lt.clone().try_inverse().unwrap();
+    let jac = |x: &[f64]| -> DMatrix<f64> {
+        let e = certifier.map().closed_loop_enclosure(x, x, k).unwrap();
+        DMatrix::from_fn(n, n, |i, j| e.jacobian[i + j * n].mid())
+    };
+    let j0 = jac(&vec![0.0; n]);
+    let mut seed = 0x9e37_79b9_u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+    };
+    let mut worst: f64 = 0.0;
+    for _ in 0..samples {
+        let mut y = DVector::zeros(n);
+        for i in 0..n {
+            let (u1, u2) = (uniform().max(1e-300), uniform());
+            y[i] = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+        }
+        y *= alpha.sqrt() / y.norm();
+        let x = &lit * &y;
+        let d = &lt * (jac(x.as_slice()) - &j0) * &lit;
+        worst = worst.max(d.svd(false, false).singular_values.max());
+    }
+    worst
+}
+
+/// Where the interval bound loses (printed, not asserted): the same magnitude-norm bound
+/// `|| |L'| |J - J(0)| |L^-T| ||` of (i) the interval Jacobian enclosure over the box around
+/// `W_alpha`, (ii) the hull of point Jacobians sampled in that box, (iii) the hull of point
+/// Jacobians sampled on the ellipsoid's surface; and (iv) the per-point norm
+/// `max ||L'(J(x) - J(0))L^-T||_2` on the surface.
+fn loss_breakdown(certifier: &RobotCertifier, k: &DMatrix<f64>, p: &DMatrix<f64>, alpha: f64) {
+    use feasible_mpc::robot_certify::magnitude_norm_bound;
+    let n = p.nrows();
+    let l = p.clone().cholesky().unwrap().l();
+    let lt = l.transpose();
+    let lit = lt.clone().try_inverse().unwrap();
+    let pinv = &lit * lit.transpose();
+    let half: Vec<f64> = (0..n).map(|i| (alpha * pinv[(i, i)]).sqrt()).collect();
+    let jac = |lo: &[f64], hi: &[f64]| {
+        certifier
+            .map()
+            .closed_loop_enclosure(lo, hi, k)
+            .unwrap()
+            .jacobian
+    };
+    let j0: Vec<f64> = jac(&vec![0.0; n], &vec![0.0; n])
+        .iter()
+        .map(|v| v.mid())
+        .collect();
+    let bound = |dev: &DMatrix<f64>| magnitude_norm_bound(&(lt.abs() * dev * lit.abs()));
+    let neg: Vec<f64> = half.iter().map(|h| -h).collect();
+    let ib = jac(&neg, &half);
+    let i_dev = DMatrix::from_fn(n, n, |i, j| {
+        (ib[i + j * n].hi() - j0[i + j * n])
+            .abs()
+            .max((ib[i + j * n].lo() - j0[i + j * n]).abs())
+    });
+    let mut seed = 0x51_7cc1_b727_u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+    };
+    let mut box_dev = DMatrix::<f64>::zeros(n, n);
+    let mut ell_dev = DMatrix::<f64>::zeros(n, n);
+    let mut per_point: f64 = 0.0;
+    for s in 0..60 {
+        let xb: Vec<f64> = half
+            .iter()
+            .map(|h| if uniform() < 0.5 { -h } else { *h })
+            .collect();
+        let mut y = DVector::zeros(n);
+        for i in 0..n {
+            let (u1, u2) = (uniform().max(1e-300), uniform());
+            y[i] = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+        }
+        y *= alpha.sqrt() / y.norm();
+        let xe = &lit * &y;
+        for (x, acc) in [(xb.as_slice(), &mut box_dev), (xe.as_slice(), &mut ell_dev)] {
+            let j = jac(x, x);
+            let d = DMatrix::from_fn(n, n, |i, c| j[i + c * n].mid() - j0[i + c * n]);
+            for i in 0..n * n {
+                acc[i] = acc[i].max(d[i].abs());
+            }
+            if s < 60 && std::ptr::eq(x.as_ptr(), xe.as_slice().as_ptr()) {
+                per_point =
+                    per_point.max((&lt * &d * &lit).svd(false, false).singular_values.max());
+            }
+        }
+    }
+    println!(
+        "alpha {alpha:.1e}: (i) interval box {:.3e}, (ii) sampled box hull {:.3e}, \
+         (iii) sampled ellipsoid hull {:.3e}, (iv) per-point {per_point:.3e}",
+        bound(&i_dev),
+        bound(&box_dev),
+        bound(&ell_dev)
+    );
+}
