@@ -226,6 +226,7 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
             Fallback::SaturatedGuess => MpcFallback::SaturatedGuess,
             Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
         },
+        candidates: c.candidates,
         ..SuboptimalOptions::default()
     };
     let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;

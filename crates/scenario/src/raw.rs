@@ -93,6 +93,7 @@ pub(crate) struct RawController {
     pub tau_max: Option<Spanned<FlexVec>>,
     pub terminal: Option<Spanned<RawTerminal>>,
     pub fallback: Option<Spanned<Fallback>>,
+    pub candidates: Option<Spanned<bool>>,
 }
 
 /// Which terminal set `[controller.terminal]` declares.

@@ -454,6 +454,10 @@ pub struct ControllerSpec {
     pub terminal: TerminalSpec,
     /// What to apply when no feasible plan exists.
     pub fallback: Fallback,
+    /// Try the solver-free candidate plans (corrected shift, local-law rollout) before the
+    /// solver when the shifted plan fails (`feasible_mpc::SuboptimalOptions::candidates`).
+    /// Off by default: the paper's algorithms as written.
+    pub candidates: bool,
 }
 
 /// The plant implementations.

@@ -105,6 +105,7 @@ pub(super) fn validate_controller(
         .fallback
         .as_ref()
         .map_or(Fallback::default(), |f| *f.get_ref());
+    let candidates = c.candidates.as_ref().is_some_and(|b| *b.get_ref());
 
     Some(ControllerSpec {
         algorithm,
@@ -116,6 +117,7 @@ pub(super) fn validate_controller(
         constraints: constraints?,
         terminal: terminal?,
         fallback,
+        candidates,
     })
 }
 
