@@ -105,3 +105,43 @@ fn missing_scenario_file_is_bad_input_for_both_binaries() {
         }
     }
 }
+
+/// (bad CSV disturbance file under crates/scenario/tests/bad/csv/, the `file:line`
+/// the one stderr line must name; the scenario `csv_<stem>.toml` references it).
+const BAD_CSVS: &[(&str, &str)] = &[
+    ("wrong_column_count", "wrong_column_count.csv:3:"),
+    ("non_numeric", "non_numeric.csv:3:"),
+    ("nan_value", "nan_value.csv:2:"),
+    ("infinite_time", "infinite_time.csv:2:"),
+    ("time_not_increasing", "time_not_increasing.csv:4:"),
+    ("duplicate_time", "duplicate_time.csv:2:"),
+    ("empty", "empty.csv:1:"),
+    ("header_only", "header_only.csv:1:"),
+    ("missing_value", "missing_value.csv:3:"),
+    ("header_after_data", "header_after_data.csv:2:"),
+    ("exceeds_bound", "exceeds_bound.csv:4:"),
+    ("not_utf8", "not_utf8.csv: cannot read"),
+];
+
+#[test]
+fn bad_csv_disturbance_files_exit_2_naming_the_csv_line_through_both_binaries() {
+    let dir = repo().join("crates/scenario/tests/bad/csv");
+    let mut bad = Vec::new();
+    for &(stem, place) in BAD_CSVS {
+        let toml = dir.join(format!("csv_{stem}.toml"));
+        let path = toml.to_str().expect("utf-8 path");
+        for (program, args) in [(SIM_LOOP, vec![path]), (FEASIBLE, vec!["check", path])] {
+            let out = run_capped(program, &args, &repo(), CAP);
+            let mut faults: Vec<String> = complaint(program, &toml, &out, true)
+                .into_iter()
+                .collect();
+            if !out.stderr.contains(place) {
+                faults.push(format!("stderr does not name `{place}`"));
+            }
+            if !faults.is_empty() {
+                bad.push(format!("{stem}: {}\n    {}", faults.join("; "), out.stderr.trim()));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "\n{}", bad.join("\n"));
+}

@@ -318,3 +318,130 @@ fn check_reports_every_file() {
         other => panic!("expected Read, got {other:?}"),
     }
 }
+
+/// (file stem under tests/bad/csv/, field, `csv-file:line[:column]` the message
+/// names, the fault it states). Lines and columns counted by hand in the CSV files.
+const CSV_CASES: &[(&str, &str, &str, &str)] = &[
+    (
+        "wrong_column_count",
+        "plant.disturbance[0].path",
+        "wrong_column_count.csv:3:1:",
+        "expected 2 columns `t_s, value`, found 3",
+    ),
+    (
+        "non_numeric",
+        "plant.disturbance[0].path",
+        "non_numeric.csv:3:6:",
+        "`abc` is not a number",
+    ),
+    (
+        "nan_value",
+        "plant.disturbance[0].path",
+        "nan_value.csv:2:6:",
+        "`nan` is not finite",
+    ),
+    (
+        "infinite_time",
+        "plant.disturbance[0].path",
+        "infinite_time.csv:2:1:",
+        "`inf` is not finite",
+    ),
+    (
+        "time_not_increasing",
+        "plant.disturbance[0].path",
+        "time_not_increasing.csv:4:1:",
+        "time 0.5 is not after the previous row's time 1",
+    ),
+    (
+        "duplicate_time",
+        "plant.disturbance[0].path",
+        "duplicate_time.csv:2:1:",
+        "time 0 is not after the previous row's time 0",
+    ),
+    (
+        "empty",
+        "plant.disturbance[0].path",
+        "empty.csv:1:1:",
+        "no data rows",
+    ),
+    (
+        "header_only",
+        "plant.disturbance[0].path",
+        "header_only.csv:1:1:",
+        "no data rows",
+    ),
+    (
+        "missing_value",
+        "plant.disturbance[0].path",
+        "missing_value.csv:3:5:",
+        "`` is not a number",
+    ),
+    (
+        "header_after_data",
+        "plant.disturbance[0].path",
+        "header_after_data.csv:2:1:",
+        "`t_s` is not a number",
+    ),
+    (
+        "exceeds_bound",
+        "plant.disturbance[0].bound",
+        "exceeds_bound.csv:4:",
+        "reaches 3, above the declared bound 1",
+    ),
+    (
+        "not_utf8",
+        "plant.disturbance[0].path",
+        "not_utf8.csv: cannot read",
+        "UTF-8",
+    ),
+];
+
+#[test]
+fn each_bad_csv_disturbance_gives_the_csv_file_line_and_fault() {
+    let dir = bad_dir().join("csv");
+    let mut failures = Vec::new();
+    for &(stem, want_field, want_place, want_fault) in CSV_CASES {
+        let file = format!("csv_{stem}.toml");
+        let e = match load(dir.join(&file)) {
+            Ok(_) => {
+                failures.push(format!("{file}: loaded, expected a CSV error"));
+                continue;
+            }
+            Err(e) => e,
+        };
+        let msg = e.to_string();
+        let problems = [
+            (variant(&e) != "Perturbation").then(|| format!("variant {}", variant(&e))),
+            (e.field() != Some(want_field))
+                .then(|| format!("field {:?}, expected {want_field}", e.field())),
+            e.location().is_none().then(|| "no scenario location".to_owned()),
+            (!msg.contains(&file)).then(|| "message lacks the scenario file".to_owned()),
+            (!msg.contains(want_place)).then(|| format!("message lacks `{want_place}`")),
+            (!msg.contains(want_fault)).then(|| format!("message lacks `{want_fault}`")),
+        ];
+        for p in problems.into_iter().flatten() {
+            failures.push(format!("{file}: {p}\n    {msg}"));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn every_bad_csv_scenario_is_in_the_csv_table() {
+    let stems: Vec<String> = std::fs::read_dir(bad_dir().join("csv"))
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(stems.len() >= 10, "only {} bad CSV scenarios", stems.len());
+    for stem in &stems {
+        assert!(
+            CSV_CASES.iter().any(|c| format!("csv_{}", c.0) == *stem),
+            "{stem}.toml has no entry in CSV_CASES"
+        );
+    }
+}
