@@ -39,16 +39,29 @@ pub fn parse_or_exit<P: clap::Parser>(program: &str) -> P {
             std::process::exit(0);
         }
         Err(e) => {
-            let text = e.render().to_string();
-            let first = text
-                .lines()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("invalid arguments")
-                .trim_start_matches("error: ");
-            eprintln!("{program}: {first} (see --help)");
+            eprintln!("{program}: {} (see --help)", one_line(&e));
             std::process::exit(i32::from(crate::exit::BAD_INPUT));
         }
     }
+}
+
+/// A clap error as one line: its first paragraph (the message and, for missing
+/// arguments, the indented list of them), without the usage and help hints.
+fn one_line(e: &clap::Error) -> String {
+    if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        return "a subcommand is required".to_owned();
+    }
+    let text = e.render().to_string();
+    let paragraph: Vec<&str> = text
+        .lines()
+        .skip_while(|l| l.trim().is_empty())
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    if paragraph.is_empty() {
+        return "invalid arguments".to_owned();
+    }
+    paragraph.join(" ").trim_start_matches("error: ").to_owned()
 }
 
 /// Parses a strictly positive, finite number (a sample time).
