@@ -20,16 +20,21 @@ const CASES: &[(&str, &[&str], &str)] = &[
     ("sim-loop", &["--lock", "x="], "--lock"),
     (
         "sim-loop",
-        &[
-            "scenarios/planar2-reach.toml",
-            "scenarios/arm3/reach.toml",
-        ],
+        &["scenarios/planar2-reach.toml", "scenarios/arm3/reach.toml"],
         "arm3/reach.toml",
     ),
-    ("sim-loop", &["no-such-scenario.toml"], "no-such-scenario.toml"),
+    (
+        "sim-loop",
+        &["no-such-scenario.toml"],
+        "no-such-scenario.toml",
+    ),
     ("sim-loop", &["scenarios"], "scenarios"),
     ("sim-loop", &["robots/arm7.urdf"], "arm7.urdf"),
-    ("sim-loop", &["scenarios/planar2-reach.toml", "--record"], "--record"),
+    (
+        "sim-loop",
+        &["scenarios/planar2-reach.toml", "--record"],
+        "--record",
+    ),
     ("sim-loop", &["--role", "plant"], "--run-id"),
     ("sim-loop", &["--role", "bogus", "--run-id", "x"], "bogus"),
     // feasible (top level)
@@ -39,43 +44,176 @@ const CASES: &[(&str, &[&str], &str)] = &[
     // feasible inspect
     ("feasible", &["inspect"], "URDF"),
     ("feasible", &["inspect", "missing.urdf"], "missing.urdf"),
-    ("feasible", &["inspect", "scenarios/planar2-reach.toml"], "planar2-reach.toml"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--lock", "x="], "--lock"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--lock", "=1"], "--lock"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--lock", "shoulder"], "NAME=VALUE"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--lock", "shoulder=nan"], "not finite"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--lock", "no_such_joint=0.1"], "no_such_joint"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--q", "1,abc"], "--q"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--q", "1,2,3"], "q"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--qd", "inf,0"], "--qd"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--linearize"], "--dt"),
-    ("feasible", &["inspect", "robots/planar2.urdf", "--linearize", "--dt", "0"], "--dt"),
+    (
+        "feasible",
+        &["inspect", "scenarios/planar2-reach.toml"],
+        "planar2-reach.toml",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--lock", "x="],
+        "--lock",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--lock", "=1"],
+        "--lock",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--lock", "shoulder"],
+        "NAME=VALUE",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--lock", "shoulder=nan"],
+        "not finite",
+    ),
+    (
+        "feasible",
+        &[
+            "inspect",
+            "robots/planar2.urdf",
+            "--lock",
+            "no_such_joint=0.1",
+        ],
+        "no_such_joint",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--q", "1,abc"],
+        "--q",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--q", "1,2,3"],
+        "q",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--qd", "inf,0"],
+        "--qd",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--linearize"],
+        "--dt",
+    ),
+    (
+        "feasible",
+        &["inspect", "robots/planar2.urdf", "--linearize", "--dt", "0"],
+        "--dt",
+    ),
     // clap reads `-1` as a flag here (inspect's --dt does not allow hyphen values).
-    ("feasible", &["inspect", "robots/planar2.urdf", "--linearize", "--dt", "-1"], "'-1'"),
+    (
+        "feasible",
+        &[
+            "inspect",
+            "robots/planar2.urdf",
+            "--linearize",
+            "--dt",
+            "-1",
+        ],
+        "'-1'",
+    ),
     // feasible check
     ("feasible", &["check"], "FILES"),
     ("feasible", &["check", "no-such.toml"], "no-such.toml"),
-    ("feasible", &["check", "--bogus", "scenarios/planar2-reach.toml"], "--bogus"),
+    (
+        "feasible",
+        &["check", "--bogus", "scenarios/planar2-reach.toml"],
+        "--bogus",
+    ),
     // feasible terminal-set
     ("feasible", &["terminal-set"], "--paper"),
-    ("feasible", &["terminal-set", "--paper", "example9"], "example9"),
-    ("feasible", &["terminal-set", "no-such.toml"], "no-such.toml"),
-    ("feasible", &["terminal-set", "robots/arm7.urdf"], "arm7.urdf"),
+    (
+        "feasible",
+        &["terminal-set", "--paper", "example9"],
+        "example9",
+    ),
+    (
+        "feasible",
+        &["terminal-set", "no-such.toml"],
+        "no-such.toml",
+    ),
+    (
+        "feasible",
+        &["terminal-set", "robots/arm7.urdf"],
+        "arm7.urdf",
+    ),
     // feasible plot
-    ("feasible", &["plot", "README.md", "-o", "{tmp}/fig.png"], "README.md"),
-    ("feasible", &["plot", "robots/arm7.urdf", "-o", "{tmp}/fig.png"], "arm7.urdf"),
-    ("feasible", &["plot", "no-such.jsonl", "-o", "{tmp}/fig.png"], "no-such.jsonl"),
-    ("feasible", &["plot", "no-such.rrd", "-o", "{tmp}/fig.png"], "no-such.rrd"),
+    (
+        "feasible",
+        &["plot", "README.md", "-o", "{tmp}/fig.png"],
+        "README.md",
+    ),
+    (
+        "feasible",
+        &["plot", "robots/arm7.urdf", "-o", "{tmp}/fig.png"],
+        "arm7.urdf",
+    ),
+    (
+        "feasible",
+        &["plot", "no-such.jsonl", "-o", "{tmp}/fig.png"],
+        "no-such.jsonl",
+    ),
+    (
+        "feasible",
+        &["plot", "no-such.rrd", "-o", "{tmp}/fig.png"],
+        "no-such.rrd",
+    ),
     ("feasible", &["plot", "no-such.jsonl"], "--output"),
     ("feasible", &["plot", "-o", "{tmp}/fig.png"], "TRACE"),
-    ("feasible", &["plot", "x.jsonl", "-o", "{tmp}/f.png", "--x-bound", "abc"], "--x-bound"),
-    ("feasible", &["plot", "x.jsonl", "-o", "{tmp}/f.png", "--terminal-marks", "bogus"], "--terminal-marks"),
-    ("feasible", &["plot", "x.jsonl", "-o", "{tmp}/f.png", "--width", "abc"], "--width"),
-    ("feasible", &["plot", "--campaign", "no-such.json", "-o", "{tmp}/f.png"], "no-such.json"),
-    ("feasible", &["plot", "--campaign", "README.md", "-o", "{tmp}/f.png"], "README.md"),
-    ("feasible", &["plot", "x.jsonl", "--campaign", "y.json", "-o", "{tmp}/f.png"], "--campaign"),
+    (
+        "feasible",
+        &["plot", "x.jsonl", "-o", "{tmp}/f.png", "--x-bound", "abc"],
+        "--x-bound",
+    ),
+    (
+        "feasible",
+        &[
+            "plot",
+            "x.jsonl",
+            "-o",
+            "{tmp}/f.png",
+            "--terminal-marks",
+            "bogus",
+        ],
+        "--terminal-marks",
+    ),
+    (
+        "feasible",
+        &["plot", "x.jsonl", "-o", "{tmp}/f.png", "--width", "abc"],
+        "--width",
+    ),
+    (
+        "feasible",
+        &["plot", "--campaign", "no-such.json", "-o", "{tmp}/f.png"],
+        "no-such.json",
+    ),
+    (
+        "feasible",
+        &["plot", "--campaign", "README.md", "-o", "{tmp}/f.png"],
+        "README.md",
+    ),
+    (
+        "feasible",
+        &[
+            "plot",
+            "x.jsonl",
+            "--campaign",
+            "y.json",
+            "-o",
+            "{tmp}/f.png",
+        ],
+        "--campaign",
+    ),
     // feasible bench
-    ("feasible", &["bench", "--robots", "no-such-dir"], "no-such-dir"),
+    (
+        "feasible",
+        &["bench", "--robots", "no-such-dir"],
+        "no-such-dir",
+    ),
     ("feasible", &["bench", "--bogus"], "--bogus"),
 ];
 
@@ -146,6 +284,9 @@ fn help_and_version_are_not_errors() {
     ] {
         let out = run_capped(exe, args, &repo(), CAP);
         assert_eq!(out.code, Some(0), "{exe} {args:?}: {}", out.describe());
-        assert!(!out.stdout.trim().is_empty(), "{exe} {args:?}: empty stdout");
+        assert!(
+            !out.stdout.trim().is_empty(),
+            "{exe} {args:?}: empty stdout"
+        );
     }
 }

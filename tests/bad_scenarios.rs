@@ -132,14 +132,17 @@ fn bad_csv_disturbance_files_exit_2_naming_the_csv_line_through_both_binaries() 
         let path = toml.to_str().expect("utf-8 path");
         for (program, args) in [(SIM_LOOP, vec![path]), (FEASIBLE, vec!["check", path])] {
             let out = run_capped(program, &args, &repo(), CAP);
-            let mut faults: Vec<String> = complaint(program, &toml, &out, true)
-                .into_iter()
-                .collect();
+            let mut faults: Vec<String> =
+                complaint(program, &toml, &out, true).into_iter().collect();
             if !out.stderr.contains(place) {
                 faults.push(format!("stderr does not name `{place}`"));
             }
             if !faults.is_empty() {
-                bad.push(format!("{stem}: {}\n    {}", faults.join("; "), out.stderr.trim()));
+                bad.push(format!(
+                    "{stem}: {}\n    {}",
+                    faults.join("; "),
+                    out.stderr.trim()
+                ));
             }
         }
     }

@@ -414,7 +414,9 @@ fn each_bad_csv_disturbance_gives_the_csv_file_line_and_fault() {
             (variant(&e) != "Perturbation").then(|| format!("variant {}", variant(&e))),
             (e.field() != Some(want_field))
                 .then(|| format!("field {:?}, expected {want_field}", e.field())),
-            e.location().is_none().then(|| "no scenario location".to_owned()),
+            e.location()
+                .is_none()
+                .then(|| "no scenario location".to_owned()),
             (!msg.contains(&file)).then(|| "message lacks the scenario file".to_owned()),
             (!msg.contains(want_place)).then(|| format!("message lacks `{want_place}`")),
             (!msg.contains(want_fault)).then(|| format!("message lacks `{want_fault}`")),

@@ -75,7 +75,10 @@ fn the_csv_fuzz_corpus_replays_without_a_panic_and_every_rejection_is_located() 
         "{} files: {accepted} accepted, {rejected} rejected, {not_text} not UTF-8",
         files.len()
     );
-    assert!(accepted >= 2 && rejected >= 3, "{accepted} accepted, {rejected} rejected");
+    assert!(
+        accepted >= 2 && rejected >= 3,
+        "{accepted} accepted, {rejected} rejected"
+    );
 }
 
 #[test]

@@ -274,13 +274,13 @@ fn validate_disturbances(
             match load_csv_sequence(&resolved) {
                 Ok(seq) => {
                     // The first row of largest magnitude, named by its file line.
-                    let (peak, line) = seq
-                        .values
-                        .iter()
-                        .zip(&seq.lines)
-                        .fold((0.0_f64, 0), |(m, l), (v, &vl)| {
-                            if v.abs() > m { (v.abs(), vl) } else { (m, l) }
-                        });
+                    let (peak, line) =
+                        seq.values
+                            .iter()
+                            .zip(&seq.lines)
+                            .fold((0.0_f64, 0), |(m, l), (v, &vl)| {
+                                if v.abs() > m { (v.abs(), vl) } else { (m, l) }
+                            });
                     if peak > csv.bound * (1.0 + 1e-12) {
                         cx.err_at_key(
                             Kind::Perturbation,
