@@ -27,7 +27,11 @@ pub fn check_csv(data: &[u8]) -> CsvVerdict {
             assert!(n > 0 && seq.values.len() == n && seq.lines.len() == n);
             assert!(seq.times_s.windows(2).all(|w| w[0] < w[1]));
             assert!(seq.lines.windows(2).all(|w| w[0] < w[1]));
-            assert!(seq.lines.iter().all(|&l| l >= 1 && l <= text.lines().count()));
+            assert!(
+                seq.lines
+                    .iter()
+                    .all(|&l| l >= 1 && l <= text.lines().count())
+            );
             assert!(seq.times_s.iter().chain(&seq.values).all(|v| v.is_finite()));
             CsvVerdict::Accepted(n)
         }
@@ -35,10 +39,17 @@ pub fn check_csv(data: &[u8]) -> CsvVerdict {
             let message = e.to_string();
             let mut parts = message.splitn(4, ':');
             let place_ok = parts.next() == Some("fuzz.csv")
-                && parts.next().is_some_and(|l| l.parse::<usize>().is_ok_and(|l| l >= 1))
-                && parts.next().is_some_and(|c| c.parse::<usize>().is_ok_and(|c| c >= 1))
+                && parts
+                    .next()
+                    .is_some_and(|l| l.parse::<usize>().is_ok_and(|l| l >= 1))
+                && parts
+                    .next()
+                    .is_some_and(|c| c.parse::<usize>().is_ok_and(|c| c >= 1))
                 && parts.next().is_some_and(|f| !f.trim().is_empty());
-            assert!(place_ok, "a rejection must read fuzz.csv:LINE:COLUMN: fault, got {message:?}");
+            assert!(
+                place_ok,
+                "a rejection must read fuzz.csv:LINE:COLUMN: fault, got {message:?}"
+            );
             CsvVerdict::Rejected(message)
         }
     }
