@@ -61,6 +61,81 @@ pub fn positive(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `--sweep FIELD=START:STOP:COUNT`: `COUNT` equally spaced values of one scenario field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// Dotted path of the field in the scenario TOML (`plant.disturbance.0.bound`).
+    pub field: String,
+    /// First value.
+    pub start: f64,
+    /// Last value.
+    pub stop: f64,
+    /// Number of values (`>= 1`; with 1 only `START` is run).
+    pub count: usize,
+}
+
+impl Sweep {
+    /// The swept values, `START` to `STOP` inclusive, equally spaced.
+    pub fn values(&self) -> Vec<f64> {
+        if self.count <= 1 {
+            return vec![self.start];
+        }
+        let step = (self.stop - self.start) / (self.count - 1) as f64;
+        (0..self.count)
+            .map(|i| {
+                if i + 1 == self.count {
+                    self.stop
+                } else {
+                    self.start + step * i as f64
+                }
+            })
+            .collect()
+    }
+}
+
+/// Parses `FIELD=START:STOP:COUNT` (finite numbers, `COUNT` a whole number in 1..=10000).
+pub fn sweep(s: &str) -> Result<Sweep, String> {
+    let (field, range) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected FIELD=START:STOP:COUNT, got '{s}'"))?;
+    let field = field.trim();
+    if field.is_empty() {
+        return Err(format!("empty FIELD in '{s}'"));
+    }
+    let parts: Vec<&str> = range.split(':').map(str::trim).collect();
+    let [start, stop, count] = parts.as_slice() else {
+        return Err(format!(
+            "'{field}': expected START:STOP:COUNT after '=', got '{range}'"
+        ));
+    };
+    let start = parse_finite(start).map_err(|e| format!("'{field}': START: {e}"))?;
+    let stop = parse_finite(stop).map_err(|e| format!("'{field}': STOP: {e}"))?;
+    let count: usize = count
+        .parse()
+        .ok()
+        .filter(|c| (1..=10_000).contains(c))
+        .ok_or_else(|| format!("'{field}': COUNT must be a whole number in 1..=10000, got '{count}'"))?;
+    Ok(Sweep {
+        field: field.to_owned(),
+        start,
+        stop,
+        count,
+    })
+}
+
+/// Parses `FIELD=VALUE` (a scenario field and a finite number).
+pub fn field_value(s: &str) -> Result<(String, f64), String> {
+    let (field, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected FIELD=VALUE, got '{s}'"))?;
+    let field = field.trim();
+    if field.is_empty() {
+        return Err(format!("empty FIELD in '{s}'"));
+    }
+    let value = parse_finite(value.trim()).map_err(|e| format!("'{field}': {e}"))?;
+    Ok((field.to_owned(), value))
+}
+
 fn parse_finite(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if v.is_finite() {
@@ -92,5 +167,25 @@ mod tests {
         assert!(number_list("1,inf").is_err());
         assert_eq!(positive("0.01"), Ok(0.01));
         assert!(positive("0").is_err());
+    }
+
+    #[test]
+    fn parses_sweeps_with_both_ends_exact() {
+        let Ok(sw) = sweep("plant.disturbance.0.bound=0:1:5") else {
+            panic!("valid sweep")
+        };
+        assert_eq!(sw.field, "plant.disturbance.0.bound");
+        assert_eq!(sw.values(), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+        // 0.1 * 3 is not 0.3 in floating point: the last value is STOP itself.
+        let Ok(sw) = sweep("x=0:0.3:4") else {
+            panic!("valid sweep")
+        };
+        assert_eq!(sw.values().last(), Some(&0.3));
+        assert_eq!(sweep("x=2:9:1").map(|s| s.values()), Ok(vec![2.0]));
+        for bad in ["x", "=0:1:2", "x=0:1", "x=0:1:0", "x=0:1:2.5", "x=a:1:2", "x=0:inf:2"] {
+            assert!(sweep(bad).is_err(), "{bad}");
+        }
+        assert_eq!(field_value("a.b=3"), Ok(("a.b".to_owned(), 3.0)));
+        assert!(field_value("a.b").is_err());
     }
 }

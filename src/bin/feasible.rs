@@ -1,9 +1,10 @@
-//! `feasible`: inspect robots, compute terminal sets, check scenarios, plot runs, benchmark.
+//! `feasible`: inspect robots, compute terminal sets, check scenarios, plot runs, run
+//! campaigns, benchmark.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use feasible::commands::{bench, check, inspect, plot, terminal_set};
+use feasible::commands::{bench, campaign, check, inspect, plot, terminal_set};
 use feasible::exit::{self, Failure};
 
 /// Suboptimal dual-mode MPC for robot manipulators: tools around a run.
@@ -24,6 +25,8 @@ enum Command {
     Check(check::CheckArgs),
     /// Draw a run's trace (states, inputs, bounds, terminal-set entry, step modes) as a PNG.
     Plot(plot::PlotArgs),
+    /// Run many closed loops of a scenario, sweeping one field and/or the seeds.
+    Campaign(campaign::CampaignArgs),
     /// Time suboptimal against optimal MPC steps on the project's robots.
     Bench(bench::BenchArgs),
 }
@@ -35,6 +38,7 @@ fn main() -> ExitCode {
         Command::TerminalSet(a) => terminal_set::run(a),
         Command::Check(a) => check::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Campaign(a) => campaign::run(a),
         Command::Bench(a) => bench::run(a),
     };
     exit::report("feasible", result)

@@ -1,6 +1,7 @@
 //! The `feasible` subcommands, one file each.
 
 pub mod bench;
+pub mod campaign;
 pub mod check;
 pub mod inspect;
 pub mod plot;

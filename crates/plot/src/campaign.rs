@@ -57,7 +57,7 @@ pub struct ModeCounts {
 }
 
 /// One closed-loop run of a campaign.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CampaignRun {
     /// Value of the swept parameter (the seed when only seeds vary).
     pub value: f64,
@@ -78,6 +78,21 @@ pub struct CampaignRun {
     /// The expectations that failed, one message each.
     #[serde(default)]
     pub failures: Vec<String>,
+    /// Largest violation of the state constraints `X` over the run.
+    #[serde(default)]
+    pub max_state_violation: Option<f64>,
+    /// Largest violation of the input constraints `U` over the run.
+    #[serde(default)]
+    pub max_input_violation: Option<f64>,
+    /// Failure steps (modes `restarted` and `failed` at `k >= 1`).
+    #[serde(default)]
+    pub failure_count: Option<u64>,
+    /// `||x_K||` at the end of the run.
+    #[serde(default)]
+    pub final_state_norm: Option<f64>,
+    /// Why the run stopped before its end (none: it ran to the end).
+    #[serde(default)]
+    pub error: Option<String>,
 }
 
 /// A campaign: the scenario, the swept parameter and the runs.
@@ -211,7 +226,9 @@ pub fn plot_campaign(campaign: &Campaign, out: &Path, size: (u32, u32)) -> Resul
 /// Draws the success-rate curve into an RGB buffer (what [`plot_campaign`] writes):
 /// x the swept parameter, y the fraction of runs that passed, with its 95 % Wilson band,
 /// the fraction of runs with a `failed` step dashed, and the last value at which all runs
-/// passed marked.
+/// passed marked. When the runs report them, two panels below show, against the same x,
+/// the time each run entered `W` (mean per value) and its largest constraint violation
+/// (largest per value): how the controller fails beyond where it holds.
 pub fn render_campaign(campaign: &Campaign, size: (u32, u32)) -> Result<Figure, PlotError> {
     check_size(size)?;
     let curve = campaign_curve(campaign);
@@ -272,6 +289,17 @@ fn draw_campaign(
     let right = (s.tick * 2.0) as u32;
     let y_label_w =
         (legend::text_width(root, "100 %", s.tick) as f64 + s.tick * 1.0 + s.label * 1.9) as u32;
+    let has_detail = campaign
+        .runs
+        .iter()
+        .any(|r| r.entered_w_s.is_some() || r.max_violation.is_some());
+    let body_h = h.saturating_sub(title_h + legend_h);
+    let (body, detail) = if has_detail {
+        let (top, bottom) = body.split_vertically(body_h * 3 / 5);
+        (top, Some(bottom))
+    } else {
+        (body, None)
+    };
     let mut chart = ChartBuilder::on(&body)
         .margin_right(right)
         .margin_top((s.tick * 0.5) as u32)
@@ -342,12 +370,125 @@ fn draw_campaign(
             .iter()
             .map(|p| Circle::new((p.value, p.pass_fraction), r, blue.filled())),
     )?;
+    if let Some(detail) = detail {
+        let (left, right_area) = detail.split_horizontally(w / 2);
+        let mut entered: Vec<(f64, f64)> = Vec::new();
+        let mut violation: Vec<(f64, f64)> = Vec::new();
+        for r in &campaign.runs {
+            if let Some(t) = r.entered_w_s.filter(|t| t.is_finite()) {
+                entered.push((r.value, t));
+            }
+            if let Some(v) = r.max_violation.filter(|v| v.is_finite()) {
+                violation.push((r.value, v));
+            }
+        }
+        // Per value: the mean entry time over the runs that entered, the largest violation.
+        let per_value = |pts: &[(f64, f64)], mean: bool| -> Vec<(f64, f64)> {
+            curve
+                .iter()
+                .filter_map(|p| {
+                    let ys: Vec<f64> = pts
+                        .iter()
+                        .filter(|(x, _)| *x == p.value)
+                        .map(|(_, y)| *y)
+                        .collect();
+                    if ys.is_empty() {
+                        None
+                    } else if mean {
+                        Some((p.value, ys.iter().sum::<f64>() / ys.len() as f64))
+                    } else {
+                        Some((p.value, ys.iter().copied().fold(f64::MIN, f64::max)))
+                    }
+                })
+                .collect()
+        };
+        let purple = RGBColor(117, 112, 179);
+        detail_chart(
+            &left,
+            (xlo, xhi),
+            &entered,
+            &per_value(&entered, true),
+            "entered W at [s] (mean)",
+            s,
+            (y_label_w, right),
+            green,
+        )?;
+        detail_chart(
+            &right_area,
+            (xlo, xhi),
+            &violation,
+            &per_value(&violation, false),
+            "max violation of X, U (largest)",
+            s,
+            (y_label_w, right),
+            purple,
+        )?;
+    }
     legend::legend_row(
         &legend_area,
         &items,
         (y_label_w as i32, w as i32 - right as i32),
         (legend_h / 2) as i32,
         s,
+    )?;
+    Ok(())
+}
+
+/// A small panel under the success-rate curve: one dot per run, a line through the
+/// per-value summary.
+#[allow(clippy::too_many_arguments)]
+fn detail_chart(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    (xlo, xhi): (f64, f64),
+    points: &[(f64, f64)],
+    line: &[(f64, f64)],
+    y_desc: &str,
+    s: Sizes,
+    (y_label_w, right): (u32, u32),
+    colour: RGBColor,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let lo = points.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let hi = points.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    let (ylo, yhi) = if points.is_empty() {
+        (0.0, 1.0)
+    } else {
+        padded(lo.min(0.0), hi, 0.08)
+    };
+    let mut chart = ChartBuilder::on(area)
+        .margin_right(right)
+        .margin_top((s.tick * 1.2) as u32)
+        .x_label_area_size((s.tick * 1.6) as u32)
+        .y_label_area_size(y_label_w)
+        .caption(y_desc, (FAMILY, s.label).into_font().color(&INK))
+        .build_cartesian_2d(xlo..xhi, ylo..yhi)?;
+    let xfmt = tick_formatter(xlo, xhi);
+    let yfmt = |v: &f64| {
+        if *v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+            format!("{v:.0e}")
+        } else {
+            tick_formatter(ylo, yhi)(v)
+        }
+    };
+    chart
+        .configure_mesh()
+        .x_labels(4)
+        .y_labels(4)
+        .max_light_lines(0)
+        .bold_line_style(GRID.stroke_width(1))
+        .axis_style(INK.stroke_width(1))
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
+        .label_style((FAMILY, s.tick).into_font().color(&INK))
+        .draw()?;
+    if points.is_empty() {
+        return Ok(());
+    }
+    chart.draw_series(LineSeries::new(line.iter().copied(), colour.stroke_width(2)))?;
+    let r = (s.tick * 0.22).max(2.0) as i32;
+    chart.draw_series(
+        points
+            .iter()
+            .map(|p| Circle::new(*p, r, colour.mix(0.6).filled())),
     )?;
     Ok(())
 }
@@ -368,6 +509,7 @@ mod tests {
                 ..ModeCounts::default()
             },
             failures: Vec::new(),
+            ..CampaignRun::default()
         }
     }
 

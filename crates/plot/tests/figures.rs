@@ -211,6 +211,7 @@ fn campaign_figure_has_the_size_and_content() {
                         ..ModeCounts::default()
                     },
                     failures: Vec::new(),
+                    ..CampaignRun::default()
                 }
             })
         })
@@ -232,4 +233,15 @@ fn campaign_figure_has_the_size_and_content() {
         feasible_plot::holds_up_to(&feasible_plot::campaign_curve(&campaign)),
         Some(2.0)
     );
+    // The runs report violations, so the panel of the largest violation per value is drawn
+    // (its line colour); without entry times or violations it is not.
+    const VIOLATION_LINE: [u8; 3] = [117, 112, 179];
+    assert!(fig.count_colour(VIOLATION_LINE) > 50);
+    let mut bare = campaign.clone();
+    for r in &mut bare.runs {
+        r.entered_w_s = None;
+        r.max_violation = None;
+    }
+    let bare_fig = feasible_plot::render_campaign(&bare, (800, 500)).expect("render");
+    assert_eq!(bare_fig.count_colour(VIOLATION_LINE), 0);
 }
