@@ -93,19 +93,35 @@ fn read_json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// The CSV as (header, rows of cells); the cells used here are never quoted.
+/// One CSV line into cells (RFC 4180 quoting: `"a, ""b"""` is one cell `a, "b"`).
+fn split_csv(line: &str) -> Vec<String> {
+    let mut cells = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        let cur = cells.last_mut().unwrap_or_else(|| panic!("cell"));
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => cells.push(String::new()),
+            (c, _) => cur.push(c),
+        }
+    }
+    cells
+}
+
+/// The CSV as (header, rows of cells).
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap_or_default()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(str::to_owned).collect())
-        .collect();
+    let header = split_csv(lines.next().unwrap_or_default());
+    let rows: Vec<Vec<String>> = lines.map(split_csv).collect();
+    for r in &rows {
+        assert_eq!(r.len(), header.len(), "row {r:?}");
+    }
     (header, rows)
 }
 
@@ -183,6 +199,13 @@ fn disturbance_sweep_across_the_invariance_margin() {
         assert_eq!(csv_num("max_state_violation"), f(&r["max_state_violation"]));
         assert_eq!(csv_num("seed"), 0.0);
         assert_eq!(cell(&header, row, "error"), "");
+        let failed: Vec<String> = r["failures"]
+            .as_array()
+            .unwrap_or_else(|| panic!("failures"))
+            .iter()
+            .map(|v| v.as_str().unwrap_or_default().to_owned())
+            .collect();
+        assert_eq!(cell(&header, row, "failed_expectations"), failed.join("; "));
         assert!(r["error"].is_null(), "{r}");
         // Every step is counted in exactly one mode.
         let counted: f64 = ["local", "warm-start", "recomputed", "restarted", "failed"]
