@@ -114,7 +114,9 @@ pub fn sweep(s: &str) -> Result<Sweep, String> {
         .parse()
         .ok()
         .filter(|c| (1..=10_000).contains(c))
-        .ok_or_else(|| format!("'{field}': COUNT must be a whole number in 1..=10000, got '{count}'"))?;
+        .ok_or_else(|| {
+            format!("'{field}': COUNT must be a whole number in 1..=10000, got '{count}'")
+        })?;
     Ok(Sweep {
         field: field.to_owned(),
         start,
@@ -182,7 +184,15 @@ mod tests {
         };
         assert_eq!(sw.values().last(), Some(&0.3));
         assert_eq!(sweep("x=2:9:1").map(|s| s.values()), Ok(vec![2.0]));
-        for bad in ["x", "=0:1:2", "x=0:1", "x=0:1:0", "x=0:1:2.5", "x=a:1:2", "x=0:inf:2"] {
+        for bad in [
+            "x",
+            "=0:1:2",
+            "x=0:1",
+            "x=0:1:0",
+            "x=0:1:2.5",
+            "x=a:1:2",
+            "x=0:inf:2",
+        ] {
             assert!(sweep(bad).is_err(), "{bad}");
         }
         assert_eq!(field_value("a.b=3"), Ok(("a.b".to_owned(), 3.0)));

@@ -229,12 +229,16 @@ fn disturbance_sweep_across_the_invariance_margin() {
             assert!(!passed, "c = {c} > 1/4 must fail: {r}");
             assert!(local < STEPS as f64, "{r}");
             let why = r["failures"].to_string();
-            assert!(why.contains("local"), "the failed expectation names the mode: {why}");
+            assert!(
+                why.contains("local"),
+                "the failed expectation names the mode: {why}"
+            );
         }
     }
     // The summary line says where it stops holding.
     assert!(
-        o.stdout.contains("holds up to plant.disturbance.0.value = 0.15"),
+        o.stdout
+            .contains("holds up to plant.disturbance.0.value = 0.15"),
         "{}",
         o.describe()
     );
@@ -275,7 +279,10 @@ fn seeds_only_campaign_varies_the_random_disturbance() {
         assert_eq!(f(&r["value"]), s as f64, "the value is the seed: {r}");
         // |p| <= 0.2 <= 1/4: theory (a) with |x| <= r(0.2) for every seed.
         assert_eq!(r["passed"], true, "{r}");
-        assert!(f(&r["final_state_norm"]) <= (1.0 - 0.2f64.sqrt()) / 2.0 + 1e-12, "{r}");
+        assert!(
+            f(&r["final_state_norm"]) <= (1.0 - 0.2f64.sqrt()) / 2.0 + 1e-12,
+            "{r}"
+        );
         finals.push(f(&r["final_state_norm"]));
     }
     // Different seeds, different disturbance sequences: the runs differ.
@@ -293,7 +300,10 @@ fn bad_sweeps_are_exit_2_with_one_line_naming_the_field() {
     let out = dir.join("out");
     let out_s = out.to_string_lossy().into_owned();
     let cases: &[(&[&str], &[&str])] = &[
-        (&["--sweep", "plant.disturbance.0.value=0:1"], &["START:STOP:COUNT"]),
+        (
+            &["--sweep", "plant.disturbance.0.value=0:1"],
+            &["START:STOP:COUNT"],
+        ),
         (&["--sweep", "plant.disturbance.0.value=0:1:0"], &["COUNT"]),
         (
             &["--sweep", "plant.disturbance.3.value=0:1:2"],
@@ -303,13 +313,19 @@ fn bad_sweeps_are_exit_2_with_one_line_naming_the_field() {
             &["--sweep", "plant.nothing.value=0:1:2"],
             &["plant.nothing", "no `plant.nothing`"],
         ),
-        (&["--sweep", "model.name=0:1:2"], &["model.name", "not a number"]),
+        (
+            &["--sweep", "model.name=0:1:2"],
+            &["model.name", "not a number"],
+        ),
         // Past the declared bound of 1: validation rejects the value like a file.
         (
             &["--sweep", "plant.disturbance.0.value=0:2:3"],
             &["plant.disturbance.0.value` = 2", "bound"],
         ),
-        (&["--sweep", "controller.mu=0:1:3"], &["controller.mu", "mu"]),
+        (
+            &["--sweep", "controller.mu=0:1:3"],
+            &["controller.mu", "mu"],
+        ),
         // A key the schema does not know, created by the sweep.
         (
             &["--sweep", "plant.disturbance.0.vaule=0:1:2"],

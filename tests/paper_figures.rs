@@ -33,7 +33,8 @@ fn decode(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
         path.display()
     );
     assert_eq!(bytes.get(12..16), Some(&b"IHDR"[..]));
-    let be = |at: usize| u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    let be =
+        |at: usize| u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
     let (hw, hh) = (be(16), be(20));
 
     let mut decoder = png::Decoder::new(std::io::Cursor::new(&bytes));
@@ -121,15 +122,15 @@ fn the_six_paper_figures_are_images_of_the_declared_size() {
         assert!(colours.len() >= 32, "{stem}: {} colours", colours.len());
         assert!((0.02..0.9).contains(&share), "{stem}: {share:.3} non-white");
         for mode in StepMode::ALL {
-            let steps = run
-                .trace
-                .iter()
-                .filter(|r| r.mode == mode.word())
-                .count();
+            let steps = run.trace.iter().filter(|r| r.mode == mode.word()).count();
             if steps > 0 {
                 let c = feasible_plot::mode_colour(mode);
                 let n = pixels.iter().filter(|p| **p == c).count();
-                assert!(n > 0, "{stem}: {steps} steps in {} but no pixel of {c:?}", mode.word());
+                assert!(
+                    n > 0,
+                    "{stem}: {steps} steps in {} but no pixel of {c:?}",
+                    mode.word()
+                );
             }
         }
     }

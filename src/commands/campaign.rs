@@ -113,12 +113,13 @@ pub fn set_field(root: &mut toml::Table, field: &str, value: f64) -> Result<(), 
                 .ok_or_else(|| format!("`{field}`: the scenario has no `{}`", join(&here, k)))?,
             (Segment::Index(i), _, Some(a)) => {
                 let len = a.len();
-                a.get_mut(*i).ok_or_else(|| {
-                    format!("`{field}`: `{here}` has {len} entries, no index {i}")
-                })?
+                a.get_mut(*i)
+                    .ok_or_else(|| format!("`{field}`: `{here}` has {len} entries, no index {i}"))?
             }
             (Segment::Key(k), None, _) => {
-                return Err(format!("`{field}`: `{here}` is a list; use an index, not `{k}`"));
+                return Err(format!(
+                    "`{field}`: `{here}` is a list; use an index, not `{k}`"
+                ));
             }
             (Segment::Index(i), _, None) => {
                 return Err(format!("`{field}`: `{here}` is not a list; no index {i}"));
@@ -140,16 +141,16 @@ pub fn set_field(root: &mut toml::Table, field: &str, value: f64) -> Result<(), 
         }
     }
     let slot: &mut toml::Value = match (last, table, array) {
-        (Segment::Key(k), Some(t), _) => t
-            .entry(k.clone())
-            .or_insert(toml::Value::Float(value)),
+        (Segment::Key(k), Some(t), _) => t.entry(k.clone()).or_insert(toml::Value::Float(value)),
         (Segment::Index(i), _, Some(a)) => {
             let len = a.len();
             a.get_mut(*i)
                 .ok_or_else(|| format!("`{field}`: `{here}` has {len} entries, no index {i}"))?
         }
         (Segment::Key(k), None, _) => {
-            return Err(format!("`{field}`: `{here}` is a list; use an index, not `{k}`"));
+            return Err(format!(
+                "`{field}`: `{here}` is a list; use an index, not `{k}`"
+            ));
         }
         (Segment::Index(i), _, None) => {
             return Err(format!("`{field}`: `{here}` is not a list; no index {i}"));
@@ -516,9 +517,7 @@ fn quote(s: &str) -> String {
 fn print_table(c: &Campaign) {
     let curve = feasible_plot::campaign_curve(c);
     let head = c.parameter.as_deref().unwrap_or("seed");
-    println!(
-        "{head:>24}  runs  passed  with failed step  entered W (s, mean)  max violation"
-    );
+    println!("{head:>24}  runs  passed  with failed step  entered W (s, mean)  max violation");
     for p in &curve {
         let at: Vec<&CampaignRun> = c.runs.iter().filter(|r| r.value == p.value).collect();
         let entered: Vec<f64> = at.iter().filter_map(|r| r.entered_w_s).collect();
@@ -595,7 +594,10 @@ mod tests {
         set_field(&mut d, "plant.mass_scale", 1.2).unwrap_or_else(|e| panic!("{e}"));
         let text = toml::to_string(&d).unwrap_or_else(|e| panic!("{e}"));
         let back: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(back["plant"]["disturbance"][1]["bound"].as_float(), Some(3.5));
+        assert_eq!(
+            back["plant"]["disturbance"][1]["bound"].as_float(),
+            Some(3.5)
+        );
         assert_eq!(back["model"]["initial_q"][1].as_float(), Some(-0.5));
         assert_eq!(back["controller"]["horizon"].as_integer(), Some(7));
         assert_eq!(back["plant"]["mass_scale"].as_float(), Some(1.2));

@@ -483,7 +483,10 @@ fn detail_chart(
     if points.is_empty() {
         return Ok(());
     }
-    chart.draw_series(LineSeries::new(line.iter().copied(), colour.stroke_width(2)))?;
+    chart.draw_series(LineSeries::new(
+        line.iter().copied(),
+        colour.stroke_width(2),
+    ))?;
     let r = (s.tick * 0.22).max(2.0) as i32;
     chart.draw_series(
         points
