@@ -62,7 +62,7 @@ pub struct SimLoopArgs {
     #[arg(long)]
     pub realtime: bool,
     /// Override the scenario's `duration_s` (seconds of simulated time).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// The run id (iceoryx2 service prefix `feasible/<ID>`; default: a fresh one). A run
     /// started with the id of a killed run first removes that run's leftover shared memory.
