@@ -334,11 +334,10 @@ fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
     let out = run_capped(SIM_LOOP, &args, &repo(), RUN_CAP);
     eprintln!("{}", out.describe());
     assert_eq!(out.code, Some(0), "{}", out.describe());
-    assert!(
-        out.stderr.contains("removed the shared memory of"),
-        "{}",
-        out.describe()
-    );
+    // The message "removed the shared memory of N dead iceoryx2 node(s)" is usually on
+    // stderr, but not asserted: a sim-loop started at the same moment by another test of
+    // this binary cleans every dead node it lists and may remove these first. The residue
+    // check below is what must hold either way.
     // 0.4 s / 20 ms.
     assert_eq!(u64_of(&read_json(&next.summary), "steps"), 20);
     let after = feasible_ipc::run_residue(&spec).expect("residue");

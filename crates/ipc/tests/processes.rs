@@ -284,7 +284,11 @@ fn stale_resources_of_a_crashed_run_are_cleaned_by_the_next_run() {
         .unwrap()
         .with_timeouts(test_timeouts());
     let endpoint = ControllerEndpoint::create(&next).unwrap();
-    assert_eq!(endpoint.stale_cleaned().cleaned, 2);
+    // Cleanup removes every dead node iceoryx2 lists, not only this run's, so an endpoint
+    // another test of this binary creates at the same moment may remove the two first (seen
+    // in CI: 0 here). What must hold either way: at most those two, and none left after.
+    let cleaned = endpoint.stale_cleaned().cleaned;
+    assert!(cleaned <= 2, "cleaned {cleaned}");
     assert!(run_residue(&crashed).unwrap().is_empty());
     drop(endpoint);
     assert!(run_residue(&next).unwrap().is_empty());
