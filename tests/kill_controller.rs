@@ -42,56 +42,6 @@ fn long_scenario(dir: &Path) -> PathBuf {
     path
 }
 
-/// `(pid, ppid, cmdline)` of every process we can read.
-fn processes() -> Vec<(u32, u32, Vec<String>)> {
-    let mut out = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else {
-        return out;
-    };
-    for e in entries.flatten() {
-        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
-            continue;
-        };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
-            continue;
-        };
-        // stat: "pid (comm) state ppid ...": comm may contain spaces, so split after ')'.
-        let ppid = stat
-            .rsplit_once(')')
-            .and_then(|(_, rest)| rest.split_whitespace().nth(1))
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(0);
-        let args = cmd
-            .split(|b| *b == 0)
-            .filter(|a| !a.is_empty())
-            .map(|a| String::from_utf8_lossy(a).into_owned())
-            .collect();
-        out.push((pid, ppid, args));
-    }
-    out
-}
-
-fn role_of(args: &[String]) -> Option<&str> {
-    args.windows(2)
-        .find(|w| w[0] == "--role")
-        .map(|w| w[1].as_str())
-}
-
-fn run_id_of(args: &[String]) -> Option<&str> {
-    args.windows(2)
-        .find(|w| w[0] == "--run-id")
-        .map(|w| w[1].as_str())
-}
-
-fn trace_lines(path: &Path) -> usize {
-    std::fs::read_to_string(path)
-        .map(|t| t.lines().filter(|l| l.ends_with('}')).count())
-        .unwrap_or(0)
-}
-
 /// `"... detected after P timeout period(s) of 100ms ..."` -> `P * period`.
 fn declared_detection_bound(stderr: &str) -> Option<(u32, Duration)> {
     let i = stderr.find("detected after ")?;

@@ -69,34 +69,15 @@ deadline_fraction = 0.5
     path
 }
 
-/// `(pid, cmdline)` of the processes whose command line has `--run-id <id>` and, if
-/// given, `--role <role>`.
+/// The role processes of `run_id` (those with `--run-id <id>` and a `--role`), only
+/// `role` if given.
 fn role_pids(run_id: &str, role: Option<&str>) -> Vec<u32> {
-    let mut out = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else {
-        return out;
-    };
-    for e in entries.flatten() {
-        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
-            continue;
-        };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let args: Vec<String> = cmd
-            .split(|b| *b == 0)
-            .filter(|a| !a.is_empty())
-            .map(|a| String::from_utf8_lossy(a).into_owned())
-            .collect();
-        let value = |flag: &str| args.windows(2).find(|w| w[0] == flag).map(|w| w[1].clone());
-        if value("--run-id").as_deref() == Some(run_id)
-            && value("--role").is_some()
-            && role.is_none_or(|r| value("--role").as_deref() == Some(r))
-        {
-            out.push(pid);
-        }
-    }
-    out
+    processes()
+        .into_iter()
+        .filter(|(_, _, a)| run_id_of(a) == Some(run_id))
+        .filter(|(_, _, a)| role_of(a).is_some_and(|r| role.is_none_or(|want| want == r)))
+        .map(|(pid, _, _)| pid)
+        .collect()
 }
 
 fn kill9(pid: u32) {
@@ -105,12 +86,6 @@ fn kill9(pid: u32) {
         .status()
         .expect("run kill");
     assert!(status.success(), "kill -KILL {pid}");
-}
-
-fn trace_lines(path: &Path) -> usize {
-    std::fs::read_to_string(path)
-        .map(|t| t.lines().filter(|l| l.ends_with('}')).count())
-        .unwrap_or(0)
 }
 
 /// Waits until `role` of `run_id` runs and the controller traced `min_steps` steps.
