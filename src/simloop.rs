@@ -411,6 +411,9 @@ fn print_plant(r: &Option<PlantReport>) {
         "  step jitter (us)       p50 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1}",
         j.p50, j.p99, j.p999, j.max
     );
+    for (role, got) in &r.scheduling {
+        println!("  scheduling {role:<11} {got}");
+    }
 }
 
 fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
@@ -431,6 +434,16 @@ fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
     let spec = RunSpec::new(run_id)
         .map_err(Failure::bad_input)?
         .with_timeouts(default_timeouts());
+    if a.realtime {
+        // `[realtime] scheduling` (SCHED_FIFO, cores), before this role starts a thread;
+        // refused parts are reported in the summary, never fatal.
+        let ipc_role = match role {
+            RoleArg::Plant => feasible_ipc::Role::Plant,
+            RoleArg::Controller => feasible_ipc::Role::Controller,
+            RoleArg::Recorder => feasible_ipc::Role::Recorder,
+        };
+        feasible_runner::apply_role_scheduling(&scenario.realtime.scheduling, run_id, ipc_role);
+    }
     let result = match role {
         RoleArg::Plant => feasible_runner::run_plant_role_reporting(
             &scenario,

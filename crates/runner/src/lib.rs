@@ -35,6 +35,7 @@
 
 mod error;
 mod in_process;
+pub mod os_sched;
 mod plant;
 mod realtime;
 mod roles;
@@ -44,8 +45,9 @@ mod trace;
 
 pub use error::RunError;
 pub use in_process::{RunOptions, RunOutput, run_in_process, status_bits, write_summary};
+pub use os_sched::{apply_role_scheduling, collect_role_scheduling};
 pub use plant::{build_plant, split_state};
-pub use realtime::{LatencyUs, PlantReport, run_plant_role_realtime};
+pub use realtime::{LatencyUs, PlantReport, SPIN, run_plant_role_realtime, wait_until};
 pub use roles::{
     default_timeouts, run_controller_role, run_plant_role, run_plant_role_reporting,
     run_recorder_role, run_recorder_role_with,

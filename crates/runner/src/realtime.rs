@@ -24,7 +24,14 @@
 //! A lost controller does not stop the plant: it keeps its clock to the end of the
 //! scenario on the fallback, publishes the final state and the end-of-run marker, then
 //! reports the loss as an error ([`RunError::ControllerLost`]).
+//!
+//! Pacing ([`wait_until`]): the plant sleeps until [`SPIN`] before each step instant, then
+//! spins on the clock for the rest. Under `SCHED_FIFO` ([`crate::os_sched`]) a plant
+//! that has been more than one plant step late for [`DEMOTE_AFTER`] consecutive steps
+//! cannot keep up: it drops itself to time sharing (reported as `demoted_at_step`), so
+//! that a FIFO process never holds its core for long.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -38,7 +45,11 @@ use crate::plant::build_plant;
 use crate::roles::{ipc, state_message};
 
 /// Spin (instead of sleeping) for the last part of every wait for a plant step.
-const SPIN: Duration = Duration::from_micros(150);
+pub const SPIN: Duration = Duration::from_micros(150);
+
+/// Consecutive plant steps, each more than one step late, after which a `SCHED_FIFO`
+/// plant demotes itself to time sharing.
+pub const DEMOTE_AFTER: u64 = 1000;
 
 /// Percentiles of a latency, microseconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -113,6 +124,15 @@ pub struct PlantReport {
     pub step_jitter_us: LatencyUs,
     /// The period at whose deadline the controller was found lost.
     pub controller_lost_at_step: Option<u64>,
+    /// The OS scheduling each role got, by role (`plant`, `controller`, `recorder`):
+    /// e.g. `fifo:80 core 0`, or `normal (fifo:80 refused: EPERM)`
+    /// ([`crate::os_sched::apply_role_scheduling`]).
+    #[serde(default)]
+    pub scheduling: BTreeMap<String, String>,
+    /// The control period in which a `SCHED_FIFO` plant that could not keep up dropped
+    /// itself to time sharing (see the module docs).
+    #[serde(default)]
+    pub demoted_at_step: Option<u64>,
 }
 
 impl PlantReport {
@@ -137,19 +157,40 @@ impl PlantReport {
     }
 }
 
-/// Sleeps, then spins, until `t`.
-fn wait_until(t: Instant) {
+/// Sleeps until `spin` before `t`, then spins on the clock until `t` (with `spin` zero:
+/// sleeps only). Returns at once when `t` has passed.
+pub fn wait_until(t: Instant, spin: Duration) {
     loop {
         let now = Instant::now();
         if now >= t {
             return;
         }
         let left = t - now;
-        if left > SPIN {
-            std::thread::sleep(left - SPIN);
+        if left > spin {
+            std::thread::sleep(left - spin);
         } else {
             std::hint::spin_loop();
         }
+    }
+}
+
+/// Counts consecutive late plant steps and demotes a `SCHED_FIFO` plant that stays late.
+#[derive(Debug, Default)]
+struct OverrunGuard {
+    consecutive: u64,
+}
+
+impl OverrunGuard {
+    /// Records one plant step's lateness; `true` when the plant was demoted just now.
+    fn record(&mut self, overran: bool) -> bool {
+        if !overran {
+            self.consecutive = 0;
+            return false;
+        }
+        self.consecutive += 1;
+        self.consecutive == DEMOTE_AFTER
+            && crate::os_sched::is_fifo()
+            && crate::os_sched::demote_to_normal().is_ok()
     }
 }
 
@@ -253,10 +294,20 @@ pub fn run_plant_role_realtime(
     );
     rep.loop_latency_us = LatencyUs::of(&mut latency);
     rep.step_jitter_us = LatencyUs::of(&mut jitter);
+    rep.scheduling = crate::os_sched::collect_role_scheduling(spec.run_id());
     if let Some(p) = report {
         rep.write(p)?;
     }
     result.map(|()| rep)
+}
+
+/// Notes the demotion of a plant that could not keep up.
+fn demoted(rep: &mut PlantReport, k: u64) {
+    rep.demoted_at_step = Some(k);
+    eprintln!(
+        "sim-loop[plant]: step {k}: {DEMOTE_AFTER} plant steps in a row more than one step \
+         late: the plant cannot keep up under SCHED_FIFO and drops to time sharing"
+    );
 }
 
 fn realtime_loop(
@@ -281,17 +332,21 @@ fn realtime_loop(
     let mut held: Option<Control> = None;
     let mut lost: Option<feasible_ipc::PeerLoss> = None;
     let mut fallback_prev = false;
+    let mut guard = OverrunGuard::default();
     let mut t0 = Instant::now();
     for k in 0..steps {
         let t = k as f64 * dt;
         let tick0 = k.saturating_mul(sub as u64);
         let scheduled = t0 + step.mul_f64(tick0 as f64);
         if k > 0 {
-            wait_until(scheduled);
+            wait_until(scheduled, SPIN);
             let late = Instant::now().saturating_duration_since(scheduled);
             jitter.push(late.as_secs_f64() * 1e6);
             if late > step {
                 rep.overruns += 1;
+            }
+            if guard.record(late > step) {
+                demoted(rep, k);
             }
         }
         if ep.termination_requested() {
@@ -371,11 +426,14 @@ fn realtime_loop(
         for j in 0..sub {
             if j > 0 {
                 let at = t0 + step.mul_f64((tick0 + j as u64) as f64);
-                wait_until(at);
+                wait_until(at, SPIN);
                 let late = Instant::now().saturating_duration_since(at);
                 jitter.push(late.as_secs_f64() * 1e6);
                 if late > step {
                     rep.overruns += 1;
+                }
+                if guard.record(late > step) {
+                    demoted(rep, k);
                 }
                 if lost.is_none()
                     && let Some(c) = ep.take_control(k).map_err(ipc("plant"))?

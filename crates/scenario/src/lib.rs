@@ -54,9 +54,13 @@ pub use expect::{
 pub use spec::{
     Algorithm, BoxBounds, Constraints, ControllerSpec, DisturbanceSpec, Fallback, JointLimits,
     LinearModel, LocalLaw, ModelSpec, PaperModel, PaperModelSpec, PlantKind, PlantSpec,
-    RealtimeSpec, SafeFallback, Scenario, ScheduleSpec, TerminalSet, TerminalSpec, UrdfModel,
+    RealtimeSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec, TerminalSet, TerminalSpec,
+    UrdfModel,
 };
-pub use spec::{DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING, DEFAULT_MAX_STALE_PERIODS};
+pub use spec::{
+    DEFAULT_CONTROLLER_PRIORITY, DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING,
+    DEFAULT_MAX_STALE_PERIODS, DEFAULT_PLANT_PRIORITY, DEFAULT_RECORDER_NICE, SchedulingSpec,
+};
 pub use values::CountRange;
 
 use locate::{Locator, line_col};

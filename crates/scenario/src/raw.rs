@@ -9,7 +9,9 @@ use feasible_plant::spec::{DisturbanceSpec, ScheduleSpec};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::spec::{Algorithm, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback};
+use crate::spec::{
+    Algorithm, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback, SchedPolicy,
+};
 use crate::values::{CountRange, FlexVec, Weight};
 
 /// The top level.
@@ -35,6 +37,12 @@ pub(crate) struct RawRealtime {
     pub fallback: Option<Spanned<SafeFallback>>,
     pub damping: Option<Spanned<FlexVec>>,
     pub deadline_fraction: Option<Spanned<f64>>,
+    pub scheduling: Option<Spanned<SchedPolicy>>,
+    pub plant_core: Option<Spanned<i64>>,
+    pub controller_core: Option<Spanned<i64>>,
+    pub plant_priority: Option<Spanned<i64>>,
+    pub controller_priority: Option<Spanned<i64>>,
+    pub recorder_nice: Option<Spanned<i64>>,
 }
 
 /// Which kind of model `[model]` declares.

@@ -70,6 +70,69 @@ impl SafeFallback {
     }
 }
 
+/// OS scheduling of the roles of a real-time run (`[realtime] scheduling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchedPolicy {
+    /// The OS default time sharing (`SCHED_OTHER`): nothing is changed.
+    #[default]
+    Normal,
+    /// `SCHED_FIFO` for the plant and the controller (the recorder stays time-shared,
+    /// niced): they preempt every time-shared process on their cores.
+    Fifo,
+}
+
+impl SchedPolicy {
+    /// The word used in scenario files and summaries.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SchedPolicy::Normal => "normal",
+            SchedPolicy::Fifo => "fifo",
+        }
+    }
+}
+
+/// Default `SCHED_FIFO` priority of the plant.
+pub const DEFAULT_PLANT_PRIORITY: u8 = 80;
+/// Default `SCHED_FIFO` priority of the controller.
+pub const DEFAULT_CONTROLLER_PRIORITY: u8 = 70;
+/// Default nice value of the recorder with `scheduling = "fifo"`.
+pub const DEFAULT_RECORDER_NICE: i32 = 10;
+
+/// How the OS schedules the three roles of a real-time run (`[realtime]` keys
+/// `scheduling`, `plant_core`, `controller_core`, `plant_priority`,
+/// `controller_priority`, `recorder_nice`), validated. What the OS actually granted is
+/// reported in the run's summary (`scheduling`), never a reason to fail the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SchedulingSpec {
+    /// The policy of the plant and the controller.
+    pub policy: SchedPolicy,
+    /// The CPU the plant is pinned to (`None`: not pinned).
+    pub plant_core: Option<usize>,
+    /// The CPU the controller and the recorder are pinned to (`None`: not pinned).
+    pub controller_core: Option<usize>,
+    /// `SCHED_FIFO` priority of the plant (1..=99; used with `Fifo` only).
+    pub plant_priority: u8,
+    /// `SCHED_FIFO` priority of the controller (1..=99; used with `Fifo` only).
+    pub controller_priority: u8,
+    /// Nice value of the recorder (`None`: unchanged).
+    pub recorder_nice: Option<i32>,
+}
+
+impl Default for SchedulingSpec {
+    /// The OS defaults: time sharing, no pinning, nothing niced.
+    fn default() -> Self {
+        SchedulingSpec {
+            policy: SchedPolicy::Normal,
+            plant_core: None,
+            controller_core: None,
+            plant_priority: DEFAULT_PLANT_PRIORITY,
+            controller_priority: DEFAULT_CONTROLLER_PRIORITY,
+            recorder_nice: None,
+        }
+    }
+}
+
 /// Default joint damping of the real-time fallback, N·m·s/rad.
 pub const DEFAULT_FALLBACK_DAMPING: f64 = 1.0;
 /// Default number of control periods a stale control is held.
@@ -96,6 +159,8 @@ pub struct RealtimeSpec {
     pub damping: Vec<f64>,
     /// Deadline of the control after the state's publication, as a fraction of the plant step.
     pub deadline_fraction: f64,
+    /// OS scheduling of the roles.
+    pub scheduling: SchedulingSpec,
 }
 
 impl RealtimeSpec {
@@ -107,6 +172,7 @@ impl RealtimeSpec {
             fallback: SafeFallback::GravityDamping,
             damping: vec![DEFAULT_FALLBACK_DAMPING; joints],
             deadline_fraction: DEFAULT_DEADLINE_FRACTION,
+            scheduling: SchedulingSpec::default(),
         }
     }
 }

@@ -3,11 +3,14 @@
 use super::*;
 use crate::raw::RawRealtime;
 use crate::spec::{
-    DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING, DEFAULT_MAX_STALE_PERIODS, RealtimeSpec,
+    DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING, DEFAULT_MAX_STALE_PERIODS,
+    DEFAULT_RECORDER_NICE, RealtimeSpec, SchedPolicy, SchedulingSpec,
 };
 
 /// Largest accepted `max_stale_periods`.
 const MAX_STALE_LIMIT: i64 = 1000;
+/// Largest accepted CPU number (Linux's `CPU_SETSIZE` is 1024).
+const MAX_CORE: i64 = 1023;
 
 pub(super) fn validate_realtime(
     cx: &mut Ctx<'_>,
@@ -99,11 +102,136 @@ pub(super) fn validate_realtime(
         .as_ref()
         .map(|f| *f.get_ref())
         .unwrap_or_default();
+    let scheduling = validate_scheduling(cx, r);
+    ok &= scheduling.is_some();
     ok.then_some(RealtimeSpec {
         declared: true,
         max_stale_periods,
         fallback,
         damping,
         deadline_fraction,
+        scheduling: scheduling.unwrap_or_default(),
+    })
+}
+
+/// An optional integer key in `range`, else a located `OutOfRange` error (`Err(())`).
+fn int_in(
+    cx: &mut Ctx<'_>,
+    v: Option<&Spanned<i64>>,
+    field: &str,
+    range: std::ops::RangeInclusive<i64>,
+    what: &str,
+) -> Result<Option<i64>, ()> {
+    let Some(v) = v else { return Ok(None) };
+    let x = *v.get_ref();
+    if range.contains(&x) {
+        Ok(Some(x))
+    } else {
+        cx.err(
+            Kind::Range,
+            &v.span(),
+            field,
+            format!(
+                "must be an integer in {}..={} ({what}), got {x}",
+                range.start(),
+                range.end()
+            ),
+        );
+        Err(())
+    }
+}
+
+/// The OS-scheduling keys of `[realtime]`. Only the file is checked here (ranges, and
+/// keys that the policy does not use); whether this machine has the cores and grants
+/// the policy is decided when the run starts, and reported, never an error.
+fn validate_scheduling(cx: &mut Ctx<'_>, r: &RawRealtime) -> Option<SchedulingSpec> {
+    let policy = r
+        .scheduling
+        .as_ref()
+        .map(|p| *p.get_ref())
+        .unwrap_or_default();
+    let cores = |cx: &mut Ctx<'_>, v: Option<&Spanned<i64>>, field: &str| {
+        int_in(
+            cx,
+            v,
+            field,
+            0..=MAX_CORE,
+            "a CPU number, as in /proc/cpuinfo",
+        )
+    };
+    let plant_core = cores(cx, r.plant_core.as_ref(), "realtime.plant_core");
+    let controller_core = cores(cx, r.controller_core.as_ref(), "realtime.controller_core");
+    let prio = |cx: &mut Ctx<'_>, v: Option<&Spanned<i64>>, field: &str| {
+        int_in(
+            cx,
+            v,
+            field,
+            1..=99,
+            "a SCHED_FIFO priority; higher runs first",
+        )
+    };
+    let plant_priority = prio(cx, r.plant_priority.as_ref(), "realtime.plant_priority");
+    let controller_priority = prio(
+        cx,
+        r.controller_priority.as_ref(),
+        "realtime.controller_priority",
+    );
+    let recorder_nice = int_in(
+        cx,
+        r.recorder_nice.as_ref(),
+        "realtime.recorder_nice",
+        -20..=19,
+        "a nice value; higher yields more",
+    );
+    let mut ok = true;
+    if policy == SchedPolicy::Normal {
+        for (v, field) in [
+            (&r.plant_priority, "realtime.plant_priority"),
+            (&r.controller_priority, "realtime.controller_priority"),
+        ] {
+            if let Some(v) = v {
+                cx.err(
+                    Kind::Conflict,
+                    &v.span(),
+                    field,
+                    "is a SCHED_FIFO priority, used only with `scheduling = \"fifo\"` \
+                     (the scheduling is \"normal\")",
+                );
+                ok = false;
+            }
+        }
+    }
+    let (Ok(plant_core), Ok(controller_core)) = (plant_core, controller_core) else {
+        return None;
+    };
+    if let (Some(p), Some(c), Some(v)) = (plant_core, controller_core, &r.controller_core)
+        && p == c
+    {
+        cx.err(
+            Kind::Conflict,
+            &v.span(),
+            "realtime.controller_core",
+            format!(
+                "is {c}, the plant's core too (`plant_core`): the plant is pinned to a core \
+                 of its own, the controller and the recorder to another"
+            ),
+        );
+        ok = false;
+    }
+    let (Ok(pp), Ok(cp), Ok(nice)) = (plant_priority, controller_priority, recorder_nice) else {
+        return None;
+    };
+    let defaults = SchedulingSpec::default();
+    let to_u8 = |v: Option<i64>, d: u8| v.and_then(|x| u8::try_from(x).ok()).unwrap_or(d);
+    ok.then_some(SchedulingSpec {
+        policy,
+        plant_core: plant_core.map(|c| c as usize),
+        controller_core: controller_core.map(|c| c as usize),
+        plant_priority: to_u8(pp, defaults.plant_priority),
+        controller_priority: to_u8(cp, defaults.controller_priority),
+        recorder_nice: nice.map(|n| n as i32).or(match policy {
+            SchedPolicy::Fifo => Some(DEFAULT_RECORDER_NICE),
+            SchedPolicy::Normal => None,
+        }),
     })
 }

@@ -1,0 +1,82 @@
+//! No heap allocation on the plant's real-time exchange after setup: `publish_state`,
+//! `poll_control` answered on time and `take_control` (the calls of
+//! `feasible-runner`'s real-time plant loop), and the controller's `wait_state` and
+//! `publish`, counted by a per-thread counting global allocator over 1000 steps, call by
+//! call. (`no_alloc.rs` counts the lockstep calls.)
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::*;
+use feasible_ipc::{ControlPoll, ControllerEndpoint, PlantEndpoint, State, StateEvent, echo_reply};
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// How long the plant waits for each control: a deadline that a loaded CI machine meets
+/// (the test is about allocations, not speed; a miss fails it with its own message).
+const DEADLINE: Duration = Duration::from_secs(10);
+
+#[test]
+fn real_time_calls_do_not_allocate() {
+    const STEPS: u64 = WARMUP + 1000;
+    let spec = test_spec("alloc-rt");
+    let c_spec = spec.clone();
+    let controller = std::thread::spawn(move || {
+        let mut endpoint = ControllerEndpoint::create(&c_spec).unwrap();
+        let (mut wait, mut publish) = (0u64, 0u64);
+        loop {
+            let a = allocations();
+            let event = endpoint.wait_state().unwrap();
+            let b = allocations();
+            match event {
+                StateEvent::Step(s) => {
+                    let (c, d) = echo_reply(&s);
+                    endpoint.publish(&c, &d).unwrap();
+                    if s.seq >= WARMUP {
+                        wait += b - a;
+                        publish += allocations() - b;
+                    }
+                }
+                StateEvent::EndOfRun(_) => return (wait, publish),
+                StateEvent::Refused { .. } => panic!("refused"),
+            }
+        }
+    });
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    plant.wait_for_controller().unwrap();
+    let q = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
+    let qd = [0.0; 7];
+    let (mut publish, mut poll, mut take) = (0u64, 0u64, 0u64);
+    for k in 0..STEPS {
+        let s = State::robot(k, k as f64 * 1e-3, &q, &qd).unwrap();
+        let a = allocations();
+        plant.publish_state(&s).unwrap();
+        let b = allocations();
+        let polled = plant.poll_control(k, Instant::now() + DEADLINE).unwrap();
+        let c = allocations();
+        // Nothing newer is there: the plant's per-plant-step check between controls.
+        let taken = plant.take_control(k).unwrap();
+        let d = allocations();
+        match polled {
+            ControlPoll::OnTime(control) => assert_eq!(control.seq, k),
+            other => panic!("step {k}: control not in within {DEADLINE:?}: {other:?}"),
+        }
+        assert!(taken.is_none(), "step {k}: a second control for one state");
+        if k >= WARMUP {
+            publish += b - a;
+            poll += c - b;
+            take += d - c;
+        }
+    }
+    plant.finish(STEPS, 0.0).unwrap();
+    let (c_wait, c_publish) = controller.join().unwrap();
+    eprintln!(
+        "allocations over 1000 real-time steps: plant publish {publish}, poll {poll}, \
+         take {take}, controller wait {c_wait}, controller publish {c_publish}"
+    );
+    assert_eq!((publish, poll, take, c_wait, c_publish), (0, 0, 0, 0, 0));
+    assert_eq!(plant.stats().controls_on_time, STEPS);
+}
