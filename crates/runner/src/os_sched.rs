@@ -6,8 +6,8 @@
 //! * the plant: `SCHED_FIFO` at `plant_priority` (with `scheduling = "fifo"`), pinned to
 //!   `plant_core`;
 //! * the controller: `SCHED_FIFO` at `controller_priority`, pinned to `controller_core`;
-//! * the recorder: time-shared, niced by `recorder_nice`, pinned to `controller_core`
-//!   (never on the plant's core).
+//! * the recorder: time-shared, niced by `recorder_nice`, pinned to `recorder_core`
+//!   (default: `controller_core`).
 //!
 //! A request the OS refuses (no `CAP_SYS_NICE`, a CPU this machine does not have) is not
 //! an error: the role runs with what it has, and the description says what was asked
@@ -67,7 +67,7 @@ impl RoleRequest {
             Role::Recorder => RoleRequest {
                 fifo: None,
                 nice: spec.recorder_nice,
-                core: spec.controller_core,
+                core: spec.recorder_core.or(spec.controller_core),
             },
         }
     }
@@ -177,14 +177,27 @@ pub fn current_scheduling() -> String {
     out
 }
 
+/// The online CPUs (`/sys/devices/system/cpu/online`, e.g. `0-1` or `0,2-3`).
+fn online_cpus() -> Option<Vec<usize>> {
+    let text = std::fs::read_to_string("/sys/devices/system/cpu/online").ok()?;
+    let mut out = Vec::new();
+    for part in text.trim().split(',').filter(|p| !p.is_empty()) {
+        match part.split_once('-') {
+            Some((a, b)) => out.extend(a.parse::<usize>().ok()?..=b.parse::<usize>().ok()?),
+            None => out.push(part.parse().ok()?),
+        }
+    }
+    Some(out)
+}
+
 /// The CPUs of the calling thread's mask, when it excludes some online CPU.
 fn pinned_cores() -> Option<Vec<usize>> {
     let set = sched_getaffinity(Pid::from_raw(0)).ok()?;
     let cores: Vec<usize> = (0..CpuSet::count())
         .filter(|&c| set.is_set(c).unwrap_or(false))
         .collect();
-    let online = std::thread::available_parallelism().map_or(0, usize::from);
-    (cores.len() < online.max(1) || online == 0).then_some(cores)
+    let online = online_cpus()?;
+    online.iter().any(|c| !cores.contains(c)).then_some(cores)
 }
 
 /// Whether the calling thread runs under `SCHED_FIFO`.
@@ -328,6 +341,7 @@ mod tests {
             plant_priority: 80,
             controller_priority: 70,
             recorder_nice: Some(10),
+            recorder_core: None,
         };
         assert_eq!(
             RoleRequest::of(&spec, Role::Plant),
@@ -345,7 +359,7 @@ mod tests {
                 core: Some(1)
             }
         );
-        // The recorder is never FIFO and shares the controller's core.
+        // The recorder is never FIFO and shares the controller's core unless it has one.
         assert_eq!(
             RoleRequest::of(&spec, Role::Recorder),
             RoleRequest {
@@ -354,6 +368,11 @@ mod tests {
                 core: Some(1)
             }
         );
+        let own = SchedulingSpec {
+            recorder_core: Some(0),
+            ..spec
+        };
+        assert_eq!(RoleRequest::of(&own, Role::Recorder).core, Some(0));
         let normal = SchedulingSpec {
             policy: SchedPolicy::Normal,
             ..spec
@@ -395,7 +414,7 @@ mod tests {
         });
         let (first, pinned) = cores;
         // On a 1-CPU machine a mask of that CPU is "all CPUs" and is not shown.
-        if std::thread::available_parallelism().map_or(1, usize::from) > 1 {
+        if online_cpus().is_some_and(|c| c.len() > 1) {
             assert_eq!(pinned, Some(vec![first]));
             assert!(text.ends_with(&format!("core {first}")), "{text}");
         }

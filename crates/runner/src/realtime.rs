@@ -122,6 +122,11 @@ pub struct PlantReport {
     pub loop_latency_us: LatencyUs,
     /// Lateness of each plant step's start against its absolute schedule.
     pub step_jitter_us: LatencyUs,
+    /// On each missed deadline, how long after the deadline the plant's wait for the
+    /// control returned (the miss path: a liveness check of the controller at most once
+    /// per timeout period).
+    #[serde(default)]
+    pub miss_return_us: LatencyUs,
     /// The period at whose deadline the controller was found lost.
     pub controller_lost_at_step: Option<u64>,
     /// The OS scheduling each role got, by role (`plant`, `controller`, `recorder`):
@@ -283,15 +288,17 @@ pub fn run_plant_role_realtime(
     // Set-up allocations: the latency samples of the whole run.
     let mut latency: Vec<f64> = Vec::with_capacity(s.steps + 1);
     let mut jitter: Vec<f64> = Vec::with_capacity(s.steps.saturating_mul(sub) + 1);
+    let mut past_deadline: Vec<f64> = Vec::with_capacity(s.steps + 1);
     let result = realtime_loop(
         s,
         spec,
         &mut law,
         plant.as_mut(),
         &mut rep,
-        (&mut latency, &mut jitter),
+        (&mut latency, &mut jitter, &mut past_deadline),
         (dt, h, sub, steps),
     );
+    rep.miss_return_us = LatencyUs::of(&mut past_deadline);
     rep.loop_latency_us = LatencyUs::of(&mut latency);
     rep.step_jitter_us = LatencyUs::of(&mut jitter);
     rep.scheduling = crate::os_sched::collect_role_scheduling(spec.run_id());
@@ -316,7 +323,7 @@ fn realtime_loop(
     law: &mut SafeLaw,
     plant: &mut dyn feasible_plant::Plant,
     rep: &mut PlantReport,
-    (latency, jitter): (&mut Vec<f64>, &mut Vec<f64>),
+    (latency, jitter, past_deadline): (&mut Vec<f64>, &mut Vec<f64>, &mut Vec<f64>),
     (dt, h, sub, steps): (f64, f64, usize, u64),
 ) -> Result<(), RunError> {
     let n = plant.input_dim();
@@ -388,7 +395,16 @@ fn realtime_loop(
             t0 = Instant::now();
         } else if lost.is_none() {
             let deadline = scheduled + deadline_after;
-            match ep.poll_control(k, deadline).map_err(ipc("plant"))? {
+            let polled = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
+            if !matches!(polled, ControlPoll::OnTime(_)) {
+                past_deadline.push(
+                    Instant::now()
+                        .saturating_duration_since(deadline)
+                        .as_secs_f64()
+                        * 1e6,
+                );
+            }
+            match polled {
                 ControlPoll::OnTime(c) => {
                     latency.push(published.elapsed().as_secs_f64() * 1e6);
                     held = Some(c);

@@ -40,6 +40,7 @@ pub(crate) struct RawRealtime {
     pub scheduling: Option<Spanned<SchedPolicy>>,
     pub plant_core: Option<Spanned<i64>>,
     pub controller_core: Option<Spanned<i64>>,
+    pub recorder_core: Option<Spanned<i64>>,
     pub plant_priority: Option<Spanned<i64>>,
     pub controller_priority: Option<Spanned<i64>>,
     pub recorder_nice: Option<Spanned<i64>>,

@@ -100,7 +100,7 @@ pub const DEFAULT_CONTROLLER_PRIORITY: u8 = 70;
 pub const DEFAULT_RECORDER_NICE: i32 = 10;
 
 /// How the OS schedules the three roles of a real-time run (`[realtime]` keys
-/// `scheduling`, `plant_core`, `controller_core`, `plant_priority`,
+/// `scheduling`, `plant_core`, `controller_core`, `recorder_core`, `plant_priority`,
 /// `controller_priority`, `recorder_nice`), validated. What the OS actually granted is
 /// reported in the run's summary (`scheduling`), never a reason to fail the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,8 +109,10 @@ pub struct SchedulingSpec {
     pub policy: SchedPolicy,
     /// The CPU the plant is pinned to (`None`: not pinned).
     pub plant_core: Option<usize>,
-    /// The CPU the controller and the recorder are pinned to (`None`: not pinned).
+    /// The CPU the controller is pinned to (`None`: not pinned).
     pub controller_core: Option<usize>,
+    /// The CPU the recorder is pinned to (`None`: `controller_core`).
+    pub recorder_core: Option<usize>,
     /// `SCHED_FIFO` priority of the plant (1..=99; used with `Fifo` only).
     pub plant_priority: u8,
     /// `SCHED_FIFO` priority of the controller (1..=99; used with `Fifo` only).
@@ -126,6 +128,7 @@ impl Default for SchedulingSpec {
             policy: SchedPolicy::Normal,
             plant_core: None,
             controller_core: None,
+            recorder_core: None,
             plant_priority: DEFAULT_PLANT_PRIORITY,
             controller_priority: DEFAULT_CONTROLLER_PRIORITY,
             recorder_nice: None,

@@ -1,5 +1,5 @@
 //! `[realtime]` OS-scheduling keys (`scheduling`, `plant_core`, `controller_core`,
-//! `plant_priority`, `controller_priority`, `recorder_nice`): defaults, accepted values,
+//! `recorder_core`, `plant_priority`, `controller_priority`, `recorder_nice`): defaults, accepted values,
 //! and located errors for bad ones. Whether this machine grants them is decided at run
 //! time (`feasible_runner::os_sched`), never here.
 
@@ -69,7 +69,10 @@ fn fifo_takes_the_declared_cores_and_priorities_and_nices_the_recorder() {
     let s = ok("scheduling = \"fifo\"\nplant_core = 0\ncontroller_core = 1\n");
     let sc = s.realtime.scheduling;
     assert_eq!(sc.policy, SchedPolicy::Fifo);
-    assert_eq!((sc.plant_core, sc.controller_core), (Some(0), Some(1)));
+    assert_eq!(
+        (sc.plant_core, sc.controller_core, sc.recorder_core),
+        (Some(0), Some(1), None)
+    );
     assert_eq!(
         (sc.plant_priority, sc.controller_priority, sc.recorder_nice),
         (
@@ -86,6 +89,13 @@ fn fifo_takes_the_declared_cores_and_priorities_and_nices_the_recorder() {
     assert_eq!(
         (sc.plant_priority, sc.controller_priority, sc.recorder_nice),
         (99, 1, Some(-5))
+    );
+    // Plant and controller may share a core (the plant preempts), the recorder its own.
+    let s = ok("scheduling = \"fifo\"\nplant_core = 0\ncontroller_core = 0\nrecorder_core = 1\n");
+    let sc = s.realtime.scheduling;
+    assert_eq!(
+        (sc.plant_core, sc.controller_core, sc.recorder_core),
+        (Some(0), Some(0), Some(1))
     );
     // Normal scheduling may still pin and nice.
     let s = ok("scheduling = \"normal\"\nplant_core = 3\nrecorder_nice = 19\n");
@@ -136,8 +146,8 @@ fn out_of_range_values_are_located_and_all_reported() {
 }
 
 #[test]
-fn priorities_without_fifo_and_a_shared_core_are_conflicts() {
-    let (errs, line) = errors("plant_priority = 80\nplant_core = 1\ncontroller_core = 1\n");
+fn priorities_without_fifo_are_conflicts() {
+    let (errs, line) = errors("plant_core = 1\nplant_priority = 80\ncontroller_priority = 70\n");
     let got: Vec<(&str, usize)> = errs
         .iter()
         .map(|e| {
@@ -148,8 +158,8 @@ fn priorities_without_fifo_and_a_shared_core_are_conflicts() {
     assert_eq!(
         got,
         vec![
-            ("realtime.plant_priority", line),
-            ("realtime.controller_core", line + 2),
+            ("realtime.plant_priority", line + 1),
+            ("realtime.controller_priority", line + 2),
         ]
     );
     assert!(

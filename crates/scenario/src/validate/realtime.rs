@@ -161,6 +161,7 @@ fn validate_scheduling(cx: &mut Ctx<'_>, r: &RawRealtime) -> Option<SchedulingSp
     };
     let plant_core = cores(cx, r.plant_core.as_ref(), "realtime.plant_core");
     let controller_core = cores(cx, r.controller_core.as_ref(), "realtime.controller_core");
+    let recorder_core = cores(cx, r.recorder_core.as_ref(), "realtime.recorder_core");
     let prio = |cx: &mut Ctx<'_>, v: Option<&Spanned<i64>>, field: &str| {
         int_in(
             cx,
@@ -201,23 +202,13 @@ fn validate_scheduling(cx: &mut Ctx<'_>, r: &RawRealtime) -> Option<SchedulingSp
             }
         }
     }
-    let (Ok(plant_core), Ok(controller_core)) = (plant_core, controller_core) else {
+    // Cores may be shared: a FIFO plant preempts a FIFO controller of lower priority on
+    // its core, and both preempt the time-shared recorder.
+    let (Ok(plant_core), Ok(controller_core), Ok(recorder_core)) =
+        (plant_core, controller_core, recorder_core)
+    else {
         return None;
     };
-    if let (Some(p), Some(c), Some(v)) = (plant_core, controller_core, &r.controller_core)
-        && p == c
-    {
-        cx.err(
-            Kind::Conflict,
-            &v.span(),
-            "realtime.controller_core",
-            format!(
-                "is {c}, the plant's core too (`plant_core`): the plant is pinned to a core \
-                 of its own, the controller and the recorder to another"
-            ),
-        );
-        ok = false;
-    }
     let (Ok(pp), Ok(cp), Ok(nice)) = (plant_priority, controller_priority, recorder_nice) else {
         return None;
     };
@@ -227,6 +218,7 @@ fn validate_scheduling(cx: &mut Ctx<'_>, r: &RawRealtime) -> Option<SchedulingSp
         policy,
         plant_core: plant_core.map(|c| c as usize),
         controller_core: controller_core.map(|c| c as usize),
+        recorder_core: recorder_core.map(|c| c as usize),
         plant_priority: to_u8(pp, defaults.plant_priority),
         controller_priority: to_u8(cp, defaults.controller_priority),
         recorder_nice: nice.map(|n| n as i32).or(match policy {
