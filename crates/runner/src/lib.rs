@@ -32,6 +32,8 @@
 //! then applies the declared safe fallback (gravity compensation plus damping, or brake),
 //! flagged in the states it publishes and so in the recording
 //! ([`run_recorder_role_with`]); its counters ([`PlantReport`]) go into the summary.
+//! [`os_sched`] gives each role the OS scheduling of `[realtime] scheduling` (SCHED_FIFO,
+//! pinned cores, a niced recorder) at start-up and reports what the OS granted.
 
 mod error;
 mod in_process;
