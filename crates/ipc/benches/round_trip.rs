@@ -7,8 +7,10 @@
 //! * `threads`: the echo controller on a second thread of this process;
 //! * `processes`: the echo controller in a child process (this bench binary re-executed);
 //! * `processes_fifo_pinned`: the same with both sides under `SCHED_FIFO` and pinned to
-//!   different CPUs (the plant's and the controller's in `[realtime]`); when the OS
-//!   refuses (no `CAP_SYS_NICE`, one CPU) it runs as it can and says so on stderr.
+//!   different CPUs (plant CPU 0, controller CPU 1); when the OS refuses (no
+//!   `CAP_SYS_NICE`, one CPU) it runs as it can and says so on stderr;
+//! * `processes_fifo_same_core`: both under `SCHED_FIFO` on CPU 0 (the layout of
+//!   `scenarios/arm7/realtime-1khz.toml`: the plant at the higher priority).
 //!
 //! `cargo bench -p feasible-ipc --bench round_trip` (release). A wake-up of a blocked
 //! process is most of the time, so the figures depend on the machine and its load; they
@@ -25,8 +27,8 @@ use feasible_ipc::{
 
 /// Set in the child: the run id it serves as echo controller.
 const CHILD_RUN_VAR: &str = "FEASIBLE_IPC_BENCH_CHILD_RUN";
-/// Set in the child: `fifo` to take SCHED_FIFO on CPU 1.
-const CHILD_SCHED_VAR: &str = "FEASIBLE_IPC_BENCH_CHILD_SCHED";
+/// Set in the child: the CPU on which to take SCHED_FIFO.
+const CHILD_SCHED_VAR: &str = "FEASIBLE_IPC_BENCH_CHILD_FIFO_CORE";
 /// Joints of the state (arm7).
 const JOINTS: usize = 7;
 /// SCHED_FIFO priorities of the plant side and the controller side (as the `[realtime]`
@@ -118,8 +120,11 @@ fn realtime_thread(core: usize, priority: u8) -> Vec<String> {
 
 /// The child process: serves one run as the echo controller, then exits.
 fn child_main(run_id: &str) {
-    if std::env::var(CHILD_SCHED_VAR).is_ok_and(|v| v == "fifo") {
-        for r in realtime_thread(1, CONTROLLER_PRIORITY) {
+    if let Some(core) = std::env::var(CHILD_SCHED_VAR)
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        for r in realtime_thread(core, CONTROLLER_PRIORITY) {
             eprintln!("round_trip bench (controller process): refused {r}");
         }
     }
@@ -128,11 +133,11 @@ fn child_main(run_id: &str) {
     run_echo_controller(&mut endpoint).unwrap();
 }
 
-fn spawn_child(spec: &RunSpec, fifo: bool) -> Child {
+fn spawn_child(spec: &RunSpec, fifo_core: Option<usize>) -> Child {
     let mut cmd = Command::new(std::env::current_exe().unwrap());
     cmd.env(CHILD_RUN_VAR, spec.run_id());
-    if fifo {
-        cmd.env(CHILD_SCHED_VAR, "fifo");
+    if let Some(core) = fifo_core {
+        cmd.env(CHILD_SCHED_VAR, core.to_string());
     }
     cmd.spawn().unwrap()
 }
@@ -160,9 +165,12 @@ fn threads(crit: &mut Criterion) {
     controller.join().unwrap();
 }
 
-fn processes_with(crit: &mut Criterion, name: &str, fifo: bool) {
+/// `controller_core`: `None` for time sharing, else both sides FIFO, the plant on CPU 0
+/// and the controller on that CPU.
+fn processes_with(crit: &mut Criterion, name: &str, controller_core: Option<usize>) {
+    let fifo = controller_core.is_some();
     let spec = spec(name);
-    let mut child = spawn_child(&spec, fifo);
+    let mut child = spawn_child(&spec, controller_core);
     let mut plant = Plant::connect(&spec);
     let mut group = crit.benchmark_group("ipc_round_trip");
     configure(&mut group);
@@ -198,14 +206,24 @@ fn processes_with(crit: &mut Criterion, name: &str, fifo: bool) {
 }
 
 fn processes(crit: &mut Criterion) {
-    processes_with(crit, "processes", false);
+    processes_with(crit, "processes", None);
 }
 
 fn processes_fifo_pinned(crit: &mut Criterion) {
-    processes_with(crit, "processes_fifo_pinned", true);
+    processes_with(crit, "processes_fifo_pinned", Some(1));
 }
 
-criterion_group!(benches, threads, processes, processes_fifo_pinned);
+fn processes_fifo_same_core(crit: &mut Criterion) {
+    processes_with(crit, "processes_fifo_same_core", Some(0));
+}
+
+criterion_group!(
+    benches,
+    threads,
+    processes,
+    processes_fifo_pinned,
+    processes_fifo_same_core
+);
 
 fn main() {
     if let Ok(run_id) = std::env::var(CHILD_RUN_VAR) {
