@@ -68,6 +68,12 @@ pub struct SimLoopArgs {
     /// started with the id of a killed run first removes that run's leftover shared memory.
     #[arg(long, value_name = "ID")]
     pub run_id: Option<String>,
+    /// Real time: restart the controller up to N times when it dies; a restarted
+    /// controller joins the running run and plans afresh from the plant's newest state
+    /// (the plant holds, then falls back, meanwhile). A run that survived its restarts
+    /// exits 0 if its expectations hold; `controller_restarts` in the summary counts them.
+    #[arg(long, value_name = "N", requires = "realtime")]
+    pub restart_controller: Option<u32>,
     /// Internal: run one role of a run.
     #[arg(long, hide = true, value_enum, requires = "run_id")]
     pub role: Option<RoleArg>,
@@ -222,10 +228,14 @@ fn run_processes(
     };
     let mut plant = role("plant");
     plant.arg("--plant-report").arg(&report_path);
-    let mut controller = role("controller");
-    if let Some(t) = &a.trace {
-        controller.arg("--trace").arg(t);
-    }
+    let controller_role = || {
+        let mut c = role("controller");
+        if let Some(t) = &a.trace {
+            c.arg("--trace").arg(t);
+        }
+        c
+    };
+    let controller = controller_role();
     let mut recorder = role("recorder");
     recorder
         .arg("--record")
@@ -259,10 +269,32 @@ fn run_processes(
         "controller" if realtime => overall,
         _ => Duration::from_secs(1),
     };
-    let outcomes = supervise::wait_all(roles, overall, &grace);
+    let mut restarts_left = a.restart_controller.unwrap_or(0);
+    let mut restart = |failed: &str| {
+        if failed != "controller" || restarts_left == 0 {
+            return None;
+        }
+        restarts_left -= 1;
+        eprintln!(
+            "sim-loop: the controller died; starting it again ({restarts_left} restart(s) left)"
+        );
+        Some(controller_role())
+    };
+    let outcomes = supervise::wait_all(roles, overall, &grace, &mut restart);
     let ctrl_c = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
-    let failed: Vec<&supervise::RoleOutcome> = outcomes.iter().filter(|o| !o.success()).collect();
     let plant_report = PlantReport::read(&report_path).ok();
+    // A controller that died is a survived fault, not a failure, when a restarted
+    // controller joined and the plant finished with it (the plant's report counts the
+    // restart; a controller still lost at the end makes the plant role fail).
+    let plant_ok = outcomes.iter().any(|o| o.name == "plant" && o.success());
+    let survived = plant_ok
+        && plant_report
+            .as_ref()
+            .is_some_and(|r| r.controller_restarts > 0);
+    let failed: Vec<&supervise::RoleOutcome> = outcomes
+        .iter()
+        .filter(|o| !o.success() && !o.replaced && !(survived && o.name == "controller"))
+        .collect();
     let _ = std::fs::remove_file(&report_path);
     let recorder_lost = failed.iter().any(|o| o.name == "recorder");
     let summary_text = std::fs::read_to_string(&summary_path);
@@ -341,7 +373,6 @@ fn run_processes(
         })
         .collect();
     if recorder_lost {
-        let plant_ok = outcomes.iter().any(|o| o.name == "plant" && o.success());
         let steps = plant_report.as_ref().map_or(0, |r| r.steps);
         eprintln!(
             "sim-loop: the recorder was lost: the recording {} is cut short and the summary \
@@ -395,6 +426,15 @@ fn print_plant(r: &Option<PlantReport>) {
         "  deadlines              {} missed, {} late controls, {} overruns",
         r.deadline_misses, r.late_controls, r.overruns
     );
+    if r.controller_restarts > 0 || r.controller_lost_at_step.is_some() {
+        println!(
+            "  controller             lost at step {}, {} restart(s) joined at step(s) {:?}",
+            r.controller_lost_at_step
+                .map_or_else(|| "-".to_owned(), |k| k.to_string()),
+            r.controller_restarts,
+            r.controller_rejoined_at_steps
+        );
+    }
     println!(
         "  fallback steps         {}{}",
         r.fallback_steps,
@@ -548,8 +588,17 @@ pub fn print_summary(s: &RunSummary, wall: Duration) {
         s.max_state_violation, s.max_input_violation
     );
     println!(
-        "  modes                  local {}, warm-start {}, recomputed {}, restarted {}, failed {}",
-        c.local, c.warm_start, c.recomputed, c.restarted, c.failed
+        "  modes                  local {}, warm-start {}, recomputed {}, restarted {}, failed {}{}",
+        c.local,
+        c.warm_start,
+        c.recomputed,
+        c.restarted,
+        c.failed,
+        if c.missing > 0 {
+            format!(", missing {}", c.missing)
+        } else {
+            String::new()
+        }
     );
     println!(
         "  failures               {} at {:?} s",

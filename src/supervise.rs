@@ -5,6 +5,11 @@
 //! status, so a role that dies is noticed, the others are given a bounded grace
 //! period to notice the lost peer themselves (they have their own bounded IPC
 //! timeouts), and anything still running after that is killed. Nothing here can hang.
+//!
+//! A role that fails may instead be replaced (`restart`: `sim-loop --restart-controller
+//! N` restarts a crashed controller of a real-time run, which then joins the run through
+//! a new ring generation, see `feasible-ipc`); the failed process is then reported as
+//! `replaced`, and the replacement is watched like the others.
 
 use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
@@ -26,6 +31,8 @@ pub struct RoleOutcome {
     pub code: Option<i32>,
     /// Whether the supervisor had to kill it.
     pub killed: bool,
+    /// Whether it failed and was replaced by a restarted process of the same role.
+    pub replaced: bool,
 }
 
 impl RoleOutcome {
@@ -51,25 +58,53 @@ pub fn spawn(name: &'static str, mut command: Command) -> std::io::Result<RolePr
 ///   generous wall-clock limit by the caller);
 /// * `grace(name)` is how long the survivors get, once the role `name` has failed first,
 ///   to notice the lost peer (or finish without it) and exit by themselves before they
-///   are killed.
+///   are killed;
+/// * `restart(name)` is asked, when the role `name` fails, for the command of a
+///   replacement; `Some` starts it (the failed one is reported `replaced` and does not
+///   count as the first failure), `None` lets the failure stand.
 pub fn wait_all(
     mut roles: Vec<RoleProcess>,
     overall: Duration,
     grace: &dyn Fn(&str) -> Duration,
+    restart: &mut dyn FnMut(&str) -> Option<Command>,
 ) -> Vec<RoleOutcome> {
     let start = Instant::now();
     let mut first_failure: Option<(Instant, Duration)> = None;
     let mut killed = vec![false; roles.len()];
+    let mut replaced = vec![false; roles.len()];
     loop {
         let mut running = 0;
-        for role in roles.iter_mut() {
+        let mut started: Vec<RoleProcess> = Vec::new();
+        for (i, role) in roles.iter_mut().enumerate() {
             if role.status.is_none() {
                 match role.child.try_wait() {
                     Ok(Some(status)) => {
-                        if !status.success() && first_failure.is_none() {
-                            first_failure = Some((Instant::now(), grace(role.name)));
-                        }
                         role.status = Some(status);
+                        if status.success() {
+                            continue;
+                        }
+                        let replacement = if first_failure.is_none() {
+                            restart(role.name).and_then(|cmd| match spawn(role.name, cmd) {
+                                Ok(r) => Some(r),
+                                Err(e) => {
+                                    eprintln!("sim-loop: cannot restart the {}: {e}", role.name);
+                                    None
+                                }
+                            })
+                        } else {
+                            None
+                        };
+                        match replacement {
+                            Some(r) => {
+                                replaced[i] = true;
+                                started.push(r);
+                                running += 1;
+                            }
+                            None if first_failure.is_none() => {
+                                first_failure = Some((Instant::now(), grace(role.name)));
+                            }
+                            None => {}
+                        }
                     }
                     Ok(None) => running += 1,
                     Err(_) => {
@@ -78,6 +113,11 @@ pub fn wait_all(
                     }
                 }
             }
+        }
+        for r in started {
+            roles.push(r);
+            killed.push(false);
+            replaced.push(false);
         }
         if running == 0 {
             break;
@@ -98,10 +138,12 @@ pub fn wait_all(
     roles
         .into_iter()
         .zip(killed)
-        .map(|(role, killed)| RoleOutcome {
+        .zip(replaced)
+        .map(|((role, killed), replaced)| RoleOutcome {
             name: role.name,
             code: role.status.and_then(|s| s.code()),
             killed,
+            replaced,
         })
         .collect()
 }

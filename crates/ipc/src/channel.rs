@@ -28,7 +28,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 
 use crate::error::{IpcError, iox};
-use crate::run::{Role, RunSpec, Stream};
+use crate::run::{MAX_GENERATION, Role, RunSpec, Stream};
 
 /// Readers per stream: two roles plus spares for restarted ones.
 const MAX_READERS: usize = 4;
@@ -112,6 +112,8 @@ fn has_listener(events: &EventFactory<ipc::Service>, role: Role) -> bool {
 /// Writing half of a stream.
 pub(crate) struct Outbox<T: Message> {
     service: String,
+    generation: u64,
+    event_id: EventId,
     slots: Vec<EntryHandleMut<ipc::Service, u64, Slot<T>>>,
     next: u64,
     notifier: Notifier<ipc::Service>,
@@ -123,21 +125,113 @@ impl<T: Message> Debug for Outbox<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Outbox")
             .field("service", &self.service)
+            .field("generation", &self.generation)
             .field("slots", &self.slots.len())
             .field("next", &self.next)
             .finish()
     }
 }
 
+/// What claiming one ring generation gave.
+enum Claim<T: Message> {
+    /// The ring is ours (created, or taken over from a writer that exited).
+    Ours(Outbox<T>),
+    /// The ring exists and its slots are still claimed: by a live writer, or by one that
+    /// crashed (iceoryx2 0.10 never releases a dead writer's entry handles).
+    Held,
+}
+
+/// The highest generation of `stream` whose ring (blackboard service) exists, if any.
+/// Lists every service (allocates; start-up only).
+fn newest_generation(spec: &RunSpec, stream: Stream) -> Result<Option<u64>, IpcError> {
+    use iceoryx2::service::static_config::messaging_pattern::MessagingPattern;
+    let base = spec.service_name(stream);
+    let dotted = format!("{base}.g");
+    let mut newest: Option<u64> = None;
+    ipc::Service::list(spec.config(), |details| {
+        let name = details.static_details.name().as_str();
+        let is_ring = matches!(
+            details.static_details.messaging_pattern(),
+            MessagingPattern::Blackboard(_)
+        );
+        let generation = if name == base {
+            Some(0)
+        } else {
+            name.strip_prefix(dotted.as_str())
+                .and_then(|g| g.parse::<u64>().ok())
+        };
+        if let Some(g) = generation.filter(|_| is_ring) {
+            newest = Some(newest.map_or(g, |n| n.max(g)));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(iox("list services", base.as_str()))?;
+    Ok(newest)
+}
+
 impl<T: Message> Outbox<T> {
-    /// Creates the stream's ring (`spec.ring_size()` slots) and its notifier.
+    /// Creates generation 0 of the stream's ring (`spec.ring_size()` slots) and its
+    /// notifier, or takes it over from a writer that exited.
     pub(crate) fn create(
         node: &Node<ipc::Service>,
         spec: &RunSpec,
         stream: Stream,
         role: Role,
     ) -> Result<Self, IpcError> {
-        let (service, name) = service_name(spec, stream)?;
+        Self::create_at(node, spec, stream, role, 0)
+    }
+
+    /// Claims generation `generation` of the stream's ring (see [`Outbox::create`]); an
+    /// error if its slots are still held.
+    pub(crate) fn create_at(
+        node: &Node<ipc::Service>,
+        spec: &RunSpec,
+        stream: Stream,
+        role: Role,
+        generation: u64,
+    ) -> Result<Self, IpcError> {
+        match Self::claim(node, spec, stream, role, generation)? {
+            Claim::Ours(outbox) => Ok(outbox),
+            Claim::Held => Err(IpcError::Iceoryx {
+                what: "claim the ring's slots (is another writer of this stream alive?)",
+                service: spec.ring_name(stream, generation),
+                detail: "HandleAlreadyExists".to_owned(),
+            }),
+        }
+    }
+
+    /// Claims the newest generation of the stream's ring if it can be taken over (its
+    /// writer exited), else creates the next one (its writer crashed and still holds it).
+    /// Generations only grow, so a reader that sees a notification from a higher
+    /// generation than its own knows the writer was restarted. Start-up only (allocates).
+    pub(crate) fn create_newest(
+        node: &Node<ipc::Service>,
+        spec: &RunSpec,
+        stream: Stream,
+        role: Role,
+    ) -> Result<Self, IpcError> {
+        let first = newest_generation(spec, stream)?.unwrap_or(0);
+        for generation in first..=MAX_GENERATION {
+            if let Claim::Ours(outbox) = Self::claim(node, spec, stream, role, generation)? {
+                return Ok(outbox);
+            }
+        }
+        Err(IpcError::NoFreeGeneration {
+            service: spec.service_name(stream),
+            max: MAX_GENERATION,
+        })
+    }
+
+    fn claim(
+        node: &Node<ipc::Service>,
+        spec: &RunSpec,
+        stream: Stream,
+        role: Role,
+        generation: u64,
+    ) -> Result<Claim<T>, IpcError> {
+        let service = spec.ring_name(stream, generation);
+        let name =
+            ServiceName::new(&service).map_err(iox("make service name", service.as_str()))?;
         let capacity = spec.ring_size() as u64;
         let blank = Slot {
             index: EMPTY,
@@ -151,10 +245,11 @@ impl<T: Message> Outbox<T> {
         for key in 0..capacity {
             creator = creator.add::<Slot<T>>(key, blank);
         }
+        use iceoryx2::port::writer::{EntryHandleMutError, WriterCreateError};
         use iceoryx2::service::builder::blackboard::BlackboardCreateError;
-        // A restarted writer (e.g. a controller started again after a crash) finds its ring
-        // still held by the readers: it takes it over once the dead writer has been cleaned
-        // up (endpoint creation does that first), continuing the message numbers.
+        // A writer started again after its predecessor exited finds the ring still held by
+        // the readers: it takes it over (endpoint creation first cleans up dead nodes),
+        // continuing the message numbers.
         let (board, resumed) = match creator.create() {
             Ok(board) => (board, false),
             Err(BlackboardCreateError::AlreadyExists) => (
@@ -190,17 +285,18 @@ impl<T: Message> Outbox<T> {
         } else {
             0
         };
-        let writer = board.writer_builder().create().map_err(iox(
-            "create writer (is another writer of this stream alive?)",
-            service.as_str(),
-        ))?;
+        let writer = match board.writer_builder().create() {
+            Ok(w) => w,
+            Err(WriterCreateError::ExceedsMaxSupportedWriters) => return Ok(Claim::Held),
+            Err(e) => return Err(iox("create writer", service.as_str())(e)),
+        };
         let mut slots = Vec::with_capacity(capacity as usize);
         for key in 0..capacity {
-            slots.push(
-                writer
-                    .entry::<Slot<T>>(&key)
-                    .map_err(iox("get ring slot", service.as_str()))?,
-            );
+            match writer.entry::<Slot<T>>(&key) {
+                Ok(slot) => slots.push(slot),
+                Err(EntryHandleMutError::HandleAlreadyExists) => return Ok(Claim::Held),
+                Err(e) => return Err(iox("get ring slot", service.as_str())(e)),
+            }
         }
         let events = open_event(node, spec, stream)?;
         let notifier = events
@@ -208,14 +304,21 @@ impl<T: Message> Outbox<T> {
             .name(&port_name(role)?)
             .create()
             .map_err(iox("create notifier", service.as_str()))?;
-        Ok(Outbox {
+        Ok(Claim::Ours(Outbox {
             service,
+            generation,
+            event_id: EventId::new(generation as usize),
             slots,
             next,
             notifier,
             events,
             _writer: writer,
-        })
+        }))
+    }
+
+    /// The ring generation this writer writes.
+    pub(crate) fn generation(&self) -> u64 {
+        self.generation
     }
 
     /// Writes `value` into the next slot and wakes the readers. No allocation.
@@ -228,8 +331,9 @@ impl<T: Message> Outbox<T> {
             });
         }
         self.next += 1;
+        // The event id announces the ring generation to the readers.
         self.notifier
-            .notify()
+            .notify_with_custom_event_id(self.event_id)
             .map_err(iox("notify", self.service.as_str()))?;
         Ok(())
     }
@@ -268,7 +372,14 @@ pub(crate) struct Inbox<T: Message> {
     service: String,
     name: ServiceName,
     role: Role,
+    stream: Stream,
+    spec: RunSpec,
     ring: Option<Ring<T>>,
+    /// Generation of the ring opened (or to open).
+    generation: u64,
+    /// The highest generation announced by a writer's notification, when higher than
+    /// `generation`: the writer was restarted; [`Inbox::follow`] switches to it.
+    announced: Option<u64>,
     next: u64,
     lost: u64,
     listener: Option<Listener<ipc::Service>>,
@@ -280,6 +391,7 @@ impl<T: Message> Debug for Inbox<T> {
         f.debug_struct("Inbox")
             .field("service", &self.service)
             .field("open", &self.ring.is_some())
+            .field("generation", &self.generation)
             .field("next", &self.next)
             .field("lost", &self.lost)
             .finish()
@@ -302,7 +414,11 @@ impl<T: Message> Inbox<T> {
             service,
             name,
             role,
+            stream,
+            spec: spec.clone(),
             ring: None,
+            generation: 0,
+            announced: None,
             next: 0,
             lost: 0,
             listener: None,
@@ -334,9 +450,24 @@ impl<T: Message> Inbox<T> {
         if self.ring.is_some() {
             return Ok(true);
         }
+        match self.open_ring(node, &self.name.clone())? {
+            Some(ring) => {
+                self.ring = Some(ring);
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+
+    fn open_ring(
+        &self,
+        node: &Node<ipc::Service>,
+        name: &ServiceName,
+    ) -> Result<Option<Ring<T>>, IpcError> {
         use iceoryx2::service::builder::blackboard::BlackboardOpenError;
+        let service = name.as_str();
         let board = match node
-            .service_builder(&self.name)
+            .service_builder(name)
             .blackboard_opener::<u64>()
             .max_readers(MAX_READERS)
             .max_nodes(MAX_NODES)
@@ -350,14 +481,14 @@ impl<T: Message> Inbox<T> {
                 BlackboardOpenError::DoesNotExist
                 | BlackboardOpenError::ServiceInCorruptedState
                 | BlackboardOpenError::IsMarkedForDestruction,
-            ) => return Ok(false),
-            Err(e) => return Err(iox("open blackboard (ring) service", self.service.as_str())(e)),
+            ) => return Ok(None),
+            Err(e) => return Err(iox("open blackboard (ring) service", service)(e)),
         };
         let reader = board
             .reader_builder()
             .name(&port_name(self.role)?)
             .create()
-            .map_err(iox("create reader", self.service.as_str()))?;
+            .map_err(iox("create reader", service))?;
         let mut count = 0u64;
         board.list_keys(|_| {
             count += 1;
@@ -368,14 +499,55 @@ impl<T: Message> Inbox<T> {
             slots.push(
                 reader
                     .entry::<Slot<T>>(&key)
-                    .map_err(iox("get ring slot", self.service.as_str()))?,
+                    .map_err(iox("get ring slot", service))?,
             );
         }
-        self.ring = Some(Ring {
+        Ok(Some(Ring {
             slots,
             _reader: reader,
-        });
-        Ok(true)
+        }))
+    }
+
+    /// Whether a writer announced a newer ring generation than the one read here (it
+    /// was restarted after a crash). No allocation.
+    pub(crate) fn restart_announced(&self) -> bool {
+        self.announced.is_some()
+    }
+
+    /// Takes `generation` as announced (used by a reader that learns of the writer's
+    /// restart from another stream of the same writer). No allocation.
+    pub(crate) fn announce(&mut self, generation: u64) {
+        if generation > self.generation && self.announced.is_none_or(|a| a < generation) {
+            self.announced = Some(generation);
+        }
+    }
+
+    /// Switches to the announced ring generation if one was announced and its ring can
+    /// be opened: the old ring is let go, reading starts at the new ring's first message.
+    /// Returns the generation switched to. Allocates (opens a service): the rare path,
+    /// once per writer restart.
+    pub(crate) fn follow(&mut self, node: &Node<ipc::Service>) -> Result<Option<u64>, IpcError> {
+        let Some(generation) = self.announced else {
+            return Ok(None);
+        };
+        let service = self.spec.ring_name(self.stream, generation);
+        let name =
+            ServiceName::new(&service).map_err(iox("make service name", service.as_str()))?;
+        let Some(ring) = self.open_ring(node, &name)? else {
+            return Ok(None); // not openable yet: try again at the next opportunity
+        };
+        self.ring = Some(ring);
+        self.service = service;
+        self.name = name;
+        self.generation = generation;
+        self.announced = None;
+        self.next = 0;
+        Ok(Some(generation))
+    }
+
+    /// The ring generation read.
+    pub(crate) fn generation(&self) -> u64 {
+        self.generation
     }
 
     /// The next message in order, if one was written. Skips (and counts in
@@ -405,9 +577,10 @@ impl<T: Message> Inbox<T> {
         self.lost
     }
 
-    /// Blocks on the event service (a socket receive, not a spin) for at most `timeout`.
-    /// No allocation.
-    pub(crate) fn wait(&self, timeout: Duration) -> Result<Wake, IpcError> {
+    /// Blocks on the event service (a socket receive, not a spin) for at most `timeout`
+    /// (`Duration::ZERO`: only collects what is pending). A notification from a higher
+    /// ring generation is remembered ([`Inbox::restart_announced`]). No allocation.
+    pub(crate) fn wait(&mut self, timeout: Duration) -> Result<Wake, IpcError> {
         use iceoryx2::port::listener::ListenerWaitError;
         let Some(listener) = self.listener.as_ref() else {
             return Err(IpcError::Iceoryx {
@@ -417,11 +590,17 @@ impl<T: Message> Inbox<T> {
             });
         };
         let mut notified = false;
-        let result = if timeout.is_zero() {
-            listener.try_wait(|_| notified = true)
-        } else {
-            listener.timed_wait(|_| notified = true, timeout)
+        let mut highest = 0usize;
+        let mut on_event = |e: EventActivation| {
+            notified = true;
+            highest = highest.max(e.id.as_value());
         };
+        let result = if timeout.is_zero() {
+            listener.try_wait(&mut on_event)
+        } else {
+            listener.timed_wait(&mut on_event, timeout)
+        };
+        self.announce(highest as u64);
         match result {
             Ok(_) if notified => Ok(Wake::Notified),
             Ok(_) => Ok(Wake::TimedOut),

@@ -6,7 +6,7 @@ use crate::channel::{Inbox, Outbox, Wake};
 use crate::endpoint::Base;
 use crate::error::{IpcError, MessageError};
 use crate::message::{Control, Diagnostics, State};
-use crate::run::{CleanupReport, Role, RunSpec, Stream};
+use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
 
 /// What [`ControllerEndpoint::wait_state`] returns.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,10 +52,35 @@ pub struct ControllerEndpoint {
 impl ControllerEndpoint {
     /// Cleans stale resources of dead nodes, creates the node `feasible/<run>/controller`,
     /// creates the control and diagnostics rings and attaches to the state stream.
+    ///
+    /// A controller started for a run that is going on (its predecessor crashed) joins
+    /// it: it writes the next ring generation of control and diagnostics (or takes over
+    /// the newest one if its predecessor exited), and the plant and the recorder follow
+    /// it (see the crate docs, "Restarts"). [`IpcError::RoleAlive`] if another controller
+    /// of the run is alive.
     pub fn create(spec: &RunSpec) -> Result<ControllerEndpoint, IpcError> {
+        // Before our own node exists (it has the same name). Dead nodes are cleaned by
+        // this check and again by `Base::create`.
+        if crate::run::presence(spec.config(), &spec.node_name(Role::Controller))?
+            == Presence::Alive
+        {
+            return Err(IpcError::RoleAlive {
+                run_id: spec.run_id().to_owned(),
+                role: Role::Controller,
+            });
+        }
         let base = Base::create(spec, Role::Controller)?;
-        let diagnostics = Outbox::create(&base.node, spec, Stream::Diagnostics, Role::Controller)?;
-        let control = Outbox::create(&base.node, spec, Stream::Control, Role::Controller)?;
+        // Diagnostics first: when a reader hears of a new generation (from a control
+        // notification), both of its rings exist.
+        let diagnostics =
+            Outbox::create_newest(&base.node, spec, Stream::Diagnostics, Role::Controller)?;
+        let control = Outbox::create_at(
+            &base.node,
+            spec,
+            Stream::Control,
+            Role::Controller,
+            diagnostics.generation(),
+        )?;
         let state = Inbox::create(&base.node, spec, Stream::State, Role::Controller, true)?;
         Ok(ControllerEndpoint {
             diagnostics,
@@ -65,6 +90,12 @@ impl ControllerEndpoint {
             stats: ControllerStats::default(),
             base,
         })
+    }
+
+    /// The ring generation of the control and diagnostics streams this controller writes:
+    /// 0 for the run's first controller, higher for one restarted after a crash.
+    pub fn generation(&self) -> u64 {
+        self.control.generation()
     }
 
     /// Dead nodes cleaned up when this endpoint was created.

@@ -152,6 +152,29 @@ pub enum IpcError {
         /// What was wrong.
         source: MessageError,
     },
+    /// A role's writer is started while another process of that role is still alive in
+    /// the run (two controllers would both claim the control stream).
+    #[error(
+        "run {run_id:?}: a {role} of this run is still alive; a restarted {role} joins only \
+         after its predecessor has died or exited"
+    )]
+    RoleAlive {
+        /// Run id.
+        run_id: String,
+        /// The role.
+        role: Role,
+    },
+    /// Every ring generation of a stream is taken (too many restarts of its writer).
+    #[error(
+        "service {service:?}: no free ring generation up to {max} (too many restarts of its \
+         writer in one run)"
+    )]
+    NoFreeGeneration {
+        /// The stream's base service name.
+        service: String,
+        /// The largest generation number.
+        max: u64,
+    },
     /// SIGINT/SIGTERM was received while waiting.
     #[error(
         "run {run_id:?}: the {role} endpoint received a termination request (Ctrl-C / SIGTERM)"

@@ -58,14 +58,37 @@
 //! block per sample; `WaitSet` is not used because its wait builds a `Vec` per call.
 //! Liveness checks (timeout paths only), connecting, and errors do allocate.
 //!
+//! ## Restarts
+//!
+//! A writer started again after its predecessor *exited* (e.g. a controller restarted after
+//! Ctrl-C) takes over the rings the readers still hold and continues their numbering. After
+//! a *crash* it cannot: iceoryx2 0.10 keeps each blackboard entry's producer flag set when
+//! the writer dies (`EntryHandleMut` releases it only on drop; dead-node cleanup does not),
+//! so a new writer of the same ring gets `HandleAlreadyExists`. The controller's rings
+//! therefore come in numbered **generations** (`feasible/<run-id>/control` is generation 0,
+//! `feasible/<run-id>/control.g1` the next, [`RunSpec::ring_name`]; the same for
+//! diagnostics):
+//!
+//! * a controller starting up ([`ControllerEndpoint::create`]) refuses to start while
+//!   another controller of the run is alive ([`IpcError::RoleAlive`]), takes over the
+//!   newest existing generation if its writer exited, and otherwise creates the next one
+//!   (generations only grow, up to [`MAX_GENERATION`]);
+//! * every notification carries the writer's generation as its iceoryx2 event id (the event
+//!   services keep the generation-0 name and outlive the writers);
+//! * a reader whose listener sees a higher generation (the plant in
+//!   [`PlantEndpoint::poll_control`] and [`PlantEndpoint::wait_control`], the recorder in
+//!   [`RecorderEndpoint::poll`]) opens that generation's ring, lets the old one go, and
+//!   reads the new one from its first message ([`PlantStats::controller_switches`],
+//!   [`PlantEndpoint::control_generation`], [`RecorderEndpoint::controller_generation`]).
+//!
+//! Noticing an announcement is a field test inside the wait that already runs (no
+//! allocation); opening the new ring allocates, once per restart, on the path where the old
+//! controller's controls have stopped coming. Only the controller's streams have
+//! generations: a restarted plant or recorder is not supported.
+//!
 //! ## Limits
 //!
-//! * One writer per stream. A writer started again after its predecessor *exited*
-//!   (e.g. a controller restarted after Ctrl-C) takes over the rings the readers still
-//!   hold and continues their numbering. After a *crash* it cannot: iceoryx2 0.10 keeps
-//!   each blackboard entry's producer flag set when the writer dies, so the new writer
-//!   gets `HandleAlreadyExists` until the readers also let go of the ring (restart after
-//!   a crash is not supported yet; it needs a fresh ring generation).
+//! * One writer per stream at a time.
 //! * The ring has no back-pressure by design; lockstep runs never lose messages as long
 //!   as the recorder is less than a ring behind.
 //!
@@ -99,6 +122,6 @@ pub use round_trip::{
     RoundTripStats, echo_reply, measure_round_trips, run_echo_controller, time_round_trips,
 };
 pub use run::{
-    CleanupReport, DEFAULT_RING_SIZE, MAX_RUN_ID_LEN, Residue, Role, RunSpec, Stream, Timeouts,
-    cleanup_stale_resources, run_residue,
+    CleanupReport, DEFAULT_RING_SIZE, MAX_GENERATION, MAX_RUN_ID_LEN, Residue, Role, RunSpec,
+    Stream, Timeouts, cleanup_stale_resources, run_residue,
 };

@@ -140,16 +140,20 @@ pub enum ControlMode {
     Restarted = 3,
     /// No feasible plan: the declared fallback was applied.
     Failed = 4,
+    /// Real time: no control arrived for this step (the controller was lost or late
+    /// beyond the hold); the recorder's word, a controller never sends it.
+    Missing = 5,
 }
 
 impl ControlMode {
     /// Every mode, in code order.
-    pub const ALL: [ControlMode; 5] = [
+    pub const ALL: [ControlMode; 6] = [
         ControlMode::Local,
         ControlMode::WarmStart,
         ControlMode::Recomputed,
         ControlMode::Restarted,
         ControlMode::Failed,
+        ControlMode::Missing,
     ];
 
     /// The wire code of this mode.
@@ -165,6 +169,7 @@ impl ControlMode {
             2 => Some(ControlMode::Recomputed),
             3 => Some(ControlMode::Restarted),
             4 => Some(ControlMode::Failed),
+            5 => Some(ControlMode::Missing),
             _ => None,
         }
     }
@@ -177,6 +182,7 @@ impl ControlMode {
             ControlMode::Recomputed => "recomputed",
             ControlMode::Restarted => "restarted",
             ControlMode::Failed => "failed",
+            ControlMode::Missing => "missing",
         }
     }
 }

@@ -21,6 +21,8 @@ pub struct PlantStats {
     pub deadline_misses: u64,
     /// Controls stamped with a future `seq` (a protocol violation; ignored).
     pub future_controls: u64,
+    /// Times the plant switched to a restarted controller's new control ring.
+    pub controller_switches: u64,
 }
 
 /// Outcome of a deadline-based poll ([`PlantEndpoint::poll_control`]).
@@ -133,6 +135,9 @@ impl PlantEndpoint {
                     return Ok(found);
                 }
             }
+            if self.follow_restart()? {
+                continue;
+            }
             let now = Instant::now();
             if now >= period_end {
                 periods += 1;
@@ -166,6 +171,9 @@ impl PlantEndpoint {
                     newest_late = Some(control);
                 }
             }
+            if self.follow_restart()? {
+                continue;
+            }
             let now = Instant::now();
             if now >= deadline {
                 break;
@@ -177,6 +185,25 @@ impl PlantEndpoint {
         self.stats.deadline_misses += 1;
         if let Some(late) = newest_late {
             return Ok(ControlPoll::Late(late));
+        }
+        // Nothing came: collect pending notifications (a restarted controller announces
+        // its ring generation) without waiting, and follow it.
+        if self.control.wait(Duration::ZERO)? == Wake::Terminate {
+            return Err(self.base.terminated_error());
+        }
+        if self.follow_restart()? {
+            while let Some(control) = self.control.try_receive() {
+                if let Some(found) = self.classify(control, seq)? {
+                    // Arrived before this call returned, though after the deadline.
+                    return Ok(ControlPoll::Late(found));
+                }
+                if control.seq < seq && newest_late.is_none_or(|n| n.seq < control.seq) {
+                    newest_late = Some(control);
+                }
+            }
+            if let Some(late) = newest_late {
+                return Ok(ControlPoll::Late(late));
+            }
         }
         let period = self.base.spec.timeouts().period;
         let now = Instant::now();
@@ -208,6 +235,28 @@ impl PlantEndpoint {
             }
         }
         Ok(newest)
+    }
+
+    /// Switches the control stream to a restarted controller's ring generation if one
+    /// was announced (see the crate docs, "Restarts"). Allocates only when it switches
+    /// (once per restart); otherwise a field test.
+    fn follow_restart(&mut self) -> Result<bool, IpcError> {
+        if !self.control.restart_announced() {
+            return Ok(false);
+        }
+        let switched = self.control.follow(&self.base.node)?.is_some();
+        if switched {
+            self.stats.controller_switches += 1;
+            // A new controller: check its liveness afresh when it goes silent.
+            self.last_liveness_check = None;
+        }
+        Ok(switched)
+    }
+
+    /// The ring generation of the control stream being read: 0 until a controller was
+    /// restarted, then the restarted controller's.
+    pub fn control_generation(&self) -> u64 {
+        self.control.generation()
     }
 
     /// Whether the controller's node is lost (dead or gone). Allocates (it lists the

@@ -66,6 +66,7 @@ pub struct RecorderEndpoint {
     finished: bool,
     started: bool,
     seen_states: u64,
+    controller_generation: u64,
     base: Base,
 }
 
@@ -88,6 +89,7 @@ impl RecorderEndpoint {
             finished: false,
             started: false,
             seen_states: 0,
+            controller_generation: 0,
             base,
         })
     }
@@ -113,6 +115,9 @@ impl RecorderEndpoint {
                 && control.has_writer(node, Role::Controller)?
                 && diagnostics.has_writer(node, Role::Controller)?)
         })?;
+        // The control stream's notifications carry the controller's ring generation: a
+        // restarted controller is followed (drained without waiting in `drain`).
+        self.control.listen()?;
         self.state.listen()?;
         self.started = true;
         Ok(())
@@ -181,6 +186,32 @@ impl RecorderEndpoint {
             sink(Record::Control(c));
             n += 1;
         }
+        // A restarted controller writes a new ring generation of both of its streams;
+        // its control notifications announce it. Whatever the old rings still held was
+        // delivered above; the new ones are read from their first message.
+        if self.control.wait(std::time::Duration::ZERO)? == Wake::Terminate {
+            return Err(self.base.terminated_error());
+        }
+        if self.control.restart_announced()
+            && let Some(generation) = self.control.follow(&self.base.node)?
+        {
+            self.diagnostics.announce(generation);
+        }
+        // The diagnostics ring is created before the control ring, so this normally
+        // succeeds at once; otherwise it is tried again at the next drain.
+        if self.diagnostics.restart_announced()
+            && let Some(generation) = self.diagnostics.follow(&self.base.node)?
+        {
+            self.controller_generation = generation;
+            while let Some(d) = self.diagnostics.try_receive() {
+                sink(Record::Diagnostics(d));
+                n += 1;
+            }
+            while let Some(c) = self.control.try_receive() {
+                sink(Record::Control(c));
+                n += 1;
+            }
+        }
         if end {
             self.finished = true;
         }
@@ -194,6 +225,12 @@ impl RecorderEndpoint {
             controls: self.control.lost(),
             diagnostics: self.diagnostics.lost(),
         }
+    }
+
+    /// The ring generation of the controller's streams being recorded: 0 until a
+    /// controller was restarted (each restart after a crash adds one).
+    pub fn controller_generation(&self) -> u64 {
+        self.controller_generation
     }
 
     /// The run this endpoint belongs to.

@@ -98,6 +98,11 @@ pub struct RunSpec {
     ring_size: usize,
 }
 
+/// Largest ring generation of a stream (its writer restarted at most this many times in
+/// one run). Generations travel as iceoryx2 event ids, which iceoryx2 0.10 caps at 255
+/// by default.
+pub const MAX_GENERATION: u64 = 255;
+
 /// Default ring size of every stream (messages): one second at 1 kHz.
 pub const DEFAULT_RING_SIZE: usize = 1024;
 
@@ -182,6 +187,18 @@ impl RunSpec {
     /// signals new samples of the stream has the same name).
     pub fn service_name(&self, stream: Stream) -> String {
         format!("{}/{}", self.prefix, stream.as_str())
+    }
+
+    /// The service name of generation `generation` of a stream's ring: generation 0 is
+    /// [`RunSpec::service_name`], generation `g > 0` is `feasible/<run_id>/<stream>.g<g>`.
+    /// A writer restarted after a crash writes a fresh generation (see the crate docs,
+    /// "Restarts"); the stream's event service keeps the generation-0 name.
+    pub fn ring_name(&self, stream: Stream, generation: u64) -> String {
+        if generation == 0 {
+            self.service_name(stream)
+        } else {
+            format!("{}/{}.g{generation}", self.prefix, stream.as_str())
+        }
     }
 
     /// The node name of a role, `feasible/<run_id>/<role>`.
@@ -340,6 +357,11 @@ mod tests {
         assert_eq!(
             spec.service_name(Stream::Diagnostics),
             "feasible/abc-1/diagnostics"
+        );
+        assert_eq!(spec.ring_name(Stream::Control, 0), "feasible/abc-1/control");
+        assert_eq!(
+            spec.ring_name(Stream::Control, 3),
+            "feasible/abc-1/control.g3"
         );
         assert_eq!(
             spec.node_name(Role::Controller),

@@ -30,7 +30,7 @@ pub(crate) fn ensure_font() -> Result<(), PlotError> {
 
 /// The RGB colour that marks a step mode in figures (Okabe–Ito palette, readable with
 /// colour-blindness): local green, warm-start blue, recomputed orange, restarted reddish
-/// purple, failed vermilion.
+/// purple, failed vermilion, missing (no control came) grey.
 pub fn mode_colour(mode: StepMode) -> [u8; 3] {
     match mode {
         StepMode::Local => [0, 158, 115],
@@ -38,6 +38,7 @@ pub fn mode_colour(mode: StepMode) -> [u8; 3] {
         StepMode::Recomputed => [230, 159, 0],
         StepMode::Restarted => [204, 121, 167],
         StepMode::Failed => [213, 94, 0],
+        StepMode::Missing => [153, 153, 153],
     }
 }
 

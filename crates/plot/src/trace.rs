@@ -34,16 +34,19 @@ pub enum StepMode {
     Restarted,
     /// No feasible plan: the declared fallback was applied.
     Failed,
+    /// Real time: no control arrived for the step (the plant held or fell back).
+    Missing,
 }
 
 impl StepMode {
     /// Every mode, in legend order.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 6] = [
         Self::Local,
         Self::WarmStart,
         Self::Recomputed,
         Self::Restarted,
         Self::Failed,
+        Self::Missing,
     ];
 
     /// The word used in traces and legends: `local`, `warm-start`, ...
@@ -54,6 +57,7 @@ impl StepMode {
             Self::Recomputed => "recomputed",
             Self::Restarted => "restarted",
             Self::Failed => "failed",
+            Self::Missing => "missing",
         }
     }
 
@@ -221,8 +225,8 @@ pub fn terminal_entry(trace: &[TraceRecord], marks: TerminalMarks) -> Option<usi
 }
 
 /// Number of steps per mode, in [`StepMode::ALL`] order.
-pub fn mode_counts(trace: &[TraceRecord]) -> [usize; 5] {
-    let mut counts = [0; 5];
+pub fn mode_counts(trace: &[TraceRecord]) -> [usize; 6] {
+    let mut counts = [0; 6];
     for r in trace {
         if let Some(c) = counts.get_mut(r.mode.index()) {
             *c += 1;
@@ -305,7 +309,7 @@ mod tests {
         assert_eq!(terminal_entry(&tr, TerminalMarks::Mode), None);
         assert_eq!(terminal_entry(&tr, TerminalMarks::Level), Some(1));
         assert_eq!(terminal_entry(&tr[..1], TerminalMarks::Level), None);
-        assert_eq!(mode_counts(&tr), [0, 1, 0, 1, 0]);
+        assert_eq!(mode_counts(&tr), [0, 1, 0, 1, 0, 0]);
     }
 
     #[test]

@@ -111,8 +111,16 @@ pub struct PlantReport {
     pub loop_latency_us: LatencyUs,
     /// Lateness of each plant step's start against its absolute schedule.
     pub step_jitter_us: LatencyUs,
-    /// The period at whose deadline the controller was found lost.
+    /// The period at whose deadline the controller was found lost (the first time).
     pub controller_lost_at_step: Option<u64>,
+    /// Controllers restarted after a crash that the plant followed (new control ring
+    /// generations it switched to).
+    #[serde(default)]
+    pub controller_restarts: u64,
+    /// For each such restart, the period in which the plant first received a control
+    /// of the new controller.
+    #[serde(default)]
+    pub controller_rejoined_at_steps: Vec<u64>,
 }
 
 impl PlantReport {
@@ -259,6 +267,29 @@ pub fn run_plant_role_realtime(
     result.map(|()| rep)
 }
 
+/// After a poll: if the plant switched to a restarted controller's control ring, the
+/// controller is back (counted in `rep`).
+fn rejoin(
+    ep: &mut PlantEndpoint,
+    lost: &mut Option<feasible_ipc::PeerLoss>,
+    rep: &mut PlantReport,
+    k: u64,
+    generation: &mut u64,
+) {
+    let now = ep.control_generation();
+    if now == *generation {
+        return;
+    }
+    *generation = now;
+    *lost = None;
+    rep.controller_restarts += 1;
+    rep.controller_rejoined_at_steps.push(k);
+    eprintln!(
+        "sim-loop[plant]: step {k}: a restarted controller joined (control ring generation \
+         {now}); its controls are applied from here on"
+    );
+}
+
 fn realtime_loop(
     s: &Scenario,
     spec: &RunSpec,
@@ -281,6 +312,7 @@ fn realtime_loop(
     let mut held: Option<Control> = None;
     let mut lost: Option<feasible_ipc::PeerLoss> = None;
     let mut fallback_prev = false;
+    let mut generation = ep.control_generation();
     let mut t0 = Instant::now();
     for k in 0..steps {
         let t = k as f64 * dt;
@@ -331,9 +363,13 @@ fn realtime_loop(
             held = Some(c);
             fresh = true;
             t0 = Instant::now();
-        } else if lost.is_none() {
+        } else {
+            // Also after the controller was lost: a restarted one is followed (its first
+            // controls arrive here) and the fallback is left once they are fresh.
             let deadline = scheduled + deadline_after;
-            match ep.poll_control(k, deadline).map_err(ipc("plant"))? {
+            let poll = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
+            rejoin(&mut ep, &mut lost, rep, k, &mut generation);
+            match poll {
                 ControlPoll::OnTime(c) => {
                     latency.push(published.elapsed().as_secs_f64() * 1e6);
                     held = Some(c);
@@ -345,19 +381,18 @@ fn realtime_loop(
                     }
                 }
                 ControlPoll::Missed => {}
+                ControlPoll::PeerLost(_) if lost.is_some() => {}
                 ControlPoll::PeerLost(loss) => {
                     lost = Some(loss);
-                    rep.controller_lost_at_step = Some(k);
+                    rep.controller_lost_at_step.get_or_insert(k);
                     eprintln!(
                         "sim-loop[plant]: step {k}: the controller was lost ({loss}); \
                          the plant holds its last control for at most {max_stale} period(s), \
-                         then applies the {} fallback to the end of the run",
+                         then applies the {} fallback until a restarted controller joins",
                         s.realtime.fallback.as_str()
                     );
                 }
             }
-        } else {
-            rep.deadline_misses += 1;
         }
         if let Some(c) = held
             && c.flags & control_flags::SHUTDOWN != 0
@@ -377,8 +412,7 @@ fn realtime_loop(
                 if late > step {
                     rep.overruns += 1;
                 }
-                if lost.is_none()
-                    && let Some(c) = ep.take_control(k).map_err(ipc("plant"))?
+                if let Some(c) = ep.take_control(k).map_err(ipc("plant"))?
                     && held.is_none_or(|hc| hc.seq < c.seq)
                 {
                     if c.seq == k && !fresh {

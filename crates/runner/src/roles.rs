@@ -182,11 +182,22 @@ pub fn run_controller_role(
     let (n, m) = (setup.frame.coords.n, setup.frame.coords.m);
     let bounds = setup.frame.bounds.clone();
     let mut ctrl = LoopController::new(setup);
+    let mut ep = ControllerEndpoint::create(spec).map_err(ipc("controller"))?;
+    let restarted = ep.generation() > 0;
+    if restarted {
+        eprintln!(
+            "sim-loop[controller]: joined run {:?} as a restarted controller (control ring \
+             generation {}); its first step plans afresh from the plant's newest state",
+            spec.run_id(),
+            ep.generation()
+        );
+    }
+    // A restarted controller continues its predecessor's trace.
     let mut writer = match trace {
+        Some(p) if restarted => Some(TraceWriter::append(p)?),
         Some(p) => Some(TraceWriter::create(p)?),
         None => None,
     };
-    let mut ep = ControllerEndpoint::create(spec).map_err(ipc("controller"))?;
     let steps = s.steps as u64;
     let mut x_refused = vec![f64::NAN; n];
     loop {
@@ -306,8 +317,9 @@ pub fn run_recorder_role(
 /// Real time: step `k` is recorded once state `k + 1` is in (its applied input is what
 /// the plant applied over period `k`: the fresh, held or fallback input, so `u` is the
 /// plant's, not the controller's), together with control and diagnostics `k` if they
-/// arrived; a step whose control never came (the controller lost) is recorded with mode
-/// `failed`. A step whose period had the plant's fallback carries
+/// arrived; a step whose control never came (the controller lost, or late beyond the
+/// recorder's wait) is recorded with mode `missing` (not `failed`, the controller's "no
+/// feasible plan"). A step whose period had the plant's fallback carries
 /// [`step_status::FALLBACK`], and the first such step an error event.
 pub fn run_recorder_role_with(
     s: &Scenario,
@@ -398,9 +410,23 @@ fn record_loop(
     let frame_dt = dt;
     let mut x = vec![0.0; n];
     let mut u = vec![0.0; m];
+    let mut generation = 0u64;
     loop {
         let status = ep.poll(|r| inbox.push(r));
         let finished = matches!(status, Ok(RecorderStatus::Finished));
+        if ep.controller_generation() != generation {
+            generation = ep.controller_generation();
+            let k = newest_state.map_or(0, |s| s + 1);
+            sink.event(
+                k,
+                k as f64 * dt,
+                EventLevel::Warn,
+                &format!(
+                    "a restarted controller joined the run (control ring generation \
+                     {generation}); it plans afresh from the plant's newest state"
+                ),
+            );
+        }
         for r in inbox.drain(..) {
             match r {
                 // The end-of-run marker carries no state: it must not replace x_K.
@@ -488,7 +514,9 @@ fn record_loop(
             let mode = d
                 .and_then(|d| ControlMode::from_code(d.mode))
                 .map(from_control_mode)
-                .unwrap_or(StepMode::Failed);
+                // Real time: no diagnostics came for this step, so no controller
+                // decided it (lost, or late beyond the hold).
+                .unwrap_or(StepMode::Missing);
             let mut status = d.map_or(0, |d| d.status);
             if fallback {
                 status |= step_status::FALLBACK;

@@ -67,6 +67,7 @@ pub fn control_mode(m: StepMode) -> ControlMode {
         StepMode::Recomputed => ControlMode::Recomputed,
         StepMode::Restarted => ControlMode::Restarted,
         StepMode::Failed => ControlMode::Failed,
+        StepMode::Missing => ControlMode::Missing,
     }
 }
 
@@ -78,6 +79,7 @@ pub fn from_control_mode(m: ControlMode) -> StepMode {
         ControlMode::Recomputed => StepMode::Recomputed,
         ControlMode::Restarted => StepMode::Restarted,
         ControlMode::Failed => StepMode::Failed,
+        ControlMode::Missing => StepMode::Missing,
     }
 }
 

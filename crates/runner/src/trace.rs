@@ -127,6 +127,35 @@ impl TraceWriter {
         })
     }
 
+    /// Opens `path` to append records after those already in it (created if missing):
+    /// a restarted controller continues its predecessor's trace.
+    pub fn append(path: &Path) -> Result<Self, RunError> {
+        let io = |source| RunError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        // A predecessor killed mid-write may have left half a line: cut it off.
+        if let Ok(text) = std::fs::read(path) {
+            let complete = text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+            if complete < text.len() {
+                std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(path)
+                    .and_then(|f| f.set_len(complete as u64))
+                    .map_err(io)?;
+            }
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        Ok(TraceWriter {
+            path: path.to_path_buf(),
+            file: std::io::BufWriter::new(file),
+        })
+    }
+
     /// Append one record.
     pub fn write(&mut self, r: &TraceRecord) -> Result<(), RunError> {
         let io = |source| RunError::Io {

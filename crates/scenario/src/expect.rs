@@ -33,16 +33,21 @@ pub enum StepMode {
     Restarted,
     /// No feasible plan; the fallback was applied.
     Failed,
+    /// Real time: no control arrived for the step (the controller was lost, or it was
+    /// late beyond the hold); the plant's hold or fallback applied. Not a controller
+    /// failure: the controller never decided this step.
+    Missing,
 }
 
 impl StepMode {
     /// All modes, in summary order.
-    pub const ALL: [StepMode; 5] = [
+    pub const ALL: [StepMode; 6] = [
         StepMode::Local,
         StepMode::WarmStart,
         StepMode::Recomputed,
         StepMode::Restarted,
         StepMode::Failed,
+        StepMode::Missing,
     ];
 
     /// The word used in summaries and traces.
@@ -53,6 +58,7 @@ impl StepMode {
             StepMode::Recomputed => "recomputed",
             StepMode::Restarted => "restarted",
             StepMode::Failed => "failed",
+            StepMode::Missing => "missing",
         }
     }
 
@@ -76,6 +82,9 @@ pub struct ModeCounts {
     pub restarted: u64,
     /// Steps in mode `failed`.
     pub failed: u64,
+    /// Steps in mode `missing` (real time: no control came).
+    #[serde(default)]
+    pub missing: u64,
 }
 
 impl ModeCounts {
@@ -87,6 +96,7 @@ impl ModeCounts {
             StepMode::Recomputed => self.recomputed,
             StepMode::Restarted => self.restarted,
             StepMode::Failed => self.failed,
+            StepMode::Missing => self.missing,
         }
     }
 
@@ -97,6 +107,7 @@ impl ModeCounts {
             StepMode::Recomputed => &mut self.recomputed,
             StepMode::Restarted => &mut self.restarted,
             StepMode::Failed => &mut self.failed,
+            StepMode::Missing => &mut self.missing,
         };
         *slot += 1;
     }
@@ -126,6 +137,8 @@ impl ModeLimits {
             StepMode::Recomputed => self.recomputed,
             StepMode::Restarted => self.restarted,
             StepMode::Failed => self.failed,
+            // No `[expect]` limit names it (yet).
+            StepMode::Missing => None,
         }
     }
 }
@@ -526,7 +539,8 @@ mod tests {
                 warm_start: 3,
                 recomputed: 1,
                 restarted: 2,
-                failed: 0
+                failed: 0,
+                missing: 0
             }
         );
         // Step 0 is the initial plan, not a failure; the failure at 10 recovers at 11.

@@ -1,0 +1,364 @@
+//! The controller restarted (issue 6 item 1), through the real `sim-loop` binary and its
+//! role processes in real-time mode:
+//!
+//! * the controller SIGKILLed mid-run and a new controller process started for the run
+//!   (`sim-loop SCENARIO --role controller --run-id ID --realtime`): it joins the run
+//!   through a new control ring generation, its first step is `restarted` (a full solve
+//!   from the plant's newest state, with a feasible plan), the plant follows it and
+//!   leaves its fallback, and the run completes (exit 0, complete recording, the restart
+//!   counted in the summary);
+//! * the same with the supervisor restarting the controller itself
+//!   (`--restart-controller 1`).
+//!
+//! Every figure asserted is counted in control periods by the plant's own clock, never
+//! wall time; the wall-clock caps only bound how long we wait.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+/// Cap for any single run (generous: a loaded 2-core machine).
+const RUN_CAP: Duration = Duration::from_secs(240);
+/// Cap for a run to get going.
+const START_CAP: Duration = Duration::from_secs(120);
+/// `step_status::FALLBACK`.
+const FALLBACK_BIT: u32 = 1 << 3;
+/// Periods a stale control is held (the scenario's `[realtime] max_stale_periods`).
+const MAX_STALE: u64 = 2;
+/// The scenario's joint velocity bounds `qd_max` (rad/s).
+const QD_MAX: [f64; 2] = [2.0, 2.5];
+
+/// planar2 reaching q* under suboptimal dual-mode MPC (as `scenarios/planar2-reach.toml`)
+/// on the analytic plant at 200 Hz, control at 50 Hz, holding a stale control for
+/// `MAX_STALE` periods, then braking.
+fn planar2_mpc_realtime(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
+    let urdf = repo().join("robots/planar2.urdf");
+    let text = format!(
+        r#"name = "{name}"
+description = "planar2 reach under suboptimal dual-mode MPC; controller restart tests (tests/restart_controller.rs)."
+duration_s = {duration_s}
+
+[model]
+kind = "urdf"
+urdf = "{urdf}"
+target_q = [0.6, -0.8]
+initial_q = [0.3, -0.45]
+initial_qd = [0.0, 0.0]
+
+[controller]
+algorithm = "suboptimal-dual"
+dt = 0.02
+horizon = 30
+mu = 0.1
+Q = [100.0, 100.0, 1.0, 1.0]
+R = [1.0, 1.0]
+qd_max = [{qd0}, {qd1}]
+
+[controller.terminal]
+kind = "ellipsoid"
+local_law = "lqr"
+
+[plant]
+kind = "analytic"
+step_s = 0.005
+
+[realtime]
+max_stale_periods = {MAX_STALE}
+fallback = "brake"
+damping = 2.0
+deadline_fraction = 0.9
+
+[expect]
+"#,
+        urdf = urdf.display(),
+        qd0 = QD_MAX[0],
+        qd1 = QD_MAX[1],
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+    path
+}
+
+fn role_pids(run_id: &str, role: &str) -> Vec<u32> {
+    processes()
+        .into_iter()
+        .filter(|(_, _, a)| run_id_of(a) == Some(run_id) && role_of(a) == Some(role))
+        .map(|(pid, _, _)| pid)
+        .collect()
+}
+
+fn kill9(pid: u32) {
+    let status = std::process::Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .status()
+        .unwrap_or_else(|e| panic!("run kill: {e}"));
+    assert!(status.success(), "kill -KILL {pid}");
+}
+
+/// Waits until the controller of `run_id` runs and traced `min_steps` steps; its pid.
+fn wait_controller(run: &mut Running, run_id: &str, trace: &Path, min_steps: usize) -> u32 {
+    let started = Instant::now();
+    loop {
+        if let Some(&pid) = role_pids(run_id, "controller").first()
+            && trace_lines(trace) >= min_steps
+        {
+            return pid;
+        }
+        if let Ok(Some(status)) = run.child.try_wait() {
+            panic!("sim-loop ended ({status}) before the controller could be killed");
+        }
+        if started.elapsed() > START_CAP {
+            run.kill_group();
+            panic!("the run did not get going within {START_CAP:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn unique(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    format!("{tag}-{}-{nanos:x}", std::process::id())
+}
+
+fn u64_of(v: &serde_json::Value, key: &str) -> u64 {
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("summary `{key}`: expected an integer, got {}", v[key]))
+}
+
+/// Checks the first step of a restarted controller: mode `restarted` (no previous plan,
+/// outside W: Algorithm 2 plans afresh), and the plan it computed is feasible for the
+/// declared constraints: it starts at the current state, its predicted velocities stay
+/// within `qd_max`, and it ends inside W (terminal level <= 1).
+fn assert_restarted_with_feasible_plan(first: &serde_json::Value) {
+    assert_eq!(first["mode"], "restarted", "first step: {first}");
+    let x = vec_f64(&first["x"], "x");
+    let plan_x = rows_f64(&first["plan_x"], "plan_x");
+    assert_eq!(plan_x.len(), 31, "N + 1 = 31 predicted states");
+    for (a, b) in x.iter().zip(&plan_x[0]) {
+        assert!(
+            (a - b).abs() <= 1e-9,
+            "plan_x[0] = {:?} != x = {x:?}",
+            plan_x[0]
+        );
+    }
+    for (i, xi) in plan_x.iter().enumerate() {
+        // x = (q - q*, qd): entries 2, 3 are the joint velocities.
+        for (j, &lim) in QD_MAX.iter().enumerate() {
+            assert!(
+                xi[2 + j].abs() <= lim + 1e-6,
+                "plan_x[{i}]: qd[{j}] = {} beyond {lim}",
+                xi[2 + j]
+            );
+        }
+    }
+    let level = num(&first["plan_terminal_level"], "plan_terminal_level");
+    assert!(level <= 1.0 + 1e-6, "plan ends outside W: level {level}");
+}
+
+/// What both tests check once the run is over: the plant followed the restarted
+/// controller (counted once), left the fallback within the hold window after the new
+/// controller's first control, and the recording is complete.
+fn check_rejoined_run(summary: &serde_json::Value, files: &RunFiles, k0: u64, steps: u64) {
+    assert_eq!(u64_of(summary, "steps"), steps, "{summary}");
+    assert_eq!(u64_of(summary, "controller_restarts"), 1, "{summary}");
+    let rejoined = summary["controller_rejoined_at_steps"][0]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no controller_rejoined_at_steps: {summary}"));
+    // Causality: the plant cannot receive control k0 before publishing state k0; if it
+    // found the controller lost (a quick restart may be alive before it looks), that was
+    // before the new one answered.
+    assert!(k0 <= rejoined, "k0 {k0}, rejoined {rejoined}");
+    if let Some(lost_at) = summary["controller_lost_at_step"].as_u64() {
+        assert!(lost_at <= k0, "lost {lost_at}, k0 {k0}");
+    }
+    // The declared bound: control k0 may be held for MAX_STALE periods, so the plant,
+    // which switches to the new ring in the period the new controller's first
+    // notification arrives, must have it by k0 + MAX_STALE to leave the fallback.
+    assert!(
+        rejoined <= k0 + MAX_STALE,
+        "the plant followed the restarted controller at step {rejoined}, more than \
+         {MAX_STALE} periods after its first control {k0}: {summary}"
+    );
+
+    let rec = feasible_record::read_recording(&files.rrd)
+        .unwrap_or_else(|e| panic!("read {}: {e}", files.rrd.display()));
+    assert!(rec.complete, "recording incomplete: {:?}", rec.decode_error);
+    let status = rec
+        .scalar_series("/status/code")
+        .unwrap_or_else(|| panic!("no /status/code in {:?}", rec.entities.keys()));
+    assert_eq!(status.len() as u64, steps, "one status per step");
+    let fallback = |k: u64| {
+        status
+            .get(k as usize)
+            .is_some_and(|(_, c)| (*c as u32) & FALLBACK_BIT != 0)
+    };
+    let flagged = (0..steps).filter(|&k| fallback(k)).count() as u64;
+    assert_eq!(
+        flagged,
+        u64_of(summary, "fallback_steps"),
+        "recording vs summary"
+    );
+    // From `rejoined` to k0 + MAX_STALE the plant holds a control of the new controller
+    // that is at most MAX_STALE periods old: no fallback.
+    for k in rejoined..=k0 + MAX_STALE {
+        assert!(
+            !fallback(k),
+            "step {k} is on the fallback after the rejoin at {rejoined}"
+        );
+    }
+    let modes = rec
+        .text_series("/mode/text")
+        .unwrap_or_else(|| panic!("no /mode/text in {:?}", rec.entities.keys()));
+    let mode_at = |k: u64| {
+        modes
+            .iter()
+            .find(|(s, _)| *s == k as i64)
+            .map(|(_, m)| m.as_str())
+    };
+    assert_eq!(mode_at(k0), Some("restarted"), "recorded mode of step {k0}");
+}
+
+#[test]
+fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fallback() {
+    let dir = scratch("restart-controller-manual");
+    // 5 s = 250 control periods of 20 ms.
+    let scenario = planar2_mpc_realtime(&dir, "restart-manual", 5.0);
+    let files = RunFiles::in_dir(&dir, "run");
+    let second_trace = dir.join("second.trace.jsonl");
+    let run_id = unique("rsm");
+    let args = [
+        scenario.to_str().expect("utf-8"),
+        "--realtime",
+        "--run-id",
+        &run_id,
+        "--record",
+        files.rrd.to_str().expect("utf-8"),
+        "--summary-json",
+        files.summary.to_str().expect("utf-8"),
+        "--trace",
+        files.trace.to_str().expect("utf-8"),
+    ];
+    let mut run = start(SIM_LOOP, &args, &repo());
+    let controller = wait_controller(&mut run, &run_id, &files.trace, 3);
+    kill9(controller);
+    // Let the plant hold and fall back: 1 s of wall clock is 50 periods at most, the
+    // fallback starts MAX_STALE + 1 = 3 periods after the last control. (A pause, not
+    // an assertion: the fallback is checked below from the plant's own counts.)
+    std::thread::sleep(Duration::from_secs(1));
+    let second = start(
+        SIM_LOOP,
+        &[
+            scenario.to_str().expect("utf-8"),
+            "--role",
+            "controller",
+            "--run-id",
+            &run_id,
+            "--realtime",
+            "--trace",
+            second_trace.to_str().expect("utf-8"),
+        ],
+        &repo(),
+    );
+    let out = run.wait_capped(RUN_CAP);
+    let out2 = second.wait_capped(Duration::from_secs(30));
+    eprintln!(
+        "{}\n--- restarted controller ---\n{}",
+        out.describe(),
+        out2.describe()
+    );
+    assert!(!out.timed_out, "{}", out.describe());
+    assert_eq!(out.code, Some(0), "{}", out.describe());
+    assert_eq!(
+        out2.code,
+        Some(0),
+        "restarted controller: {}",
+        out2.describe()
+    );
+    assert!(
+        out2.stderr.contains("joined run") && out.stderr.contains("a restarted controller joined"),
+        "{}\n{}",
+        out.stderr,
+        out2.stderr
+    );
+
+    let first_trace = read_jsonl(&files.trace);
+    let new_trace = read_jsonl(&second_trace);
+    let last_old = first_trace
+        .last()
+        .map(|r| num(&r["k"], "k") as u64)
+        .unwrap_or_else(|| panic!("empty first trace"));
+    let first = new_trace
+        .first()
+        .unwrap_or_else(|| panic!("the restarted controller traced nothing"));
+    let k0 = num(&first["k"], "k") as u64;
+    assert!(
+        k0 > last_old,
+        "restarted controller's first step {k0} <= {last_old}"
+    );
+    assert_restarted_with_feasible_plan(first);
+
+    let summary = read_json(&files.summary);
+    eprintln!("{summary:#}");
+    // The pause of 50 periods at most against a hold of MAX_STALE: the plant fell back.
+    assert!(u64_of(&summary, "fallback_steps") > 0, "{summary}");
+    check_rejoined_run(&summary, &files, k0, 250);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_supervisor_restarts_a_killed_controller_and_the_run_completes() {
+    let dir = scratch("restart-controller-supervised");
+    let scenario = planar2_mpc_realtime(&dir, "restart-supervised", 5.0);
+    let files = RunFiles::in_dir(&dir, "run");
+    let run_id = unique("rss");
+    let args = [
+        scenario.to_str().expect("utf-8"),
+        "--realtime",
+        "--restart-controller",
+        "1",
+        "--run-id",
+        &run_id,
+        "--record",
+        files.rrd.to_str().expect("utf-8"),
+        "--summary-json",
+        files.summary.to_str().expect("utf-8"),
+        "--trace",
+        files.trace.to_str().expect("utf-8"),
+    ];
+    let mut run = start(SIM_LOOP, &args, &repo());
+    let controller = wait_controller(&mut run, &run_id, &files.trace, 3);
+    kill9(controller);
+    // Complete lines of the killed controller (it writes no more; a half-written line
+    // is cut off by its successor, which appends to the same trace).
+    let traced_before = trace_lines(&files.trace);
+    let out = run.wait_capped(RUN_CAP);
+    eprintln!("{}", out.describe());
+    assert!(!out.timed_out, "{}", out.describe());
+    assert_eq!(out.code, Some(0), "{}", out.describe());
+    assert!(out.stderr.contains("starting it again"), "{}", out.stderr);
+
+    // One trace: the restarted controller appended to it, with steps increasing.
+    let trace = read_jsonl(&files.trace);
+    let ks: Vec<u64> = trace.iter().map(|r| num(&r["k"], "k") as u64).collect();
+    assert!(
+        ks.windows(2).all(|w| w[0] < w[1]),
+        "trace steps not increasing: {ks:?}"
+    );
+    let first = trace
+        .get(traced_before)
+        .unwrap_or_else(|| panic!("the restarted controller traced nothing: {ks:?}"));
+    assert_restarted_with_feasible_plan(first);
+    let k0 = ks[traced_before];
+
+    let summary = read_json(&files.summary);
+    eprintln!("{summary:#}");
+    check_rejoined_run(&summary, &files, k0, 250);
+    std::fs::remove_dir_all(&dir).ok();
+}
