@@ -17,7 +17,7 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::*;
 
@@ -69,72 +69,13 @@ deadline_fraction = 0.5
     path
 }
 
-/// The role processes of `run_id` (those with `--run-id <id>` and a `--role`), only
-/// `role` if given.
-fn role_pids(run_id: &str, role: Option<&str>) -> Vec<u32> {
-    processes()
-        .into_iter()
-        .filter(|(_, _, a)| run_id_of(a) == Some(run_id))
-        .filter(|(_, _, a)| role_of(a).is_some_and(|r| role.is_none_or(|want| want == r)))
-        .map(|(pid, _, _)| pid)
-        .collect()
-}
-
-fn kill9(pid: u32) {
-    let status = std::process::Command::new("kill")
-        .args(["-KILL", &pid.to_string()])
-        .status()
-        .expect("run kill");
-    assert!(status.success(), "kill -KILL {pid}");
-}
-
-/// Waits until `role` of `run_id` runs and the controller traced `min_steps` steps.
-fn wait_running(
-    run: &mut Running,
-    run_id: &str,
-    role: &str,
-    trace: &Path,
-    min_steps: usize,
-) -> u32 {
-    let started = Instant::now();
-    loop {
-        if let Some(&pid) = role_pids(run_id, Some(role)).first()
-            && trace_lines(trace) >= min_steps
-        {
-            return pid;
-        }
-        if let Ok(Some(status)) = run.child.try_wait() {
-            panic!("sim-loop ended ({status}) before the {role} could be killed");
-        }
-        if started.elapsed() > START_CAP {
-            run.kill_group();
-            panic!("the run did not get going within {START_CAP:?}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn unique(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    format!("{tag}-{}-{nanos:x}", std::process::id())
-}
-
-fn u64_of(v: &serde_json::Value, key: &str) -> u64 {
-    v[key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("summary `{key}`: expected an integer, got {}", v[key]))
-}
-
 #[test]
 fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
     let dir = scratch("rt-kill-controller");
     // 6 s of simulated time = 300 control periods of 20 ms, 4 plant steps each.
     let scenario = planar2_realtime(&dir, "rt-kill-controller", 6.0);
     let files = RunFiles::in_dir(&dir, "run");
-    let run_id = unique("rtkc");
+    let run_id = unique_run_id("rtkc");
     let args = [
         scenario.to_str().expect("utf-8"),
         "--realtime",
@@ -148,7 +89,8 @@ fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
         files.trace.to_str().expect("utf-8"),
     ];
     let mut run = start(SIM_LOOP, &args, &repo());
-    let controller = wait_running(&mut run, &run_id, "controller", &files.trace, 10);
+    let controller =
+        wait_role_running(&mut run, &run_id, "controller", &files.trace, 10, START_CAP);
     kill9(controller);
     let out = run.wait_capped(RUN_CAP);
     eprintln!("{}", out.describe());
@@ -228,7 +170,7 @@ fn killed_recorder_lets_control_finish_and_reports_the_loss() {
     // this test independent of the machine's load.
     let scenario = planar2_realtime(&dir, "rt-kill-recorder", 20.0);
     let files = RunFiles::in_dir(&dir, "run");
-    let run_id = unique("rtkr");
+    let run_id = unique_run_id("rtkr");
     let args = [
         scenario.to_str().expect("utf-8"),
         "--run-id",
@@ -241,7 +183,7 @@ fn killed_recorder_lets_control_finish_and_reports_the_loss() {
         files.trace.to_str().expect("utf-8"),
     ];
     let mut run = start(SIM_LOOP, &args, &repo());
-    let recorder = wait_running(&mut run, &run_id, "recorder", &files.trace, 5);
+    let recorder = wait_role_running(&mut run, &run_id, "recorder", &files.trace, 5, START_CAP);
     kill9(recorder);
     let out = run.wait_capped(RUN_CAP);
     eprintln!("{}", out.describe());
@@ -270,7 +212,7 @@ fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
     let long = planar2_realtime(&dir, "rt-leftover", 2000.0);
     let short = planar2_realtime(&dir, "rt-leftover-next", 0.4);
     let files = RunFiles::in_dir(&dir, "killed");
-    let run_id = unique("rtlo");
+    let run_id = unique_run_id("rtlo");
     let args = [
         long.to_str().expect("utf-8"),
         "--run-id",
@@ -281,7 +223,7 @@ fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
         files.trace.to_str().expect("utf-8"),
     ];
     let mut run = start(SIM_LOOP, &args, &repo());
-    wait_running(&mut run, &run_id, "plant", &files.trace, 5);
+    wait_role_running(&mut run, &run_id, "plant", &files.trace, 5, START_CAP);
     // SIGKILL the supervisor first (so it cannot react), then every role.
     kill9(run.pid());
     for pid in role_pids(&run_id, None) {

@@ -16,7 +16,7 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::*;
 
@@ -80,56 +80,6 @@ deadline_fraction = 0.9
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
     path
-}
-
-fn role_pids(run_id: &str, role: &str) -> Vec<u32> {
-    processes()
-        .into_iter()
-        .filter(|(_, _, a)| run_id_of(a) == Some(run_id) && role_of(a) == Some(role))
-        .map(|(pid, _, _)| pid)
-        .collect()
-}
-
-fn kill9(pid: u32) {
-    let status = std::process::Command::new("kill")
-        .args(["-KILL", &pid.to_string()])
-        .status()
-        .unwrap_or_else(|e| panic!("run kill: {e}"));
-    assert!(status.success(), "kill -KILL {pid}");
-}
-
-/// Waits until the controller of `run_id` runs and traced `min_steps` steps; its pid.
-fn wait_controller(run: &mut Running, run_id: &str, trace: &Path, min_steps: usize) -> u32 {
-    let started = Instant::now();
-    loop {
-        if let Some(&pid) = role_pids(run_id, "controller").first()
-            && trace_lines(trace) >= min_steps
-        {
-            return pid;
-        }
-        if let Ok(Some(status)) = run.child.try_wait() {
-            panic!("sim-loop ended ({status}) before the controller could be killed");
-        }
-        if started.elapsed() > START_CAP {
-            run.kill_group();
-            panic!("the run did not get going within {START_CAP:?}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn unique(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    format!("{tag}-{}-{nanos:x}", std::process::id())
-}
-
-fn u64_of(v: &serde_json::Value, key: &str) -> u64 {
-    v[key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("summary `{key}`: expected an integer, got {}", v[key]))
 }
 
 /// Checks the first step of a restarted controller: mode `restarted` (no previous plan,
@@ -232,7 +182,7 @@ fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fall
     let scenario = planar2_mpc_realtime(&dir, "restart-manual", 5.0);
     let files = RunFiles::in_dir(&dir, "run");
     let second_trace = dir.join("second.trace.jsonl");
-    let run_id = unique("rsm");
+    let run_id = unique_run_id("rsm");
     let args = [
         scenario.to_str().expect("utf-8"),
         "--realtime",
@@ -246,7 +196,7 @@ fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fall
         files.trace.to_str().expect("utf-8"),
     ];
     let mut run = start(SIM_LOOP, &args, &repo());
-    let controller = wait_controller(&mut run, &run_id, &files.trace, 3);
+    let controller = wait_role_running(&mut run, &run_id, "controller", &files.trace, 3, START_CAP);
     kill9(controller);
     // Let the plant hold and fall back: 1 s of wall clock is 50 periods at most, the
     // fallback starts MAX_STALE + 1 = 3 periods after the last control. (A pause, not
@@ -309,6 +259,32 @@ fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fall
     // The pause of 50 periods at most against a hold of MAX_STALE: the plant fell back.
     assert!(u64_of(&summary, "fallback_steps") > 0, "{summary}");
     check_rejoined_run(&summary, &files, k0, 250);
+
+    // The periods nobody controlled are recorded `missing`, not `failed` (the
+    // controller's "no feasible plan"): at least every step after the last one the
+    // killed controller may have answered (its last traced step + 1: it publishes, then
+    // traces) and before the new controller's first.
+    let rec = feasible_record::read_recording(&files.rrd)
+        .unwrap_or_else(|e| panic!("read {}: {e}", files.rrd.display()));
+    let modes = rec
+        .text_series("/mode/text")
+        .unwrap_or_else(|| panic!("no /mode/text in {:?}", rec.entities.keys()));
+    let missing: Vec<u64> = modes
+        .iter()
+        .filter(|(_, m)| m == "missing")
+        .map(|(k, _)| *k as u64)
+        .collect();
+    for k in last_old + 2..k0 {
+        assert!(
+            missing.contains(&k),
+            "step {k} not recorded `missing`: {missing:?}"
+        );
+    }
+    assert_eq!(
+        missing.len() as u64,
+        u64_of(&summary["counts"], "missing"),
+        "recording vs summary"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -317,7 +293,7 @@ fn the_supervisor_restarts_a_killed_controller_and_the_run_completes() {
     let dir = scratch("restart-controller-supervised");
     let scenario = planar2_mpc_realtime(&dir, "restart-supervised", 5.0);
     let files = RunFiles::in_dir(&dir, "run");
-    let run_id = unique("rss");
+    let run_id = unique_run_id("rss");
     let args = [
         scenario.to_str().expect("utf-8"),
         "--realtime",
@@ -333,7 +309,7 @@ fn the_supervisor_restarts_a_killed_controller_and_the_run_completes() {
         files.trace.to_str().expect("utf-8"),
     ];
     let mut run = start(SIM_LOOP, &args, &repo());
-    let controller = wait_controller(&mut run, &run_id, &files.trace, 3);
+    let controller = wait_role_running(&mut run, &run_id, "controller", &files.trace, 3, START_CAP);
     kill9(controller);
     // Complete lines of the killed controller (it writes no more; a half-written line
     // is cut off by its successor, which appends to the same trace).

@@ -378,3 +378,68 @@ pub fn trace_lines(path: &Path) -> usize {
         .map(|t| t.lines().filter(|l| l.ends_with('}')).count())
         .unwrap_or(0)
 }
+
+/// The role processes of `run_id` (those with `--run-id <id>` and a `--role`), only
+/// `role` if given.
+pub fn role_pids(run_id: &str, role: Option<&str>) -> Vec<u32> {
+    processes()
+        .into_iter()
+        .filter(|(_, _, a)| run_id_of(a) == Some(run_id))
+        .filter(|(_, _, a)| role_of(a).is_some_and(|r| role.is_none_or(|want| want == r)))
+        .map(|(pid, _, _)| pid)
+        .collect()
+}
+
+/// `kill -KILL pid` (asserting that `kill` succeeded).
+pub fn kill9(pid: u32) {
+    let status = Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .status()
+        .unwrap_or_else(|e| panic!("run kill: {e}"));
+    assert!(status.success(), "kill -KILL {pid}");
+}
+
+/// Waits until `role` of `run_id` runs and the controller traced `min_steps` steps (in
+/// `trace`); returns the role's pid. Panics (killing the run) after `cap`, or if the run
+/// ended first.
+pub fn wait_role_running(
+    run: &mut Running,
+    run_id: &str,
+    role: &str,
+    trace: &Path,
+    min_steps: usize,
+    cap: Duration,
+) -> u32 {
+    let started = Instant::now();
+    loop {
+        if let Some(&pid) = role_pids(run_id, Some(role)).first()
+            && trace_lines(trace) >= min_steps
+        {
+            return pid;
+        }
+        if let Ok(Some(status)) = run.child.try_wait() {
+            panic!("sim-loop ended ({status}) before the {role} could be killed");
+        }
+        if started.elapsed() > cap {
+            run.kill_group();
+            panic!("the run did not get going within {cap:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A run id unique to this test process and moment: `<tag>-<pid>-<nanoseconds, hex>`.
+pub fn unique_run_id(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    format!("{tag}-{}-{nanos:x}", std::process::id())
+}
+
+/// An integer field of a JSON object (panics naming the key otherwise).
+pub fn u64_of(v: &serde_json::Value, key: &str) -> u64 {
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("`{key}`: expected an integer, got {}", v[key]))
+}

@@ -641,7 +641,9 @@ mod tests {
         for m in ControlMode::ALL {
             assert_eq!(ControlMode::from_code(m.code()), Some(m));
         }
-        assert_eq!(ControlMode::from_code(5), None);
+        // Six modes, codes 0..=5 (`missing` = 5 is the recorder's); 6 is unknown.
+        assert_eq!(ControlMode::Missing.code(), 5);
+        assert_eq!(ControlMode::from_code(6), None);
         let bits: u32 = StepStatus::ALL.iter().map(|s| s.bit()).sum();
         assert_eq!(bits, 0b11111);
     }
