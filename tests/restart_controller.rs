@@ -84,8 +84,8 @@ deadline_fraction = 0.9
 
 /// Checks the first step of a restarted controller: mode `restarted` (no previous plan,
 /// outside W: Algorithm 2 plans afresh), and the plan it computed is feasible for the
-/// declared constraints: it starts at the current state, its predicted velocities stay
-/// within `qd_max`, and it ends inside W (terminal level <= 1).
+/// declared constraints: it starts at the current state, its predicted velocities
+/// (steps 1..N) stay within `qd_max`, and it ends inside W (terminal level <= 1).
 fn assert_restarted_with_feasible_plan(first: &serde_json::Value) {
     assert_eq!(first["mode"], "restarted", "first step: {first}");
     let x = vec_f64(&first["x"], "x");
@@ -98,7 +98,9 @@ fn assert_restarted_with_feasible_plan(first: &serde_json::Value) {
             plan_x[0]
         );
     }
-    for (i, xi) in plan_x.iter().enumerate() {
+    // The state constraints bind the predicted states x_1 .. x_N (x_0 is the measured
+    // state, which a restart may find outside them: the arm was left moving).
+    for (i, xi) in plan_x.iter().enumerate().skip(1) {
         // x = (q - q*, qd): entries 2, 3 are the joint velocities.
         for (j, &lim) in QD_MAX.iter().enumerate() {
             assert!(
