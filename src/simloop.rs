@@ -293,7 +293,10 @@ fn run_processes(
             .is_some_and(|r| r.controller_restarts > 0);
     let failed: Vec<&supervise::RoleOutcome> = outcomes
         .iter()
-        .filter(|o| !o.success() && !o.replaced && !(survived && o.name == "controller"))
+        .filter(|o| {
+            let survived_fault = o.replaced || (survived && o.name == "controller");
+            !o.success() && !survived_fault
+        })
         .collect();
     let _ = std::fs::remove_file(&report_path);
     let recorder_lost = failed.iter().any(|o| o.name == "recorder");

@@ -135,7 +135,7 @@ impl<T: Message> Debug for Outbox<T> {
 /// What claiming one ring generation gave.
 enum Claim<T: Message> {
     /// The ring is ours (created, or taken over from a writer that exited).
-    Ours(Outbox<T>),
+    Ours(Box<Outbox<T>>),
     /// The ring exists and its slots are still claimed: by a live writer, or by one that
     /// crashed (iceoryx2 0.10 never releases a dead writer's entry handles).
     Held,
@@ -191,7 +191,7 @@ impl<T: Message> Outbox<T> {
         generation: u64,
     ) -> Result<Self, IpcError> {
         match Self::claim(node, spec, stream, role, generation)? {
-            Claim::Ours(outbox) => Ok(outbox),
+            Claim::Ours(outbox) => Ok(*outbox),
             Claim::Held => Err(IpcError::Iceoryx {
                 what: "claim the ring's slots (is another writer of this stream alive?)",
                 service: spec.ring_name(stream, generation),
@@ -213,7 +213,7 @@ impl<T: Message> Outbox<T> {
         let first = newest_generation(spec, stream)?.unwrap_or(0);
         for generation in first..=MAX_GENERATION {
             if let Claim::Ours(outbox) = Self::claim(node, spec, stream, role, generation)? {
-                return Ok(outbox);
+                return Ok(*outbox);
             }
         }
         Err(IpcError::NoFreeGeneration {
@@ -304,7 +304,7 @@ impl<T: Message> Outbox<T> {
             .name(&port_name(role)?)
             .create()
             .map_err(iox("create notifier", service.as_str()))?;
-        Ok(Claim::Ours(Outbox {
+        Ok(Claim::Ours(Box::new(Outbox {
             service,
             generation,
             event_id: EventId::new(generation as usize),
@@ -313,7 +313,7 @@ impl<T: Message> Outbox<T> {
             notifier,
             events,
             _writer: writer,
-        }))
+        })))
     }
 
     /// The ring generation this writer writes.
