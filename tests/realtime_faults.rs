@@ -160,6 +160,25 @@ fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
             "step {k} (>= {bound}) is not flagged fallback; flagged: {flagged:?}"
         );
     }
+    // No controller decided the steps after its last control: they are recorded with the
+    // mode `missing`, not `failed` (the controller's "no feasible plan"). From
+    // last_control + 2 on (the controller publishes diagnostics k + 1 before control
+    // k + 1, so step last_control + 1 may have its diagnostics).
+    let modes = rec
+        .text_series("/mode/text")
+        .unwrap_or_else(|| panic!("no /mode/text in {:?}", rec.entities.keys()));
+    for k in last_control + 2..steps {
+        let mode = modes
+            .iter()
+            .find(|(s, _)| *s == k as i64)
+            .map(|(_, m)| m.as_str());
+        assert_eq!(mode, Some("missing"), "step {k}");
+    }
+    assert_eq!(
+        u64_of(&summary["counts"], "failed"),
+        0,
+        "LQR never fails; uncontrolled steps are `missing`: {summary}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

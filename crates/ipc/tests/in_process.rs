@@ -253,3 +253,29 @@ fn measure_round_trips_reports_ordered_figures() {
     eprintln!("in-process lockstep round trip (dev profile): {stats:?}");
     assert!(run_residue(&spec).unwrap().is_empty());
 }
+
+#[test]
+fn a_second_live_controller_is_refused_and_an_exited_ones_rings_are_taken_over() {
+    let spec = test_spec("two-ctrl");
+    let first = ControllerEndpoint::create(&spec).unwrap();
+    assert_eq!(first.generation(), 0);
+    // Two live controllers would both claim the control stream: the second is refused.
+    match ControllerEndpoint::create(&spec) {
+        Err(IpcError::RoleAlive { role, .. }) => assert_eq!(role, Role::Controller),
+        other => panic!("expected RoleAlive, got {other:?}"),
+    }
+    // Keep the rings alive through a reader (the plant), then let the first controller
+    // exit cleanly: its entry handles are released on drop, so the next controller takes
+    // over generation 0 instead of opening a new one.
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    // The plant opens generation 0 of the control ring here and keeps it open.
+    plant.wait_for_controller().unwrap();
+    drop(first);
+    let second = ControllerEndpoint::create(&spec).unwrap();
+    assert_eq!(
+        second.generation(),
+        0,
+        "an exited writer's ring is taken over"
+    );
+    assert_eq!(plant.control_generation(), 0);
+}
