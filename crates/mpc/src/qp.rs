@@ -24,10 +24,30 @@
 //! distance to the warm start, which the paper's examples rely on (Example 1: the
 //! suboptimal plan is the one closest to the local-law rollout). The cone does not make the
 //! KKT system dense either: clarabel expands a large second-order cone into two sparse
-//! columns (arm7, N = 20: KKT 1963 x 1963 with the cone, nnz(L) ~ 11.7k; 1555 x 1555
-//! without, nnz(L) ~ 11.3k). What a solve costs is 12-17 interior-point iterations of
-//! that factorisation; the controller avoids solves instead (solver-free candidates, see
-//! `controller::suboptimal`).
+//! columns.
+//!
+//! Where a solve's time goes (arm7, N = 20, measured with `perf` and clarabel's own QDLDL
+//! on our KKT pattern): the KKT is 1557 x 1557 without the decrease cone (8002 nonzeros in
+//! its upper triangle, nnz(L) = 11 378 after AMD, largest column count 25) and 1967 x 1967
+//! with it (9634, nnz(L) = 13 949). A numeric factorisation is sum_j c_j^2 / 2 ~ 87k (110k)
+//! multiply-adds over the column counts `c_j`, but QDLDL's scalar up-looking loop runs at
+//! ~1.3 ns per multiply-add, ~110-150 us per factorisation; a triangular solve pair is
+//! ~20 us. Each interior-point iteration factors once and solves three times (constant
+//! part, affine and combined step), each solve followed by up to 2 passes of iterative
+//! refinement (a KKT mat-vec and a solve each). With the exact settings that is ~460 us
+//! (restart) and ~600 us (decrease) per iteration: factorisation 27%, triangular solves
+//! 32%, refinement mat-vecs 16% of the time. faer's LDL (`direct_solve_method = "faer"`,
+//! feature `faer-sparse`) was no faster on this pattern (it picks its simplicial
+//! factorisation for such a sparse matrix) and adds ~45 crates; it is not enabled.
+//!
+//! Fast solves ([`Accuracy::Fast`]): the suboptimal controller only needs *a* plan that
+//! passes the exact check, so it first solves with tolerances 1e-5, no iterative
+//! refinement and no equilibration, on constraints tightened by [`FAST_MARGIN`] (box rows
+//! by 1e-3 of their width, the ellipsoid radius and the decrease budget by 1e-3 of
+//! themselves) so that the reduced-accuracy plan still passes the check at
+//! [`CHECK_TOL`](crate::constraint::CHECK_TOL) once rolled out on the model; if it does not
+//! (or the tightened problem is infeasible), the exact problem is solved. arm7, N = 20:
+//! time-0 restart 10 iterations at ~240 us instead of 13 at ~460 us.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -61,7 +81,25 @@ pub struct ConicSpec {
     pub stay_in_set_from: Option<usize>,
     /// Iteration cap for clarabel.
     pub max_iter: u32,
+    /// Exact solve, or a fast reduced-accuracy solve on tightened constraints.
+    pub accuracy: Accuracy,
 }
+
+/// How accurately clarabel solves, and how much the constraints are tightened for it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Accuracy {
+    /// clarabel's tolerances (1e-8) on the constraints as given (tightened by
+    /// [`SOLVER_MARGIN`] only), 2 passes of iterative refinement.
+    Exact,
+    /// Reduced accuracy on constraints tightened by [`FAST_MARGIN`] (relative), so that the
+    /// plan still passes the exact check on the model; see the module docs.
+    Fast,
+}
+
+/// Relative tightening of the constraints of an [`Accuracy::Fast`] solve: box rows by this
+/// fraction of the box width, the ellipsoid radius `sqrt(alpha)` and the decrease budget
+/// `c` by this fraction of themselves.
+pub const FAST_MARGIN: f64 = 1e-3;
 
 /// Outcome of one solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,6 +125,7 @@ pub struct ConicMpc {
     b: Vec<f64>,
     q: Vec<f64>,
     dec_row: Option<usize>,
+    dec_margin: f64,
     objective: Objective,
     ax0: Vec<f64>,
     #[cfg(test)]
@@ -165,6 +204,27 @@ fn upper_factor(m: &DMatrix<f64>, what: &'static str) -> Result<DMatrix<f64>, Mp
         })
 }
 
+/// The relative tightening for `accuracy`.
+fn fast_margin(accuracy: Accuracy) -> f64 {
+    match accuracy {
+        Accuracy::Exact => 0.0,
+        Accuracy::Fast => FAST_MARGIN,
+    }
+}
+
+/// Scale of a box row's tightening: its width, or `1 + |bound|` for a half-infinite box.
+fn box_width(lo: f64, hi: f64) -> f64 {
+    if lo.is_finite() && hi.is_finite() {
+        hi - lo
+    } else if hi.is_finite() {
+        1.0 + hi.abs()
+    } else if lo.is_finite() {
+        1.0 + lo.abs()
+    } else {
+        0.0
+    }
+}
+
 impl ConicMpc {
     /// Build the problem and its clarabel solver (allocates; done once per controller).
     pub fn new(
@@ -220,24 +280,27 @@ impl ConicMpc {
         let nzero = bl.row() - zero_start;
         bl.cone(SupportedConeT::ZeroConeT(nzero));
         // Non-negative cone.
+        let fast = fast_margin(spec.accuracy);
         let nn_start = bl.row();
         for j in 0..horizon {
             for i in 0..m {
+                let t = SOLVER_MARGIN + fast * box_width(bounds.u_min[i], bounds.u_max[i]);
                 if bounds.u_max[i].is_finite() {
-                    bl.push_row(&[(ui(j, i), 1.0)], bounds.u_max[i] - SOLVER_MARGIN);
+                    bl.push_row(&[(ui(j, i), 1.0)], bounds.u_max[i] - t);
                 }
                 if bounds.u_min[i].is_finite() {
-                    bl.push_row(&[(ui(j, i), -1.0)], -bounds.u_min[i] - SOLVER_MARGIN);
+                    bl.push_row(&[(ui(j, i), -1.0)], -bounds.u_min[i] - t);
                 }
             }
         }
         for j in 1..=horizon {
             for i in 0..n {
+                let t = SOLVER_MARGIN + fast * box_width(bounds.x_min[i], bounds.x_max[i]);
                 if bounds.x_max[i].is_finite() {
-                    bl.push_row(&[(xi(j, i), 1.0)], bounds.x_max[i] - SOLVER_MARGIN);
+                    bl.push_row(&[(xi(j, i), 1.0)], bounds.x_max[i] - t);
                 }
                 if bounds.x_min[i].is_finite() {
-                    bl.push_row(&[(xi(j, i), -1.0)], -bounds.x_min[i] - SOLVER_MARGIN);
+                    bl.push_row(&[(xi(j, i), -1.0)], -bounds.x_min[i] - t);
                 }
             }
         }
@@ -250,7 +313,7 @@ impl ConicMpc {
             for &j in &set_stages {
                 for r in 0..h.nrows() {
                     let e: Vec<(usize, f64)> = (0..n).map(|l| (xi(j, l), h[(r, l)])).collect();
-                    bl.push_row(&e, b[r] * (1.0 - SOLVER_MARGIN) - SOLVER_MARGIN);
+                    bl.push_row(&e, b[r] * (1.0 - SOLVER_MARGIN - fast) - SOLVER_MARGIN);
                 }
             }
         }
@@ -262,7 +325,7 @@ impl ConicMpc {
         if let Some(TerminalSet::Ellipsoid { p, alpha }) = terminal.set() {
             let u = upper_factor(p, "terminal ellipsoid factor")?;
             for &j in &set_stages {
-                bl.push_row(&[], alpha.sqrt() * (1.0 - SOLVER_MARGIN));
+                bl.push_row(&[], alpha.sqrt() * (1.0 - SOLVER_MARGIN - fast));
                 for r in 0..n {
                     let e: Vec<(usize, f64)> = (0..n).map(|l| (xi(j, l), -u[(r, l)])).collect();
                     bl.push_row(&e, 0.0);
@@ -327,7 +390,7 @@ impl ConicMpc {
         let rows = bl.row();
         let am = csc_from_triplets(rows, nz, &mut bl.trip);
         let q = vec![0.0; nz];
-        let settings = DefaultSettings::<f64> {
+        let mut settings = DefaultSettings::<f64> {
             verbose: false,
             presolve_enable: false,
             input_sparse_dropzeros: false,
@@ -340,6 +403,16 @@ impl ConicMpc {
             iterative_refinement_max_iter: 2,
             ..DefaultSettings::default()
         };
+        if spec.accuracy == Accuracy::Fast {
+            // Reduced accuracy (module docs, "Fast solves"): tolerances 1e-5 instead of
+            // 1e-8, no iterative refinement, no equilibration. arm7 N = 20, time-0
+            // restart: 10 iterations instead of 13, ~240 us each instead of ~460 us.
+            settings.tol_gap_abs = 1e-5;
+            settings.tol_gap_rel = 1e-5;
+            settings.tol_feas = 1e-5;
+            settings.iterative_refinement_enable = false;
+            settings.equilibrate_enable = false;
+        }
         let solver = DefaultSolver::new(&pm, &q, &am, &bl.b, &bl.cones, settings).map_err(|e| {
             MpcError::Numerical {
                 what: "clarabel set-up",
@@ -356,6 +429,7 @@ impl ConicMpc {
             b: bl.b,
             q,
             dec_row,
+            dec_margin: DECREASE_MARGIN + fast,
             objective: spec.objective,
             ax0: vec![0.0; n],
             #[cfg(test)]
@@ -398,7 +472,7 @@ impl ConicMpc {
                 Some(c) => c - quad_form(&self.q_cost, x0),
                 None => 1e12,
             };
-            let c = c - DECREASE_MARGIN * (1.0 + c.abs());
+            let c = c - self.dec_margin * (1.0 + c.abs());
             if c.is_nan() || c < 0.0 {
                 return fail;
             }
@@ -451,6 +525,7 @@ mod tests {
             decrease: false,
             stay_in_set_from: None,
             max_iter: 100,
+            accuracy: Accuracy::Exact,
         };
         let mut s = ConicMpc::new(&p.model, &p.cost, &p.bounds, &p.terminal, 5, spec).unwrap();
         let mut plan = vec![0.0; 5];

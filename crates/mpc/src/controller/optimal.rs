@@ -15,7 +15,7 @@ use super::plan::{MpcProblem, PlanEval};
 use super::{Controller, Mode, StepReport, check_state};
 use crate::error::MpcError;
 use crate::model::LinearModel;
-use crate::qp::{ConicMpc, ConicSpec, Objective};
+use crate::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
 
 /// How the optimal dual-mode baseline treats the discontinuous cost (15).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -70,6 +70,7 @@ impl OptimalMpc {
                 decrease: false,
                 stay_in_set_from: problem.terminal.set().map(|_| m),
                 max_iter,
+                accuracy: Accuracy::Exact,
             };
             solvers.push(ConicMpc::new(
                 &problem.model,

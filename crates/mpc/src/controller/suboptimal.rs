@@ -9,7 +9,9 @@
 //!    candidates are checked first: C1, the shifted plan with the local law acting on the
 //!    deviation from the previous prediction (`u_j = v_{j+1|k-1} - K (x_j - x_{j+1|k-1})`,
 //!    saturated), and C2, the local-law rollout from `x_k`; then the solver (linear model:
-//!    one conic problem, [`crate::qp::ConicMpc`]; otherwise the SQP search of
+//!    one conic problem, [`crate::qp::ConicMpc`], first at reduced accuracy on tightened
+//!    constraints and, if that plan fails the check, at full accuracy
+//!    ([`SuboptimalOptions::fast_solve`]); otherwise the SQP search of
 //!    [`super::SqpOptions`]). The search is skipped when the bound is below `x_k'Qx_k`,
 //!    a lower bound of `phi(x_k, pi)` for every plan (`x_k` is outside `W`);
 //! 3. otherwise give the decrease up and search for any feasible plan → `restarted`
@@ -42,7 +44,7 @@ use crate::constraint::Terminal;
 use crate::cost::quad_form;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
-use crate::qp::{ConicMpc, ConicSpec, Objective};
+use crate::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
 
 /// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
 const WARM_POLISH_LIMIT: f64 = 1e-9;
@@ -72,6 +74,10 @@ pub struct SuboptimalOptions {
     /// Try the solver-free candidates before the solver when the shifted plan fails (see
     /// the module docs); `false` gives the plain algorithm (solver straight away).
     pub candidates: bool,
+    /// Linear models: solve the conic problem first at reduced accuracy on constraints
+    /// tightened by [`crate::qp::FAST_MARGIN`] ([`crate::qp::Accuracy::Fast`]), and only if
+    /// that plan fails the check on the model, at full accuracy. `false`: full accuracy only.
+    pub fast_solve: bool,
 }
 
 impl Default for SuboptimalOptions {
@@ -83,6 +89,7 @@ impl Default for SuboptimalOptions {
             sqp: SqpOptions::default(),
             fallback: Fallback::SaturatedGuess,
             candidates: true,
+            fast_solve: true,
         }
     }
 }
@@ -91,6 +98,8 @@ enum Planner {
     Conic {
         decrease: Box<ConicMpc>,
         restart: Box<ConicMpc>,
+        /// Reduced-accuracy versions of `decrease` and `restart`, tried first.
+        fast: Option<(Box<ConicMpc>, Box<ConicMpc>)>,
         improve: Option<Box<ConicMpc>>,
     },
     Sqp(Box<SqpPlanner>),
@@ -172,6 +181,7 @@ impl SuboptimalMpc<LinearModel> {
             decrease,
             stay_in_set_from: None,
             max_iter: opts.max_solver_iterations,
+            accuracy: Accuracy::Exact,
         };
         let (model, cost, bounds, term, nh) = (
             &problem.model,
@@ -196,6 +206,18 @@ impl SuboptimalMpc<LinearModel> {
             nh,
             spec(Objective::Proximity, false),
         )?;
+        let fast = if opts.fast_solve {
+            let f = |decrease| ConicSpec {
+                accuracy: Accuracy::Fast,
+                ..spec(Objective::Proximity, decrease)
+            };
+            Some((
+                Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(true))?),
+                Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(false))?),
+            ))
+        } else {
+            None
+        };
         let improve = if opts.improve_iterations > 0 {
             let s = ConicSpec {
                 max_iter: opts.improve_iterations,
@@ -212,6 +234,7 @@ impl SuboptimalMpc<LinearModel> {
         let planner = Planner::Conic {
             decrease: Box::new(decrease),
             restart: Box::new(restart),
+            fast,
             improve,
         };
         Ok(Self::assemble(problem, opts, planner, polish))
@@ -296,12 +319,21 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
     }
 
     /// Run the configured planner from `guess` into `work`; returns (found, iters, time).
-    fn plan_search(&mut self, x: &[f64], bound: Option<f64>) -> (bool, u32, f64) {
+    /// `fast`: the reduced-accuracy conic solver (`false` if there is none).
+    fn plan_search(&mut self, x: &[f64], bound: Option<f64>, fast: bool) -> (bool, u32, f64) {
         match &mut self.planner {
             Planner::Conic {
-                decrease, restart, ..
+                decrease,
+                restart,
+                fast: fast_solvers,
+                ..
             } => {
-                let solver = if bound.is_some() { decrease } else { restart };
+                let solver = match (fast_solvers, bound.is_some()) {
+                    (Some((d, _)), true) if fast => d,
+                    (Some((_, r)), false) if fast => r,
+                    (_, true) => decrease,
+                    (_, false) => restart,
+                };
                 let o = solver.solve(x, &self.guess, bound, &mut self.work);
                 (o.solved, o.iterations, o.solve_time_s)
             }
@@ -310,6 +342,31 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
                 (o.0, o.1, 0.0)
             }
         }
+    }
+
+    /// Search a plan meeting `bound` (or any feasible plan without one) and check it on the
+    /// model: the fast conic solve first (if configured), then the full-accuracy one if the
+    /// fast plan was not found or failed the check. Returns (accepted plan, iters, time).
+    fn search_checked(
+        &mut self,
+        x: &[f64],
+        bound: Option<f64>,
+        tol: f64,
+    ) -> (Option<PlanEval>, u32, f64) {
+        let has_fast = matches!(self.planner, Planner::Conic { fast: Some(_), .. });
+        let (mut iters, mut time) = (0, 0.0);
+        for fast in [true, false] {
+            if fast && !has_fast {
+                continue;
+            }
+            let (found, it, t) = self.plan_search(x, bound, fast);
+            iters += it;
+            time += t;
+            if found && let Some(e) = self.accept_work(x, bound, tol, f64::INFINITY) {
+                return (Some(e), iters, time);
+            }
+        }
+        (None, iters, time)
     }
 
     /// Polish (classical, linear) and check the plan in `work` on the model.
@@ -477,12 +534,10 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             }
         }
         if outcome.is_none() && reachable {
-            let (found, it, t) = self.plan_search(x, bound);
+            let (found, it, t) = self.search_checked(x, bound, tol);
             iters += it;
             time += t;
-            if found && let Some(e) = self.accept_work(x, bound, tol, f64::INFINITY) {
-                outcome = Some((Mode::Recomputed, e));
-            }
+            outcome = found.map(|e| (Mode::Recomputed, e));
         }
         if outcome.is_none()
             && let Some(e) = spare
@@ -492,12 +547,10 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             outcome = Some((Mode::Restarted, e));
         }
         if outcome.is_none() {
-            let (found, it, t) = self.plan_search(x, None);
+            let (found, it, t) = self.search_checked(x, None, tol);
             iters += it;
             time += t;
-            if found && let Some(e) = self.accept_work(x, None, tol, f64::INFINITY) {
-                outcome = Some((Mode::Restarted, e));
-            }
+            outcome = found.map(|e| (Mode::Restarted, e));
         }
         let (mode, mut eval) = match outcome {
             Some(o) => o,
