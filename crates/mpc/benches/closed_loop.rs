@@ -1,7 +1,8 @@
 //! The side-by-side closed-loop comparison of `feasible bench` for a chosen subset of
 //! robots and horizons, without building the application (no rapier, no IPC):
 //!
-//! `cargo bench -p feasible-mpc --bench closed_loop -- [ROBOT..] [N..] [--quick]`
+//! `cargo bench -p feasible-mpc --bench closed_loop -- [ROBOT..] [N..] [--quick] [--exact]`
+//! (`--exact`: the suboptimal controller's clarabel solves at full accuracy only)
 //!
 //! e.g. `-- arm7 20` runs only arm7 at N = 20 with the full settings (1000 steps, a kick
 //! every 100). Prints the same table as `feasible bench`.
@@ -34,11 +35,12 @@ fn main() {
             (c, robot)
         })
         .collect();
-    let settings = if quick {
+    let mut settings = if quick {
         BenchSettings::quick()
     } else {
         BenchSettings::full()
     };
+    settings.fast_solve = !args.iter().any(|a| a == "--exact");
     let report = bench::run(&robots, &horizons, &settings).expect("bench run");
     print!("{}", report.table());
 }

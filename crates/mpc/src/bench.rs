@@ -285,6 +285,9 @@ pub struct BenchSettings {
     pub seed: u64,
     /// `mu` of the suboptimal controller.
     pub mu: f64,
+    /// [`SuboptimalOptions::fast_solve`] of the suboptimal controller (`false`: every
+    /// clarabel solve at full accuracy, as before the fast solve existed).
+    pub fast_solve: bool,
 }
 
 impl BenchSettings {
@@ -297,6 +300,7 @@ impl BenchSettings {
             pulse_level: 4.0,
             seed: 7,
             mu: 0.1,
+            fast_solve: true,
         }
     }
 
@@ -477,6 +481,7 @@ pub fn run_case(
     };
     let opts = SuboptimalOptions {
         mu: settings.mu,
+        fast_solve: settings.fast_solve,
         ..SuboptimalOptions::default()
     };
     let mut sub =

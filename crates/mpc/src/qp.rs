@@ -41,13 +41,14 @@
 //! factorisation for such a sparse matrix) and adds ~45 crates; it is not enabled.
 //!
 //! Fast solves ([`Accuracy::Fast`]): the suboptimal controller only needs *a* plan that
-//! passes the exact check, so it first solves with tolerances 1e-5, no iterative
+//! passes the exact check, so it first solves with tolerances 1e-4 (gap) and 1e-5
+//! (feasibility), no iterative
 //! refinement and no equilibration, on constraints tightened by [`FAST_MARGIN`] (box rows
 //! by 1e-3 of their width, the ellipsoid radius and the decrease budget by 1e-3 of
 //! themselves) so that the reduced-accuracy plan still passes the check at
 //! [`CHECK_TOL`](crate::constraint::CHECK_TOL) once rolled out on the model; if it does not
 //! (or the tightened problem is infeasible), the exact problem is solved. arm7, N = 20:
-//! time-0 restart 10 iterations at ~240 us instead of 13 at ~460 us.
+//! time-0 restart 9 iterations at ~240 us instead of 13 at ~460 us.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -404,11 +405,12 @@ impl ConicMpc {
             ..DefaultSettings::default()
         };
         if spec.accuracy == Accuracy::Fast {
-            // Reduced accuracy (module docs, "Fast solves"): tolerances 1e-5 instead of
-            // 1e-8, no iterative refinement, no equilibration. arm7 N = 20, time-0
-            // restart: 10 iterations instead of 13, ~240 us each instead of ~460 us.
-            settings.tol_gap_abs = 1e-5;
-            settings.tol_gap_rel = 1e-5;
+            // Reduced accuracy (module docs, "Fast solves"): gap tolerances 1e-4 and
+            // feasibility 1e-5 instead of 1e-8, no iterative refinement, no equilibration.
+            // arm7 N = 20, time-0 restart: 9 iterations instead of 13, ~240 us each
+            // instead of ~460 us.
+            settings.tol_gap_abs = 1e-4;
+            settings.tol_gap_rel = 1e-4;
             settings.tol_feas = 1e-5;
             settings.iterative_refinement_enable = false;
             settings.equilibrate_enable = false;
