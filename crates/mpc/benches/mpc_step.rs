@@ -1,6 +1,7 @@
 //! criterion benchmarks of the controller paths (planar2 and arm7, ZOH linear models):
 //! the suboptimal warm-start step, the suboptimal recompute (one clarabel solve with the
-//! cost-decrease cone), the optimal dual-mode step, and the terminal-set computation.
+//! cost-decrease cone, fast and exact; and a step settled by a solver-free candidate), the
+//! optimal dual-mode step, and the terminal-set computation.
 //!
 //! `cargo bench -p feasible-mpc --bench mpc_step` (release). Figures and the machine are in
 //! BENCHMARKS.md; `feasible bench` prints the side-by-side comparison.
@@ -31,8 +32,19 @@ fn problem(name: &str) -> RobotProblem {
 }
 
 fn controller(p: &RobotProblem, horizon: usize) -> SuboptimalMpc<LinearModel> {
+    with_options(p, horizon, true, true)
+}
+
+fn with_options(
+    p: &RobotProblem,
+    horizon: usize,
+    candidates: bool,
+    fast_solve: bool,
+) -> SuboptimalMpc<LinearModel> {
     let opts = SuboptimalOptions {
         mu: 0.1,
+        candidates,
+        fast_solve,
         ..SuboptimalOptions::default()
     };
     SuboptimalMpc::new_linear(p.dual_mode(horizon), opts).expect("controller")
@@ -93,47 +105,61 @@ fn warm_start(crit: &mut Criterion) {
     }
 }
 
+/// The step after a push that rejects the shifted plan: `clarabel/..` with the candidates
+/// off (the conic recompute with the decrease cone: fast solve, exact solve only if its plan
+/// fails the check), `clarabel_exact/..` the same at full accuracy only (as before the fast
+/// solve), `candidate/..` with the default options (a solver-free candidate settles it).
 fn recompute(crit: &mut Criterion) {
     let mut g = crit.benchmark_group("recompute");
     g.sample_size(20);
     for (name, horizon) in CASES {
         let p = problem(name);
-        let mut c = controller(&p, horizon);
-        let x0 = feasible_start(&p, &mut c);
-        let n = p.model.nx();
-        // x1 = A x0 + B u0 + w, with w a push on the last joint velocity, the smallest of a
-        // list for which the shifted plan is rejected and clarabel runs (recomputed or
-        // restarted).
-        let u0 = c.step(&x0).expect("step").control.clone();
-        let mut x1 = vec![0.0; n];
-        p.model.step(&x0, &u0, &mut x1);
-        let mut chosen = x1.clone();
-        for k in [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0] {
-            let mut x = x1.clone();
-            x[n - 1] += k;
-            c.reset();
-            c.step(&x0).expect("step");
-            chosen.copy_from_slice(&x);
-            let mode = c.step(&x).expect("step").mode;
-            if matches!(mode, Mode::Recomputed | Mode::Restarted) {
-                eprintln!("recompute/{name}/N{horizon}: push {k} on the last velocity -> {mode:?}");
-                break;
-            }
-        }
-        let x1 = chosen;
-        g.bench_function(format!("{name}/N{horizon}"), |bch| {
-            bch.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for _ in 0..iters {
-                    c.reset();
-                    c.step(&x0).expect("step");
-                    let t0 = Instant::now();
-                    black_box(c.step(black_box(&x1)).expect("step").mode);
-                    total += t0.elapsed();
+        for (variant, candidates, fast) in [
+            ("clarabel", false, true),
+            ("clarabel_exact", false, false),
+            ("candidate", true, true),
+        ] {
+            let mut c = with_options(&p, horizon, candidates, fast);
+            let x0 = feasible_start(&p, &mut c);
+            let n = p.model.nx();
+            // x1 = A x0 + B u0 + w, with w a push on the last joint velocity, the smallest
+            // of a list for which the shifted plan is rejected (recomputed or restarted).
+            let u0 = c.step(&x0).expect("step").control.clone();
+            let mut x1 = vec![0.0; n];
+            p.model.step(&x0, &u0, &mut x1);
+            let mut chosen = x1.clone();
+            for k in [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0] {
+                let mut x = x1.clone();
+                x[n - 1] += k;
+                c.reset();
+                c.step(&x0).expect("step");
+                chosen.copy_from_slice(&x);
+                let r = c.step(&x).expect("step");
+                if matches!(r.mode, Mode::Recomputed | Mode::Restarted)
+                    && (candidates || r.solver_iterations > 0)
+                {
+                    eprintln!(
+                        "recompute/{variant}/{name}/N{horizon}: push {k} on the last velocity -> {:?}, {} solver iterations",
+                        r.mode, r.solver_iterations
+                    );
+                    break;
                 }
-                total
+            }
+            let x1 = chosen;
+            g.bench_function(format!("{variant}/{name}/N{horizon}"), |bch| {
+                bch.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        c.reset();
+                        c.step(&x0).expect("step");
+                        let t0 = Instant::now();
+                        black_box(c.step(black_box(&x1)).expect("step").mode);
+                        total += t0.elapsed();
+                    }
+                    total
+                });
             });
-        });
+        }
     }
     g.finish();
 }
