@@ -40,7 +40,8 @@
 //! feature `faer-sparse`) was no faster on this pattern (it picks its simplicial
 //! factorisation for such a sparse matrix) and adds ~45 crates; it is not enabled.
 //!
-//! Fast solves ([`Accuracy::Fast`]): the suboptimal controller only needs *a* plan that
+//! Fast solves ([`Accuracy::Fast`], `SuboptimalOptions::fast_solve`): the suboptimal
+//! controller only needs *a* plan that
 //! passes the exact check, so it first solves with tolerances 1e-4 (gap) and 1e-5
 //! (feasibility), no iterative
 //! refinement and no equilibration, on constraints tightened by [`FAST_MARGIN`] (box rows

@@ -76,7 +76,13 @@ pub struct SuboptimalOptions {
     pub candidates: bool,
     /// Linear models: solve the conic problem first at reduced accuracy on constraints
     /// tightened by [`crate::qp::FAST_MARGIN`] ([`crate::qp::Accuracy::Fast`]), and only if
-    /// that plan fails the check on the model, at full accuracy. `false`: full accuracy only.
+    /// that plan fails the check on the model, at full accuracy. `false` (the default):
+    /// full accuracy only. What is accepted is checked the same way either way, but the
+    /// tightening changes which plan is found, and so the trajectory: with it on, the arm7
+    /// `random-noise` scenario restarts once at t = 0.3 s (its time-0 plan differs), and
+    /// under a persistent disturbance (arm3 `payload-drop`) the decrease sits at its limit,
+    /// the tightened problem is infeasible and most fast solves fall back to the exact one.
+    /// `feasible bench` turns it on ([`crate::bench::BenchSettings::fast_solve`]).
     pub fast_solve: bool,
 }
 
@@ -89,7 +95,7 @@ impl Default for SuboptimalOptions {
             sqp: SqpOptions::default(),
             fallback: Fallback::SaturatedGuess,
             candidates: true,
-            fast_solve: true,
+            fast_solve: false,
         }
     }
 }
