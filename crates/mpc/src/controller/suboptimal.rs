@@ -79,9 +79,10 @@ pub struct SuboptimalOptions {
     /// that plan fails the check on the model, at full accuracy. `false` (the default):
     /// full accuracy only. What is accepted is checked the same way either way, but the
     /// tightening changes which plan is found, and so the trajectory: with it on, the arm7
-    /// `random-noise` scenario restarts once at t = 0.3 s (its plans differ from the first solve on), and
-    /// under a persistent disturbance (arm3 `payload-drop`) the decrease sits at its limit,
-    /// the tightened problem is infeasible and most fast solves fall back to the exact one.
+    /// `random-noise` scenario restarts once at t = 0.3 s (its plans differ from the first
+    /// solve on), and under a persistent disturbance (arm3 `payload-drop`) the decrease
+    /// sits at its limit, the tightened problem is infeasible and most fast solves fall
+    /// back to the exact one.
     /// `feasible bench` turns it on ([`crate::bench::BenchSettings::fast_solve`]).
     pub fast_solve: bool,
 }
