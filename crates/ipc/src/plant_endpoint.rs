@@ -163,13 +163,8 @@ impl PlantEndpoint {
             if self.base.termination_requested() {
                 return Err(self.base.terminated_error());
             }
-            while let Some(control) = self.control.try_receive() {
-                if let Some(found) = self.classify(control, seq)? {
-                    return Ok(ControlPoll::OnTime(found));
-                }
-                if control.seq < seq && newest_late.is_none_or(|n| n.seq < control.seq) {
-                    newest_late = Some(control);
-                }
+            if let Some(found) = self.drain(seq, &mut newest_late)? {
+                return Ok(ControlPoll::OnTime(found));
             }
             if self.follow_restart()? {
                 continue;
@@ -192,16 +187,8 @@ impl PlantEndpoint {
             return Err(self.base.terminated_error());
         }
         if self.follow_restart()? {
-            while let Some(control) = self.control.try_receive() {
-                if let Some(found) = self.classify(control, seq)? {
-                    // Arrived before this call returned, though after the deadline.
-                    return Ok(ControlPoll::Late(found));
-                }
-                if control.seq < seq && newest_late.is_none_or(|n| n.seq < control.seq) {
-                    newest_late = Some(control);
-                }
-            }
-            if let Some(late) = newest_late {
+            // The awaited control arrived before this call returned, though after the deadline.
+            if let Some(late) = self.drain(seq, &mut newest_late)?.or(newest_late) {
                 return Ok(ControlPoll::Late(late));
             }
         }
@@ -217,6 +204,24 @@ impl PlantEndpoint {
             }
         }
         Ok(ControlPoll::Missed)
+    }
+
+    /// Drains the control stream: returns the control stamped `seq` as soon as it is read,
+    /// and keeps the newest older one in `newest_late`. No allocation.
+    fn drain(
+        &mut self,
+        seq: u64,
+        newest_late: &mut Option<Control>,
+    ) -> Result<Option<Control>, IpcError> {
+        while let Some(control) = self.control.try_receive() {
+            if let Some(found) = self.classify(control, seq)? {
+                return Ok(Some(found));
+            }
+            if control.seq < seq && newest_late.is_none_or(|n| n.seq < control.seq) {
+                *newest_late = Some(control);
+            }
+        }
+        Ok(None)
     }
 
     /// Real time, never blocking: drains the control stream and returns the newest valid

@@ -289,7 +289,16 @@ fn stale_resources_of_a_crashed_run_are_cleaned_by_the_next_run() {
     // in CI: 0 here). What must hold either way: at most those two, and none left after.
     let cleaned = endpoint.stale_cleaned().cleaned;
     assert!(cleaned <= 2, "cleaned {cleaned}");
-    assert!(run_residue(&crashed).unwrap().is_empty());
+    // A concurrent cleanup that took the nodes first may still be removing their services
+    // when this endpoint is created (seen once locally: residue left at this line), so wait
+    // for it, bounded at 10 s; the assertion is that nothing is left, not how fast.
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    let mut left = run_residue(&crashed).unwrap();
+    while !left.is_empty() && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        left = run_residue(&crashed).unwrap();
+    }
+    assert!(left.is_empty(), "{left:?}");
     drop(endpoint);
     assert!(run_residue(&next).unwrap().is_empty());
     let files = shm_residue(&crashed);
