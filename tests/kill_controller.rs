@@ -112,16 +112,7 @@ fn killed_controller_ends_the_run_with_exit_3_and_no_residue() {
     let dir = scratch("kill-controller");
     let scenario = long_scenario(&dir);
     let files = RunFiles::in_dir(&dir, "kill");
-    let args = [
-        scenario.to_str().expect("utf-8"),
-        "--record",
-        files.rrd.to_str().expect("utf-8"),
-        "--summary-json",
-        files.summary.to_str().expect("utf-8"),
-        "--trace",
-        files.trace.to_str().expect("utf-8"),
-    ];
-    let mut run = start(SIM_LOOP, &args, &repo());
+    let mut run = start_sim_loop(&scenario, &[], &files);
     let sim_pid = run.pid();
 
     // Find the controller role (a child of this sim-loop, `--role controller`) and wait

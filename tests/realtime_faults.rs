@@ -31,42 +31,25 @@ const FALLBACK_BIT: u32 = 1 << 3;
 /// planar2 on the analytic plant at 200 Hz, LQR at 50 Hz (cheap in debug builds), a
 /// `[realtime]` section holding a stale control for one period, then braking.
 fn planar2_realtime(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
-    let urdf = repo().join("robots/planar2.urdf");
-    let text = format!(
-        r#"name = "{name}"
-description = "planar2 holding q* under LQR; real-time fault tests (tests/realtime_faults.rs)."
-duration_s = {duration_s}
-
-[model]
-kind = "urdf"
-urdf = "{urdf}"
-target_q = [0.6, -0.8]
-initial_q = [0.55, -0.75]
-initial_qd = [0.0, 0.0]
-
-[controller]
-algorithm = "lqr"
+    planar2_analytic_scenario(
+        dir,
+        name,
+        (
+            "planar2 holding q* under LQR; real-time fault tests (tests/realtime_faults.rs).",
+            duration_s,
+        ),
+        [0.55, -0.75],
+        r#"algorithm = "lqr"
 dt = 0.02
 Q = [100.0, 100.0, 1.0, 1.0]
 R = [1.0, 1.0]
-
-[plant]
-kind = "analytic"
-step_s = 0.005
-
-[realtime]
-max_stale_periods = 1
+"#,
+        r#"max_stale_periods = 1
 fallback = "gravity-damping"
 damping = 2.0
 deadline_fraction = 0.5
-
-[expect]
 "#,
-        urdf = urdf.display()
-    );
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).expect("write scenario");
-    path
+    )
 }
 
 #[test]
@@ -76,19 +59,7 @@ fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
     let scenario = planar2_realtime(&dir, "rt-kill-controller", 6.0);
     let files = RunFiles::in_dir(&dir, "run");
     let run_id = unique_run_id("rtkc");
-    let args = [
-        scenario.to_str().expect("utf-8"),
-        "--realtime",
-        "--run-id",
-        &run_id,
-        "--record",
-        files.rrd.to_str().expect("utf-8"),
-        "--summary-json",
-        files.summary.to_str().expect("utf-8"),
-        "--trace",
-        files.trace.to_str().expect("utf-8"),
-    ];
-    let mut run = start(SIM_LOOP, &args, &repo());
+    let mut run = start_sim_loop(&scenario, &["--realtime", "--run-id", &run_id], &files);
     let controller =
         wait_role_running(&mut run, &run_id, "controller", &files.trace, 10, START_CAP);
     kill9(controller);
@@ -190,18 +161,7 @@ fn killed_recorder_lets_control_finish_and_reports_the_loss() {
     let scenario = planar2_realtime(&dir, "rt-kill-recorder", 20.0);
     let files = RunFiles::in_dir(&dir, "run");
     let run_id = unique_run_id("rtkr");
-    let args = [
-        scenario.to_str().expect("utf-8"),
-        "--run-id",
-        &run_id,
-        "--record",
-        files.rrd.to_str().expect("utf-8"),
-        "--summary-json",
-        files.summary.to_str().expect("utf-8"),
-        "--trace",
-        files.trace.to_str().expect("utf-8"),
-    ];
-    let mut run = start(SIM_LOOP, &args, &repo());
+    let mut run = start_sim_loop(&scenario, &["--run-id", &run_id], &files);
     let recorder = wait_role_running(&mut run, &run_id, "recorder", &files.trace, 5, START_CAP);
     kill9(recorder);
     let out = run.wait_capped(RUN_CAP);

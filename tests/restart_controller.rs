@@ -35,21 +35,8 @@ const QD_MAX: [f64; 2] = [2.0, 2.5];
 /// on the analytic plant at 200 Hz, control at 50 Hz, holding a stale control for
 /// `MAX_STALE` periods, then braking.
 fn planar2_mpc_realtime(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
-    let urdf = repo().join("robots/planar2.urdf");
-    let text = format!(
-        r#"name = "{name}"
-description = "planar2 reach under suboptimal dual-mode MPC; controller restart tests (tests/restart_controller.rs)."
-duration_s = {duration_s}
-
-[model]
-kind = "urdf"
-urdf = "{urdf}"
-target_q = [0.6, -0.8]
-initial_q = [0.3, -0.45]
-initial_qd = [0.0, 0.0]
-
-[controller]
-algorithm = "suboptimal-dual"
+    let controller = format!(
+        r#"algorithm = "suboptimal-dual"
 dt = 0.02
 horizon = 30
 mu = 0.1
@@ -60,26 +47,28 @@ qd_max = [{qd0}, {qd1}]
 [controller.terminal]
 kind = "ellipsoid"
 local_law = "lqr"
-
-[plant]
-kind = "analytic"
-step_s = 0.005
-
-[realtime]
-max_stale_periods = {MAX_STALE}
-fallback = "brake"
-damping = 2.0
-deadline_fraction = 0.9
-
-[expect]
 "#,
-        urdf = urdf.display(),
         qd0 = QD_MAX[0],
         qd1 = QD_MAX[1],
     );
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
-    path
+    let realtime = format!(
+        r#"max_stale_periods = {MAX_STALE}
+fallback = "brake"
+damping = 2.0
+deadline_fraction = 0.9
+"#
+    );
+    planar2_analytic_scenario(
+        dir,
+        name,
+        (
+            "planar2 reach under suboptimal dual-mode MPC; controller restart tests (tests/restart_controller.rs).",
+            duration_s,
+        ),
+        [0.3, -0.45],
+        &controller,
+        &realtime,
+    )
 }
 
 /// Checks the first step of a restarted controller: mode `restarted` (no previous plan,
@@ -185,19 +174,7 @@ fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fall
     let files = RunFiles::in_dir(&dir, "run");
     let second_trace = dir.join("second.trace.jsonl");
     let run_id = unique_run_id("rsm");
-    let args = [
-        scenario.to_str().expect("utf-8"),
-        "--realtime",
-        "--run-id",
-        &run_id,
-        "--record",
-        files.rrd.to_str().expect("utf-8"),
-        "--summary-json",
-        files.summary.to_str().expect("utf-8"),
-        "--trace",
-        files.trace.to_str().expect("utf-8"),
-    ];
-    let mut run = start(SIM_LOOP, &args, &repo());
+    let mut run = start_sim_loop(&scenario, &["--realtime", "--run-id", &run_id], &files);
     let controller = wait_role_running(&mut run, &run_id, "controller", &files.trace, 3, START_CAP);
     kill9(controller);
     // Let the plant hold and fall back: 1 s of wall clock is 50 periods at most, the
@@ -296,21 +273,14 @@ fn the_supervisor_restarts_a_killed_controller_and_the_run_completes() {
     let scenario = planar2_mpc_realtime(&dir, "restart-supervised", 5.0);
     let files = RunFiles::in_dir(&dir, "run");
     let run_id = unique_run_id("rss");
-    let args = [
-        scenario.to_str().expect("utf-8"),
+    let flags = [
         "--realtime",
         "--restart-controller",
         "1",
         "--run-id",
         &run_id,
-        "--record",
-        files.rrd.to_str().expect("utf-8"),
-        "--summary-json",
-        files.summary.to_str().expect("utf-8"),
-        "--trace",
-        files.trace.to_str().expect("utf-8"),
     ];
-    let mut run = start(SIM_LOOP, &args, &repo());
+    let mut run = start_sim_loop(&scenario, &flags, &files);
     let controller = wait_role_running(&mut run, &run_id, "controller", &files.trace, 3, START_CAP);
     kill9(controller);
     // Complete lines of the killed controller (it writes no more; a half-written line

@@ -277,16 +277,7 @@ impl RunFiles {
 /// Runs `sim-loop SCENARIO --record --summary-json --trace` (separate processes) with a
 /// hard cap, from the repository root.
 pub fn sim_loop(scenario: &Path, files: &RunFiles, cap: Duration) -> Outcome {
-    let args = [
-        scenario.to_str().expect("utf-8 path"),
-        "--record",
-        files.rrd.to_str().expect("utf-8 path"),
-        "--summary-json",
-        files.summary.to_str().expect("utf-8 path"),
-        "--trace",
-        files.trace.to_str().expect("utf-8 path"),
-    ];
-    run_capped(SIM_LOOP, &args, &repo(), cap)
+    start_sim_loop(scenario, &[], files).wait_capped(cap)
 }
 
 /// The paper scenario file `scenarios/paper/<name>.toml`.
@@ -442,4 +433,76 @@ pub fn u64_of(v: &serde_json::Value, key: &str) -> u64 {
     v[key]
         .as_u64()
         .unwrap_or_else(|| panic!("`{key}`: expected an integer, got {}", v[key]))
+}
+
+/// `path` as UTF-8 (panics naming it otherwise: the tests' scratch paths are ASCII).
+pub fn utf8(path: &Path) -> &str {
+    path.to_str()
+        .unwrap_or_else(|| panic!("not UTF-8: {}", path.display()))
+}
+
+impl RunFiles {
+    /// `--record RRD --summary-json SUMMARY --trace TRACE`.
+    pub fn flags(&self) -> Vec<&str> {
+        vec![
+            "--record",
+            utf8(&self.rrd),
+            "--summary-json",
+            utf8(&self.summary),
+            "--trace",
+            utf8(&self.trace),
+        ]
+    }
+}
+
+/// Starts `sim-loop SCENARIO FLAGS.. --record .. --summary-json .. --trace ..` (the
+/// outputs in `files`) from the repository root.
+pub fn start_sim_loop(scenario: &Path, flags: &[&str], files: &RunFiles) -> Running {
+    let mut args = vec![utf8(scenario)];
+    args.extend_from_slice(flags);
+    args.extend(files.flags());
+    start(SIM_LOOP, &args, &repo())
+}
+
+/// Writes `<dir>/<name>.toml`: planar2 (`robots/planar2.urdf`, q* = (0.6, -0.8), at rest
+/// at `initial_q`) on the analytic plant at 200 Hz, with the given `[controller]` body
+/// (its sub-tables included), `[realtime]` body and an empty `[expect]`.
+pub fn planar2_analytic_scenario(
+    dir: &Path,
+    name: &str,
+    (description, duration_s): (&str, f64),
+    initial_q: [f64; 2],
+    controller: &str,
+    realtime: &str,
+) -> PathBuf {
+    let urdf = repo().join("robots/planar2.urdf");
+    let text = format!(
+        r#"name = "{name}"
+description = "{description}"
+duration_s = {duration_s}
+
+[model]
+kind = "urdf"
+urdf = "{urdf}"
+target_q = [0.6, -0.8]
+initial_q = [{q0}, {q1}]
+initial_qd = [0.0, 0.0]
+
+[controller]
+{controller}
+[plant]
+kind = "analytic"
+step_s = 0.005
+
+[realtime]
+{realtime}
+[expect]
+"#,
+        urdf = urdf.display(),
+        q0 = initial_q[0],
+        q1 = initial_q[1],
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+    path
 }
