@@ -56,7 +56,9 @@
 //! real processes. iceoryx2 publish-subscribe is not used because in 0.10 every
 //! `Publisher::loan_uninit` (hence `loan`, `send_copy`) allocates one reference-counted
 //! block per sample; `WaitSet` is not used because its wait builds a `Vec` per call.
-//! Liveness checks (timeout paths only), connecting, and errors do allocate.
+//! Liveness checks (timeout paths only), connecting, and errors do allocate; the real-time
+//! plant can run its liveness check on a thread of its own
+//! ([`PlantEndpoint::start_liveness_monitor`]), so that its misses do not.
 //!
 //! ## Restarts
 //!
@@ -104,6 +106,7 @@ mod channel;
 mod controller_endpoint;
 mod endpoint;
 mod error;
+mod liveness;
 mod message;
 mod plant_endpoint;
 mod recorder_endpoint;

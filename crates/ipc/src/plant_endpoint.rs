@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 use crate::channel::{Inbox, Outbox, Wake};
 use crate::endpoint::Base;
 use crate::error::{IpcError, PeerLoss};
+use crate::liveness::LivenessMonitor;
 use crate::message::{Control, State};
 use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
 
@@ -23,6 +24,11 @@ pub struct PlantStats {
     pub future_controls: u64,
     /// Times the plant switched to a restarted controller's new control ring.
     pub controller_switches: u64,
+    /// Liveness checks of the controller completed by the monitor thread
+    /// ([`PlantEndpoint::start_liveness_monitor`]; 0 without one).
+    pub liveness_checks: u64,
+    /// Of those, checks whose node listing failed (no verdict).
+    pub liveness_check_failures: u64,
 }
 
 /// Outcome of a deadline-based poll ([`PlantEndpoint::poll_control`]).
@@ -44,7 +50,9 @@ pub enum ControlPoll {
 /// Lockstep: [`PlantEndpoint::exchange`] per step, [`PlantEndpoint::finish`] at the end.
 /// Real time: [`PlantEndpoint::publish_state`] then [`PlantEndpoint::poll_control`] with
 /// the step's deadline. No per-step call allocates (see the crate docs for what was
-/// measured); only timeout paths (liveness check) and errors do.
+/// measured); only timeout paths (liveness check) and errors do. In real time the
+/// liveness check can run on its own thread ([`PlantEndpoint::start_liveness_monitor`]),
+/// and then no miss allocates or lists nodes either.
 #[derive(Debug)]
 pub struct PlantEndpoint {
     state: Outbox<State>,
@@ -52,6 +60,7 @@ pub struct PlantEndpoint {
     stats: PlantStats,
     connected: bool,
     last_liveness_check: Option<Instant>,
+    monitor: Option<LivenessMonitor>,
     base: Base,
 }
 
@@ -68,8 +77,33 @@ impl PlantEndpoint {
             stats: PlantStats::default(),
             connected: false,
             last_liveness_check: None,
+            monitor: None,
             base,
         })
+    }
+
+    /// Moves [`Self::poll_control`]'s liveness check of the controller to a thread of its
+    /// own: on a missed deadline the plant then only asks for a check (an atomic and a
+    /// thread unpark: no allocation, no node listing, no wait) and reports the newest
+    /// verdict, so a loss is reported at the first miss after the monitor found it
+    /// (typically the miss after the one that asked). The monitor checks at most once
+    /// per `min_interval`. `on_start` runs first on the new thread: it inherits the
+    /// caller's scheduling policy and CPU affinity, so a real-time caller passes code that
+    /// drops it to time sharing and off the caller's core. A second call replaces the
+    /// monitor.
+    pub fn start_liveness_monitor(
+        &mut self,
+        min_interval: Duration,
+        on_start: impl FnOnce() + Send + 'static,
+    ) -> Result<(), IpcError> {
+        self.monitor = None;
+        self.monitor = Some(LivenessMonitor::start(
+            self.base.spec.config().clone(),
+            self.base.spec.node_name(Role::Controller),
+            min_interval,
+            on_start,
+        )?);
+        Ok(())
     }
 
     /// Dead nodes cleaned up when this endpoint was created.
@@ -156,7 +190,9 @@ impl PlantEndpoint {
     /// whichever is first (a blocking wait on the event service, not a spin). Late
     /// controls (older `seq`) are counted in [`PlantStats::late_controls`]; a passed
     /// deadline in [`PlantStats::deadline_misses`]. When nothing arrived, the controller's
-    /// liveness is checked at most once per timeout period (that check allocates).
+    /// liveness is checked at most once per timeout period (that check allocates), or,
+    /// with a monitor thread ([`Self::start_liveness_monitor`]), asked for and its newest
+    /// verdict read (no allocation).
     pub fn poll_control(&mut self, seq: u64, deadline: Instant) -> Result<ControlPoll, IpcError> {
         let mut newest_late: Option<Control> = None;
         loop {
@@ -191,6 +227,13 @@ impl PlantEndpoint {
             if let Some(late) = self.drain(seq, &mut newest_late)?.or(newest_late) {
                 return Ok(ControlPoll::Late(late));
             }
+        }
+        if let Some(monitor) = &self.monitor {
+            monitor.request();
+            if let Some(Presence::Lost(loss)) = monitor.verdict() {
+                return Ok(ControlPoll::PeerLost(loss));
+            }
+            return Ok(ControlPoll::Missed);
         }
         let period = self.base.spec.timeouts().period;
         let now = Instant::now();
@@ -254,6 +297,9 @@ impl PlantEndpoint {
             self.stats.controller_switches += 1;
             // A new controller: check its liveness afresh when it goes silent.
             self.last_liveness_check = None;
+            if let Some(monitor) = &self.monitor {
+                monitor.new_epoch();
+            }
         }
         Ok(switched)
     }
@@ -302,7 +348,11 @@ impl PlantEndpoint {
 
     /// The counters.
     pub fn stats(&self) -> PlantStats {
-        self.stats
+        let mut stats = self.stats;
+        if let Some(monitor) = &self.monitor {
+            (stats.liveness_checks, stats.liveness_check_failures) = monitor.counts();
+        }
+        stats
     }
 
     /// The run this endpoint belongs to.

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use feasible_ipc::{ControllerEndpoint, PlantEndpoint, State, StateEvent, echo_reply};
+use feasible_ipc::{PlantEndpoint, State};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -14,28 +14,7 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 fn per_step_calls_do_not_allocate() {
     const STEPS: u64 = WARMUP + 1000;
     let spec = test_spec("alloc");
-    let c_spec = spec.clone();
-    let controller = std::thread::spawn(move || {
-        let mut endpoint = ControllerEndpoint::create(&c_spec).unwrap();
-        let (mut wait, mut publish) = (0u64, 0u64);
-        loop {
-            let a = allocations();
-            let event = endpoint.wait_state().unwrap();
-            let b = allocations();
-            match event {
-                StateEvent::Step(s) => {
-                    let (c, d) = echo_reply(&s);
-                    endpoint.publish(&c, &d).unwrap();
-                    if s.seq >= WARMUP {
-                        wait += b - a;
-                        publish += allocations() - b;
-                    }
-                }
-                StateEvent::EndOfRun(_) => return (wait, publish),
-                StateEvent::Refused { .. } => panic!("refused"),
-            }
-        }
-    });
+    let controller = spawn_counting_echo(&spec, true);
     let mut plant = PlantEndpoint::create(&spec).unwrap();
     let (mut publish, mut wait) = (0u64, 0u64);
     for k in 0..STEPS {

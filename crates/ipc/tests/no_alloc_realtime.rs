@@ -2,7 +2,8 @@
 //! `poll_control` answered on time and `take_control` (the calls of
 //! `feasible-runner`'s real-time plant loop), and the controller's `wait_state` and
 //! `publish`, counted by a per-thread counting global allocator over 1000 steps, call by
-//! call. (`no_alloc.rs` counts the lockstep calls.)
+//! call; and a missed deadline with the liveness check on its monitor thread.
+//! (`no_alloc.rs` counts the lockstep calls.)
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -10,7 +11,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::*;
-use feasible_ipc::{ControlPoll, ControllerEndpoint, PlantEndpoint, State, StateEvent, echo_reply};
+use feasible_ipc::{ControlPoll, PlantEndpoint, State};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -23,28 +24,7 @@ const DEADLINE: Duration = Duration::from_secs(10);
 fn real_time_calls_do_not_allocate() {
     const STEPS: u64 = WARMUP + 1000;
     let spec = test_spec("alloc-rt");
-    let c_spec = spec.clone();
-    let controller = std::thread::spawn(move || {
-        let mut endpoint = ControllerEndpoint::create(&c_spec).unwrap();
-        let (mut wait, mut publish) = (0u64, 0u64);
-        loop {
-            let a = allocations();
-            let event = endpoint.wait_state().unwrap();
-            let b = allocations();
-            match event {
-                StateEvent::Step(s) => {
-                    let (c, d) = echo_reply(&s);
-                    endpoint.publish(&c, &d).unwrap();
-                    if s.seq >= WARMUP {
-                        wait += b - a;
-                        publish += allocations() - b;
-                    }
-                }
-                StateEvent::EndOfRun(_) => return (wait, publish),
-                StateEvent::Refused { .. } => panic!("refused"),
-            }
-        }
-    });
+    let controller = spawn_counting_echo(&spec, true);
     let mut plant = PlantEndpoint::create(&spec).unwrap();
     plant.wait_for_controller().unwrap();
     let q = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
@@ -79,4 +59,46 @@ fn real_time_calls_do_not_allocate() {
     );
     assert_eq!((publish, poll, take, c_wait, c_publish), (0, 0, 0, 0, 0));
     assert_eq!(plant.stats().controls_on_time, STEPS);
+}
+
+#[test]
+fn a_missed_deadline_does_not_allocate_with_the_liveness_monitor() {
+    const STEPS: u64 = WARMUP + 200;
+    let spec = test_spec("alloc-miss");
+    // A controller that reads every state and never answers: every poll misses.
+    let controller = spawn_counting_echo(&spec, false);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    plant.wait_for_controller().unwrap();
+    plant
+        .start_liveness_monitor(Duration::from_millis(1), || {})
+        .unwrap();
+    let q = [0.1; 7];
+    let qd = [0.0; 7];
+    let mut poll = 0u64;
+    for k in 0..STEPS {
+        let s = State::robot(k, k as f64 * 1e-3, &q, &qd).unwrap();
+        plant.publish_state(&s).unwrap();
+        let a = allocations();
+        let polled = plant
+            .poll_control(k, Instant::now() + Duration::from_millis(1))
+            .unwrap();
+        let b = allocations();
+        // The controller is alive: a miss, never a loss.
+        assert_eq!(polled, ControlPoll::Missed, "step {k}");
+        if k >= WARMUP {
+            poll += b - a;
+        }
+    }
+    plant.finish(STEPS, 0.0).unwrap();
+    let (c_wait, _) = controller.join().unwrap();
+    let stats = plant.stats();
+    eprintln!(
+        "allocations over 200 missed deadlines: plant poll {poll}, controller wait {c_wait}; \
+         {} liveness checks on the monitor thread",
+        stats.liveness_checks
+    );
+    assert_eq!(stats.deadline_misses, STEPS);
+    // The monitor did check (its listing allocates, on its own thread, not counted here).
+    assert!(stats.liveness_checks >= 1, "{stats:?}");
+    assert_eq!((poll, c_wait), (0, 0));
 }

@@ -407,3 +407,66 @@ fn real_time_plant_sees_a_killed_controller_as_a_status_on_the_next_miss() {
     }
     assert_eq!(plant.stats().deadline_misses, 1);
 }
+
+#[test]
+fn real_time_plant_with_a_liveness_monitor_sees_a_killed_controller_without_listing_nodes() {
+    let spec = test_spec("rtmon");
+    let mut controller = spawn_child("echo", &spec);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let started = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = std::sync::Arc::clone(&started);
+    plant
+        .start_liveness_monitor(std::time::Duration::from_millis(5), move || {
+            flag.store(true, std::sync::atomic::Ordering::Release);
+        })
+        .unwrap();
+    for k in 0..10 {
+        plant.publish_state(&state_of(k)).unwrap();
+        let poll = plant
+            .poll_control(
+                k,
+                std::time::Instant::now() + std::time::Duration::from_secs(5),
+            )
+            .unwrap();
+        assert_eq!(
+            poll,
+            feasible_ipc::ControlPoll::OnTime(echo_reply(&state_of(k)).0)
+        );
+    }
+    // No miss yet: no check was asked for.
+    assert_eq!(plant.stats().liveness_checks, 0);
+    assert!(started.load(std::sync::atomic::Ordering::Acquire));
+    controller.kill().unwrap();
+    controller.wait().unwrap();
+    // Each miss asks the monitor for a check and reports its newest verdict, so the loss
+    // shows at a miss after the first one; every earlier miss is a plain `Missed`. 500
+    // misses of 20 ms (10 s) bound it on a loaded machine: the classification is tested,
+    // not the time (one check lists the nodes, milliseconds).
+    let step = std::time::Duration::from_millis(20);
+    let mut lost_at = None;
+    for k in 10..510 {
+        plant.publish_state(&state_of(k)).unwrap();
+        match plant
+            .poll_control(k, std::time::Instant::now() + step)
+            .unwrap()
+        {
+            feasible_ipc::ControlPoll::PeerLost(loss) => {
+                assert!(matches!(loss, PeerLoss::Died | PeerLoss::Gone));
+                lost_at = Some(k);
+                break;
+            }
+            feasible_ipc::ControlPoll::Missed => {}
+            other => panic!("step {k}: expected Missed or PeerLost, got {other:?}"),
+        }
+    }
+    let lost_at = lost_at.unwrap_or_else(|| panic!("no PeerLost within 500 misses"));
+    let stats = plant.stats();
+    assert_eq!(stats.deadline_misses, lost_at - 9);
+    assert!(stats.liveness_checks >= 1, "{stats:?}");
+    assert_eq!(stats.liveness_check_failures, 0);
+    eprintln!(
+        "loss reported at miss {} after the kill, {} checks",
+        lost_at - 9,
+        stats.liveness_checks
+    );
+}

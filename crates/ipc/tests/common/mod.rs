@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use feasible_ipc::{RunSpec, Timeouts};
+use feasible_ipc::{ControllerEndpoint, RunSpec, StateEvent, Timeouts, echo_reply};
 
 /// Counts allocations made by the current thread (a thread-local counter, so tests running
 /// in parallel do not see each other's allocations).
@@ -44,6 +44,37 @@ unsafe impl GlobalAlloc for CountingAllocator {
 /// Allocations made by this thread so far.
 pub fn allocations() -> u64 {
     ALLOCATIONS.with(|c| c.get())
+}
+
+/// An echo controller on a thread of its own that counts its allocations per call, from
+/// state [`WARMUP`] on: the thread returns `(wait_state, publish)` allocations when the
+/// end-of-run marker comes. With `answer = false` it never publishes (every poll of the
+/// plant misses its deadline) and returns `(wait_state, 0)`.
+pub fn spawn_counting_echo(spec: &RunSpec, answer: bool) -> std::thread::JoinHandle<(u64, u64)> {
+    let spec = spec.clone();
+    std::thread::spawn(move || {
+        let mut endpoint = ControllerEndpoint::create(&spec).unwrap();
+        let (mut wait, mut publish) = (0u64, 0u64);
+        loop {
+            let a = allocations();
+            let event = endpoint.wait_state().unwrap();
+            let b = allocations();
+            match event {
+                StateEvent::Step(s) => {
+                    if answer {
+                        let (c, d) = echo_reply(&s);
+                        endpoint.publish(&c, &d).unwrap();
+                    }
+                    if s.seq >= WARMUP {
+                        wait += b - a;
+                        publish += allocations() - b;
+                    }
+                }
+                StateEvent::EndOfRun(_) => return (wait, publish),
+                StateEvent::Refused { .. } => panic!("refused"),
+            }
+        }
+    })
 }
 
 /// Environment variables that select a child role.
