@@ -454,6 +454,27 @@ fn print_plant(r: &Option<PlantReport>) {
         "  step jitter (us)       p50 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1}",
         j.p50, j.p99, j.p999, j.max
     );
+    let o = &r.os;
+    let ms = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.0}"));
+    let n = |v: Option<u64>| v.map_or_else(|| "-".to_owned(), |v| v.to_string());
+    println!(
+        "  os                     steal {} ms (cpus {}; machine {} ms), plant run-queue wait {} ms, \
+         {} involuntary switches, load {}",
+        ms(o.steal_ms),
+        o.steal_cpus,
+        ms(o.machine_steal_ms),
+        ms(o.runqueue_wait_ms),
+        n(o.involuntary_switches),
+        o.load_1min
+            .map(|l| l.map_or_else(|| "-".to_owned(), |l| format!("{l:.2}")))
+            .join(" -> ")
+    );
+    let (so, w, wc) = (&r.sleep_overshoot_us, &r.work_us, &r.work_cpu_us);
+    println!(
+        "  stalls (us)            sleep overshoot p50 {:.1} p99 {:.1} max {:.1}; work p99 {:.1} max {:.1} \
+         (cpu p99 {:.1} max {:.1}); off-cpu while working {:.0} ms",
+        so.p50, so.p99, so.max, w.p99, w.max, wc.p99, wc.max, r.work_off_cpu_ms
+    );
     for (role, got) in &r.scheduling {
         println!("  scheduling {role:<11} {got}");
     }

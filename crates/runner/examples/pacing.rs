@@ -7,12 +7,83 @@
 //! (default 5 s per spin length, time-shared, not pinned; `fifo 0` takes SCHED_FIFO 80
 //! on CPU 0 as the plant does with `[realtime] scheduling = "fifo"`). Figures in
 //! BENCHMARKS.md; nothing is asserted.
+//!
+//! `... -- SECONDS fifo 0 work US`: with the plant's spin (150 µs) only, after each
+//! wake-up a fixed, deterministic block of arithmetic (no system call, no memory
+//! traffic), calibrated to about `US` µs, and the wall-clock and thread CPU time
+//! (`CLOCK_THREAD_CPUTIME_ID`) of each block. The block does the same work every time,
+//! so a block that takes milliseconds was not running (preempted, interrupted, or its
+//! vCPU descheduled), and a CPU time of milliseconds means the kernel counted as ours
+//! time that the hypervisor did not report as steal.
 #![allow(missing_docs)]
 
 use std::time::{Duration, Instant};
 
 use feasible_runner::os_sched::{RoleRequest, apply};
-use feasible_runner::{LatencyUs, wait_until};
+use feasible_runner::{LatencyUs, SPIN, wait_until};
+
+fn thread_cpu() -> Duration {
+    nix::time::clock_gettime(nix::time::ClockId::CLOCK_THREAD_CPUTIME_ID)
+        .map(Duration::from)
+        .unwrap_or(Duration::ZERO)
+}
+
+/// `n` rounds of a dependent floating-point recurrence (kept by `black_box`).
+fn block(n: u64) -> f64 {
+    let mut x = 0.5f64;
+    for _ in 0..n {
+        x = std::hint::black_box(x * 3.7 * (1.0 - x));
+    }
+    x
+}
+
+/// Rounds of [`block`] that take about `us` µs (the fastest of 200 trials of 1000).
+fn calibrate(us: f64) -> u64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..200 {
+        let t = Instant::now();
+        std::hint::black_box(block(1000));
+        best = best.min(t.elapsed().as_secs_f64() * 1e6);
+    }
+    ((us / best) * 1000.0).max(1.0) as u64
+}
+
+fn work_mode(seconds: f64, us: f64) {
+    let rounds = calibrate(us);
+    let h = Duration::from_millis(1);
+    let steps = (seconds * 1e3) as u64;
+    let (mut late, mut wall, mut cpu) = (
+        Vec::with_capacity(steps as usize),
+        Vec::with_capacity(steps as usize),
+        Vec::with_capacity(steps as usize),
+    );
+    let t0 = Instant::now() + h;
+    for i in 0..steps {
+        let at = t0 + h.mul_f64(i as f64);
+        wait_until(at, SPIN);
+        late.push(Instant::now().saturating_duration_since(at).as_secs_f64() * 1e6);
+        let (w, c) = (Instant::now(), thread_cpu());
+        std::hint::black_box(block(rounds));
+        cpu.push(thread_cpu().saturating_sub(c).as_secs_f64() * 1e6);
+        wall.push(w.elapsed().as_secs_f64() * 1e6);
+    }
+    println!(
+        "fixed block of {rounds} rounds (~{us} us), spin {} us",
+        SPIN.as_micros()
+    );
+    println!("what          p50_us   p99_us  p999_us   max_us  samples");
+    for (name, v) in [
+        ("wake-up", &mut late),
+        ("block wall", &mut wall),
+        ("block cpu", &mut cpu),
+    ] {
+        let l = LatencyUs::of(v);
+        println!(
+            "{name:<11} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8}",
+            l.p50, l.p99, l.p999, l.max, l.samples
+        );
+    }
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -24,6 +95,12 @@ fn main() {
         nice: None,
         core,
     });
+    if args.get(3).is_some_and(|s| s == "work") {
+        let us: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(50.0);
+        println!("scheduling: {got}; {seconds} s, h = 1 ms");
+        work_mode(seconds, us);
+        return;
+    }
     println!("scheduling: {got}; {seconds} s per spin length, h = 1 ms");
     println!("spin_us   p50_us   p99_us  p999_us   max_us  samples");
     let h = Duration::from_millis(1);

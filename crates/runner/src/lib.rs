@@ -33,11 +33,13 @@
 //! flagged in the states it publishes and so in the recording
 //! ([`run_recorder_role_with`]); its counters ([`PlantReport`]) go into the summary.
 //! [`os_sched`] gives each role the OS scheduling of `[realtime] scheduling` (SCHED_FIFO,
-//! pinned cores, a niced recorder) at start-up and reports what the OS granted.
+//! pinned cores, a niced recorder) at start-up and reports what the OS granted;
+//! [`os_stats`] what the OS and the hypervisor took from the plant during the run.
 
 mod error;
 mod in_process;
 pub mod os_sched;
+pub mod os_stats;
 mod plant;
 mod realtime;
 mod roles;
@@ -48,8 +50,11 @@ mod trace;
 pub use error::RunError;
 pub use in_process::{RunOptions, RunOutput, run_in_process, status_bits, write_summary};
 pub use os_sched::{apply_role_scheduling, collect_role_scheduling};
+pub use os_stats::OsStats;
 pub use plant::{build_plant, split_state};
-pub use realtime::{LatencyUs, PlantReport, SPIN, run_plant_role_realtime, wait_until};
+pub use realtime::{
+    LIVENESS_MIN_INTERVAL, LatencyUs, PlantReport, SPIN, run_plant_role_realtime, wait_until,
+};
 pub use roles::{
     default_timeouts, run_controller_role, run_plant_role, run_plant_role_reporting,
     run_recorder_role, run_recorder_role_with,

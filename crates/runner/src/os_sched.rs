@@ -191,7 +191,7 @@ fn online_cpus() -> Option<Vec<usize>> {
 }
 
 /// The CPUs of the calling thread's mask, when it excludes some online CPU.
-fn pinned_cores() -> Option<Vec<usize>> {
+pub(crate) fn pinned_cores() -> Option<Vec<usize>> {
     let set = sched_getaffinity(Pid::from_raw(0)).ok()?;
     let cores: Vec<usize> = (0..CpuSet::count())
         .filter(|&c| set.is_set(c).unwrap_or(false))
@@ -244,6 +244,30 @@ pub fn apply(request: &RoleRequest) -> String {
 /// its core for long.
 pub fn demote_to_normal() -> Result<(), String> {
     set_normal(0)
+}
+
+/// Makes the calling thread a background helper of a real-time role: time-shared at
+/// nice 10 and allowed on every online CPU except `avoid` (the role's own; all online
+/// CPUs when that would leave none). Best effort: a refused call leaves that part as it
+/// was.
+pub fn background_thread(avoid: Option<&[usize]>) {
+    let _ = set_normal(10);
+    let Some(online) = online_cpus() else {
+        return;
+    };
+    let mut allowed: Vec<usize> = online
+        .iter()
+        .copied()
+        .filter(|c| avoid.is_none_or(|a| !a.contains(c)))
+        .collect();
+    if allowed.is_empty() {
+        allowed = online;
+    }
+    let mut set = CpuSet::new();
+    for c in allowed {
+        let _ = set.set(c);
+    }
+    let _ = sched_setaffinity(Pid::from_raw(0), &set);
 }
 
 /// Where role `role` of run `run_id` writes its scheduling description (temp folder).

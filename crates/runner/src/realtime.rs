@@ -41,11 +41,16 @@ use feasible_scenario::{Constraints, ModelSpec, Scenario};
 use serde::{Deserialize, Serialize};
 
 use crate::error::RunError;
+use crate::os_stats::{OsSample, OsStats};
 use crate::plant::build_plant;
 use crate::roles::{ipc, state_message};
 
 /// Spin (instead of sleeping) for the last part of every wait for a plant step.
 pub const SPIN: Duration = Duration::from_micros(150);
+
+/// Shortest time between two liveness checks of the controller by the plant's monitor
+/// thread (a check lists the iceoryx2 nodes: milliseconds of CPU on a loaded machine).
+pub const LIVENESS_MIN_INTERVAL: Duration = Duration::from_millis(5);
 
 /// Consecutive plant steps, each more than one step late, after which a `SCHED_FIFO`
 /// plant demotes itself to time sharing.
@@ -146,6 +151,33 @@ pub struct PlantReport {
     /// itself to time sharing (see the module docs).
     #[serde(default)]
     pub demoted_at_step: Option<u64>,
+    /// Liveness checks of the controller that the plant's monitor thread made (on
+    /// missed deadlines, at most one per [`LIVENESS_MIN_INTERVAL`]).
+    #[serde(default)]
+    pub liveness_checks: u64,
+    /// What the OS and the hypervisor took over the timed run (from control 0 to the
+    /// end): steal of the plant's CPUs, the plant thread's run-queue wait and context
+    /// switches, the load ([`crate::os_stats`]). Flattened: `steal_ms`,
+    /// `involuntary_switches`, ... are keys of the report and of the summary.
+    #[serde(default, flatten)]
+    pub os: OsStats,
+    /// How late each of the plant's sleeps returned against the instant it asked for
+    /// (the OS's and the hypervisor's part of a late step: none of our code runs then).
+    #[serde(default)]
+    pub sleep_overshoot_us: LatencyUs,
+    /// Wall-clock time of the plant's own work in each plant step (integration,
+    /// messages; not its sleeps nor its wait for the control).
+    #[serde(default)]
+    pub work_us: LatencyUs,
+    /// CPU time of the same work (`CLOCK_THREAD_CPUTIME_ID`): our code and the kernel
+    /// on its behalf.
+    #[serde(default)]
+    pub work_cpu_us: LatencyUs,
+    /// Summed over the run, the work's wall-clock time minus its CPU time: the time the
+    /// plant thread did not run in the middle of its work (preempted inside the guest,
+    /// or its vCPU not running), ms.
+    #[serde(default)]
+    pub work_off_cpu_ms: f64,
 }
 
 impl PlantReport {
@@ -173,16 +205,92 @@ impl PlantReport {
 /// Sleeps until `spin` before `t`, then spins on the clock until `t` (with `spin` zero:
 /// sleeps only). Returns at once when `t` has passed.
 pub fn wait_until(t: Instant, spin: Duration) {
+    let _ = wait_until_measured(t, spin);
+}
+
+/// [`wait_until`], returning how late its last sleep returned against the instant it
+/// slept to (`t - spin`), or `None` when it did not sleep: the OS's (and the
+/// hypervisor's) share of a late plant step, since nothing of ours runs during a sleep.
+pub fn wait_until_measured(t: Instant, spin: Duration) -> Option<Duration> {
+    let mut overshoot = None;
     loop {
         let now = Instant::now();
         if now >= t {
-            return;
+            return overshoot;
         }
         let left = t - now;
         if left > spin {
+            let until = now + (left - spin);
             std::thread::sleep(left - spin);
+            overshoot = Some(Instant::now().saturating_duration_since(until));
         } else {
             std::hint::spin_loop();
+        }
+    }
+}
+
+/// The calling thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`; zero if unreadable).
+fn thread_cpu_time() -> Duration {
+    nix::time::clock_gettime(nix::time::ClockId::CLOCK_THREAD_CPUTIME_ID)
+        .map(Duration::from)
+        .unwrap_or(Duration::ZERO)
+}
+
+/// Wall-clock and CPU time of the plant's own work in one plant step (everything but
+/// its sleeps and its wait for the control), allocation-free.
+#[derive(Debug, Default)]
+struct WorkMeter {
+    wall: Duration,
+    cpu: Duration,
+    since: Option<(Instant, Duration)>,
+}
+
+impl WorkMeter {
+    fn resume(&mut self) {
+        self.since = Some((Instant::now(), thread_cpu_time()));
+    }
+
+    fn pause(&mut self) {
+        if let Some((w, c)) = self.since.take() {
+            self.wall += w.elapsed();
+            self.cpu += thread_cpu_time().saturating_sub(c);
+        }
+    }
+
+    /// Ends the step: records its work's wall and CPU time, and adds the wall time in
+    /// which the thread did not run (preempted, or its vCPU not running) to `off_cpu`.
+    fn finish(&mut self, samples: &mut StallSamples) {
+        self.pause();
+        samples.work.push(self.wall.as_secs_f64() * 1e6);
+        samples.work_cpu.push(self.cpu.as_secs_f64() * 1e6);
+        samples.off_cpu += self.wall.saturating_sub(self.cpu);
+        self.wall = Duration::ZERO;
+        self.cpu = Duration::ZERO;
+    }
+}
+
+/// The per-step figures that attribute late plant steps (see [`PlantReport`]).
+#[derive(Debug, Default)]
+struct StallSamples {
+    sleep_overshoot: Vec<f64>,
+    work: Vec<f64>,
+    work_cpu: Vec<f64>,
+    off_cpu: Duration,
+}
+
+impl StallSamples {
+    fn with_capacity(n: usize) -> StallSamples {
+        StallSamples {
+            sleep_overshoot: Vec::with_capacity(n),
+            work: Vec::with_capacity(n),
+            work_cpu: Vec::with_capacity(n),
+            off_cpu: Duration::ZERO,
+        }
+    }
+
+    fn waited(&mut self, overshoot: Option<Duration>) {
+        if let Some(o) = overshoot {
+            self.sleep_overshoot.push(o.as_secs_f64() * 1e6);
         }
     }
 }
@@ -297,15 +405,35 @@ pub fn run_plant_role_realtime(
     let mut latency: Vec<f64> = Vec::with_capacity(s.steps + 1);
     let mut jitter: Vec<f64> = Vec::with_capacity(s.steps.saturating_mul(sub) + 1);
     let mut past_deadline: Vec<f64> = Vec::with_capacity(s.steps + 1);
+    let mut stalls = StallSamples::with_capacity(s.steps.saturating_mul(sub) + 1);
+    let cpus = crate::os_sched::pinned_cores();
+    let mut os_start: Option<OsSample> = None;
     let result = realtime_loop(
         s,
         spec,
         &mut law,
         plant.as_mut(),
         &mut rep,
-        (&mut latency, &mut jitter, &mut past_deadline),
-        (dt, h, sub, steps),
+        (
+            &mut latency,
+            &mut jitter,
+            &mut past_deadline,
+            &mut stalls,
+            &mut os_start,
+        ),
+        (dt, h, sub, steps, cpus.as_deref()),
     );
+    rep.sleep_overshoot_us = LatencyUs::of(&mut stalls.sleep_overshoot);
+    rep.work_us = LatencyUs::of(&mut stalls.work);
+    rep.work_cpu_us = LatencyUs::of(&mut stalls.work_cpu);
+    rep.work_off_cpu_ms = stalls.off_cpu.as_secs_f64() * 1e3;
+    if let Some(start) = os_start {
+        let described = cpus.as_deref().map_or_else(
+            || "all".to_owned(),
+            |c| c.iter().map(usize::to_string).collect::<Vec<_>>().join(","),
+        );
+        rep.os = OsSample::now(cpus.as_deref()).since(&start, described);
+    }
     rep.miss_return_us = LatencyUs::of(&mut past_deadline);
     rep.loop_latency_us = LatencyUs::of(&mut latency);
     rep.step_jitter_us = LatencyUs::of(&mut jitter);
@@ -354,9 +482,16 @@ fn realtime_loop(
     law: &mut SafeLaw,
     plant: &mut dyn feasible_plant::Plant,
     rep: &mut PlantReport,
-    (latency, jitter, past_deadline): (&mut Vec<f64>, &mut Vec<f64>, &mut Vec<f64>),
-    (dt, h, sub, steps): (f64, f64, usize, u64),
+    (latency, jitter, past_deadline, stalls, os_start): (
+        &mut Vec<f64>,
+        &mut Vec<f64>,
+        &mut Vec<f64>,
+        &mut StallSamples,
+        &mut Option<OsSample>,
+    ),
+    (dt, h, sub, steps, cpus): (f64, f64, usize, u64, Option<&[usize]>),
 ) -> Result<(), RunError> {
+    let mut work = WorkMeter::default();
     let n = plant.input_dim();
     let max_stale = s.realtime.max_stale_periods as u64;
     let step = Duration::from_secs_f64(h);
@@ -364,6 +499,13 @@ fn realtime_loop(
     let mut ep = PlantEndpoint::create(spec).map_err(ipc("plant"))?;
     ep.wait_for_controller().map_err(ipc("plant"))?;
     ep.wait_for_recorder().map_err(ipc("plant"))?;
+    // The liveness check of the controller runs on a time-shared thread off the plant's
+    // core, so that a missed deadline costs the plant an atomic and an unpark.
+    let plant_cpus = cpus.map(<[usize]>::to_vec);
+    ep.start_liveness_monitor(LIVENESS_MIN_INTERVAL, move || {
+        crate::os_sched::background_thread(plant_cpus.as_deref());
+    })
+    .map_err(ipc("plant"))?;
     let mut tau = vec![0.0; n];
     let mut applied = vec![0.0; n];
     let mut disturbance = vec![0.0; plant.applied_disturbance().len()];
@@ -378,7 +520,8 @@ fn realtime_loop(
         let tick0 = k.saturating_mul(sub as u64);
         let scheduled = t0 + step.mul_f64(tick0 as f64);
         if k > 0 {
-            wait_until(scheduled, SPIN);
+            stalls.waited(wait_until_measured(scheduled, SPIN));
+            work.resume();
             let late = Instant::now().saturating_duration_since(scheduled);
             jitter.push(late.as_secs_f64() * 1e6);
             if late > step {
@@ -417,6 +560,7 @@ fn realtime_loop(
         }
         ep.publish_state(&state).map_err(ipc("plant"))?;
         let published = Instant::now();
+        work.pause();
         let mut fresh = false;
         if k == 0 {
             // Lockstep for step 0; the clock starts when its control is in.
@@ -424,6 +568,7 @@ fn realtime_loop(
             latency.push(published.elapsed().as_secs_f64() * 1e6);
             held = Some(c);
             fresh = true;
+            *os_start = Some(OsSample::now(cpus));
             t0 = Instant::now();
         } else {
             // Also after the controller was lost: a restarted one is followed (its first
@@ -438,6 +583,7 @@ fn realtime_loop(
                         * 1e6,
                 );
             }
+            work.resume();
             rejoin(&mut ep, &mut lost, rep, k, &mut generation);
             match polled {
                 ControlPoll::OnTime(c) => {
@@ -476,7 +622,11 @@ fn realtime_loop(
         for j in 0..sub {
             if j > 0 {
                 let at = t0 + step.mul_f64((tick0 + j as u64) as f64);
-                wait_until(at, SPIN);
+                if k > 0 {
+                    work.finish(stalls);
+                }
+                stalls.waited(wait_until_measured(at, SPIN));
+                work.resume();
                 let late = Instant::now().saturating_duration_since(at);
                 jitter.push(late.as_secs_f64() * 1e6);
                 if late > step {
@@ -526,6 +676,12 @@ fn realtime_loop(
                 *a += w * d;
             }
         }
+        if k > 0 {
+            work.finish(stalls);
+        } else {
+            // Period 0 runs before the clock starts: not measured.
+            work = WorkMeter::default();
+        }
         if fallback_now {
             rep.fallback_steps += 1;
             rep.first_fallback_step.get_or_insert(k);
@@ -554,6 +710,7 @@ fn realtime_loop(
     ep.publish_state(&last).map_err(ipc("plant"))?;
     ep.finish(steps + 1, t_end).map_err(ipc("plant"))?;
     let stats = ep.stats();
+    rep.liveness_checks = stats.liveness_checks;
     rep.late_controls += stats.late_controls;
     rep.deadline_misses += stats.deadline_misses;
     rep.last_control_seq = held.map(|c| c.seq);
