@@ -426,8 +426,8 @@ fn print_plant(r: &Option<PlantReport>) {
         r.plant_rate_hz, r.control_rate_hz, r.fallback, r.max_stale_periods
     );
     println!(
-        "  deadlines              {} missed, {} late controls, {} overruns",
-        r.deadline_misses, r.late_controls, r.overruns
+        "  deadlines              {} missed ({} with the state published after the deadline), {} late controls, {} overruns",
+        r.deadline_misses, r.misses_published_late, r.late_controls, r.overruns
     );
     if r.controller_restarts > 0 || r.controller_lost_at_step.is_some() {
         println!(

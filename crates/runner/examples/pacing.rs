@@ -48,8 +48,21 @@ fn calibrate(us: f64) -> u64 {
     ((us / best) * 1000.0).max(1.0) as u64
 }
 
+/// Minor and major page faults of the calling thread (`/proc/thread-self/stat` fields 10
+/// and 12).
+fn faults() -> (u64, u64) {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").unwrap_or_default();
+    let rest: Vec<&str> = stat
+        .rsplit_once(')')
+        .map_or(vec![], |(_, r)| r.split_whitespace().collect());
+    let at = |i: usize| rest.get(i).and_then(|v| v.parse().ok()).unwrap_or(0);
+    // `rest` starts at field 3.
+    (at(7), at(9))
+}
+
 fn work_mode(seconds: f64, us: f64) {
     let rounds = calibrate(us);
+    let f0 = faults();
     let h = Duration::from_millis(1);
     let steps = (seconds * 1e3) as u64;
     let (mut late, mut wall, mut cpu) = (
@@ -67,9 +80,12 @@ fn work_mode(seconds: f64, us: f64) {
         cpu.push(thread_cpu().saturating_sub(c).as_secs_f64() * 1e6);
         wall.push(w.elapsed().as_secs_f64() * 1e6);
     }
+    let f1 = faults();
     println!(
-        "fixed block of {rounds} rounds (~{us} us), spin {} us",
-        SPIN.as_micros()
+        "fixed block of {rounds} rounds (~{us} us), spin {} us; page faults minor {} major {}",
+        SPIN.as_micros(),
+        f1.0 - f0.0,
+        f1.1 - f0.1
     );
     println!("what          p50_us   p99_us  p999_us   max_us  samples");
     for (name, v) in [
@@ -95,6 +111,11 @@ fn main() {
         nice: None,
         core,
     });
+    if args.iter().any(|a| a == "mlock") {
+        use nix::sys::mman::{MlockAllFlags, mlockall};
+        let r = mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE);
+        println!("mlockall: {r:?}");
+    }
     if args.get(3).is_some_and(|s| s == "work") {
         let us: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(50.0);
         println!("scheduling: {got}; {seconds} s, h = 1 ms");
@@ -105,7 +126,7 @@ fn main() {
     println!("spin_us   p50_us   p99_us  p999_us   max_us  samples");
     let h = Duration::from_millis(1);
     let steps = (seconds * 1e3) as u64;
-    for spin_us in [0u64, 20, 50, 100, 150, 300] {
+    for spin_us in [0u64, 20, 50, 100, 150, 300, 600, 900] {
         let spin = Duration::from_micros(spin_us);
         let mut late = Vec::with_capacity(steps as usize);
         let t0 = Instant::now() + h;

@@ -119,6 +119,11 @@ pub struct PlantReport {
     /// Periods whose control had not arrived by its deadline (including every period
     /// after the controller was lost).
     pub deadline_misses: u64,
+    /// Of the deadline misses, those whose state the plant published only after the
+    /// deadline had passed (the plant itself was late: no controller could have made
+    /// it). The rest are controls that came too late for a state published in time.
+    #[serde(default)]
+    pub misses_published_late: u64,
     /// Plant steps that started more than one plant step after their scheduled instant.
     pub overruns: u64,
     /// From the publication of state `k` to the plant's receipt of control `k`, for every
@@ -576,6 +581,9 @@ fn realtime_loop(
             let deadline = scheduled + deadline_after;
             let polled = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
             if !matches!(polled, ControlPoll::OnTime(_)) {
+                if published >= deadline {
+                    rep.misses_published_late += 1;
+                }
                 past_deadline.push(
                     Instant::now()
                         .saturating_duration_since(deadline)

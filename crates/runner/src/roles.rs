@@ -238,8 +238,11 @@ pub fn run_controller_role(
                     mode: mode.code(),
                     ..Diagnostics::empty(k)
                 };
-                let rec = writer.as_ref().map(|_| {
-                    TraceRecord::from_report(
+                ep.publish(&control, &diagnostics)
+                    .map_err(ipc("controller"))?;
+                // The trace (it allocates) only after the control is out.
+                if let Some(w) = writer.as_mut() {
+                    let rec = TraceRecord::from_report(
                         k,
                         k as f64 * s.controller.dt,
                         &out.x,
@@ -247,11 +250,7 @@ pub fn run_controller_role(
                         out.terminal_level,
                         n,
                         m,
-                    )
-                });
-                ep.publish(&control, &diagnostics)
-                    .map_err(ipc("controller"))?;
-                if let (Some(w), Some(rec)) = (writer.as_mut(), rec) {
+                    );
                     w.write(&rec)?;
                 }
             }
