@@ -116,8 +116,8 @@ pub struct PlantReport {
     pub last_control_seq: Option<u64>,
     /// Controls received after their deadline.
     pub late_controls: u64,
-    /// Periods whose control had not arrived by its deadline (including every period
-    /// after the controller was lost).
+    /// Periods whose control had not arrived by its deadline, or was read only after it
+    /// (including every period after the controller was lost).
     pub deadline_misses: u64,
     /// Of the deadline misses, those whose state the plant published only after the
     /// deadline had passed (the plant itself was late: no controller could have made
@@ -126,7 +126,8 @@ pub struct PlantReport {
     pub misses_published_late: u64,
     /// Plant steps that started more than one plant step after their scheduled instant.
     pub overruns: u64,
-    /// From the publication of state `k` to the plant's receipt of control `k`, for every
+    /// From the start of the publication of state `k` to the plant's receipt of control
+    /// `k` (a controller that preempts the plant while it publishes is inside it), for every
     /// control `k` received (a late one is noticed at the plant step boundary after it
     /// arrived).
     pub loop_latency_us: LatencyUs,
@@ -563,8 +564,10 @@ fn realtime_loop(
         if fallback_prev {
             state.flags |= state_flags::FALLBACK_APPLIED;
         }
-        ep.publish_state(&state).map_err(ipc("plant"))?;
+        // Latencies count from the start of the publication: a controller that preempts
+        // the plant inside it (a higher priority on the same core) is inside the figure.
         let published = Instant::now();
+        ep.publish_state(&state).map_err(ipc("plant"))?;
         work.pause();
         let mut fresh = false;
         if k == 0 {
@@ -579,17 +582,26 @@ fn realtime_loop(
             // Also after the controller was lost: a restarted one is followed (its first
             // controls arrive here) and the fallback is left once they are fresh.
             let deadline = scheduled + deadline_after;
-            let polled = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
+            let mut polled = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
+            let returned = Instant::now();
+            if let ControlPoll::OnTime(c) = polled
+                && returned > deadline
+            {
+                // The awaited control, but read only after the deadline (the plant was
+                // late to publish, or was preempted while publishing): a miss and a late
+                // control, though the endpoint found it at its first look.
+                latency.push(returned.saturating_duration_since(published).as_secs_f64() * 1e6);
+                rep.deadline_misses += 1;
+                rep.late_controls += 1;
+                fresh = true;
+                polled = ControlPoll::Late(c);
+            }
             if !matches!(polled, ControlPoll::OnTime(_)) {
                 if published >= deadline {
                     rep.misses_published_late += 1;
                 }
-                past_deadline.push(
-                    Instant::now()
-                        .saturating_duration_since(deadline)
-                        .as_secs_f64()
-                        * 1e6,
-                );
+                past_deadline
+                    .push(returned.saturating_duration_since(deadline).as_secs_f64() * 1e6);
             }
             work.resume();
             rejoin(&mut ep, &mut lost, rep, k, &mut generation);
