@@ -14,7 +14,8 @@
 //! (`CLOCK_THREAD_CPUTIME_ID`) of each block. The block does the same work every time,
 //! so a block that takes milliseconds was not running (preempted, interrupted, or its
 //! vCPU descheduled), and a CPU time of milliseconds means the kernel counted as ours
-//! time that the hypervisor did not report as steal.
+//! time that the hypervisor did not report as steal. The thread's page faults over the
+//! run are printed too; a trailing `mlock` locks all memory first (`mlockall`).
 #![allow(missing_docs)]
 
 use std::time::{Duration, Instant};
