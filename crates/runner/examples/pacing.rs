@@ -15,7 +15,9 @@
 //! so a block that takes milliseconds was not running (preempted, interrupted, or its
 //! vCPU descheduled), and a CPU time of milliseconds means the kernel counted as ours
 //! time that the hypervisor did not report as steal. The thread's page faults over the
-//! run are printed too; a trailing `mlock` locks all memory first (`mlockall`).
+//! run are printed too; a trailing `mlock` locks all memory first (`mlockall`), and a
+//! trailing `busy` starts a `SCHED_IDLE` thread on the same CPU that spins whenever nothing
+//! else runs there, so that the vCPU never halts between wake-ups.
 #![allow(missing_docs)]
 
 use std::time::{Duration, Instant};
@@ -112,6 +114,31 @@ fn main() {
         nice: None,
         core,
     });
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    if args.iter().any(|a| a == "busy") {
+        let flag = std::sync::Arc::clone(&stop);
+        let on = core;
+        std::thread::spawn(move || {
+            use thread_priority::{
+                NormalThreadSchedulePolicy, ThreadPriority, ThreadSchedulePolicy,
+                set_thread_priority_and_policy, thread_native_id,
+            };
+            let r = set_thread_priority_and_policy(
+                thread_native_id(),
+                ThreadPriority::Min,
+                ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Idle),
+            );
+            if let Some(c) = on {
+                let mut set = nix::sched::CpuSet::new();
+                let _ = set.set(c);
+                let _ = nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &set);
+            }
+            println!("busy thread: SCHED_IDLE {r:?}");
+            while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                std::hint::spin_loop();
+            }
+        });
+    }
     if args.iter().any(|a| a == "mlock") {
         use nix::sys::mman::{MlockAllFlags, mlockall};
         let r = mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE);
