@@ -89,6 +89,13 @@ fn a_missed_deadline_does_not_allocate_with_the_liveness_monitor() {
             poll += b - a;
         }
     }
+    // The monitor runs at normal priority: on a loaded machine its first check may come
+    // late, so wait for it, bounded below the controller's own 2 s limit for a silent
+    // plant (common/mod.rs, test_timeouts: 40 periods of 50 ms).
+    let until = Instant::now() + Duration::from_millis(1500);
+    while plant.stats().liveness_checks == 0 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(10));
+    }
     plant.finish(STEPS, 0.0).unwrap();
     let (c_wait, _) = controller.join().unwrap();
     let stats = plant.stats();
