@@ -54,6 +54,7 @@ pub use os_stats::OsStats;
 pub use plant::{build_plant, split_state};
 pub use realtime::{
     LIVENESS_MIN_INTERVAL, LatencyUs, PlantReport, SPIN, run_plant_role_realtime, wait_until,
+    wait_until_measured,
 };
 pub use roles::{
     default_timeouts, run_controller_role, run_plant_role, run_plant_role_reporting,
