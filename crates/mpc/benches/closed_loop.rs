@@ -2,7 +2,8 @@
 //! robots and horizons, without building the application (no rapier, no IPC):
 //!
 //! `cargo bench -p feasible-mpc --bench closed_loop -- [ROBOT..] [N..] [--quick] [--exact]`
-//! (`--exact`: the suboptimal controller's clarabel solves at full accuracy only)
+//! (`--exact`: the suboptimal controller's clarabel solves at full accuracy only;
+//! `--no-early`: fast solves without the early stop, `SuboptimalOptions::early_stop`)
 //!
 //! e.g. `-- arm7 20` runs only arm7 at N = 20 with the full settings (1000 steps, a kick
 //! every 100). Prints the same table as `feasible bench`.
@@ -41,6 +42,7 @@ fn main() {
         BenchSettings::full()
     };
     settings.fast_solve = !args.iter().any(|a| a == "--exact");
+    settings.early_stop = !args.iter().any(|a| a == "--no-early");
     let report = bench::run(&robots, &horizons, &settings).expect("bench run");
     print!("{}", report.table());
 }

@@ -4,7 +4,8 @@
 //! fastest, median, p99 and max of each over the repeats, with the iteration counts.
 //!
 //! `cargo bench -p feasible-mpc --bench recompute -- [ROBOT] [N] [--reps R] [--only restart|decrease] [--exact]`
-//! (`--exact`: full-accuracy solves only, `SuboptimalOptions::fast_solve = false`)
+//! (`--exact`: full-accuracy solves only, `SuboptimalOptions::fast_solve = false`;
+//! `--no-early`: the fast solve without `SuboptimalOptions::early_stop`)
 //! (`--only` loops one kind, for `perf record`).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
@@ -17,11 +18,17 @@ use feasible_mpc::{
     Controller, LinearModel, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions,
 };
 
-fn controller(p: &RobotProblem, horizon: usize, fast: bool) -> SuboptimalMpc<LinearModel> {
+fn controller(
+    p: &RobotProblem,
+    horizon: usize,
+    fast: bool,
+    early: bool,
+) -> SuboptimalMpc<LinearModel> {
     let opts = SuboptimalOptions {
         mu: 0.1,
         candidates: false,
         fast_solve: fast,
+        early_stop: fast && early,
         ..SuboptimalOptions::default()
     };
     SuboptimalMpc::new_linear(p.dual_mode(horizon), opts).expect("controller")
@@ -52,6 +59,7 @@ fn main() {
     let mut reps = 200usize;
     let mut only: Option<String> = None;
     let fast = !args.iter().any(|a| a == "--exact");
+    let early = !args.iter().any(|a| a == "--no-early");
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
@@ -77,7 +85,7 @@ fn main() {
     let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
     let robot = Robot::from_urdf_file(&path).expect("robot URDF");
     let p = RobotProblem::new(&case, &robot).expect("robot problem");
-    let mut c = controller(&p, horizon, fast);
+    let mut c = controller(&p, horizon, fast, early);
     let n = p.model.nx();
     // x0: the largest 2^-k (q_init - q*, 0) with a feasible plan (as feasible bench).
     let mut s = 1.0;
@@ -140,4 +148,9 @@ fn main() {
     summary("restart", &mut t_restart, &i_restart);
     summary("decrease", &mut t_decrease, &i_decrease);
     println!("decrease-step modes: {modes:?}");
+    let (tried, passed) = c.early_stop_counts();
+    println!(
+        "settings: fast_solve {fast}, early_stop {}; early-stopped plans checked {tried}, passed {passed} (set-up steps included)",
+        fast && early
+    );
 }

@@ -288,6 +288,8 @@ pub struct BenchSettings {
     /// [`SuboptimalOptions::fast_solve`] of the suboptimal controller (`false`: every
     /// clarabel solve at full accuracy, as before the fast solve existed).
     pub fast_solve: bool,
+    /// [`SuboptimalOptions::early_stop`] of the suboptimal controller (with `fast_solve`).
+    pub early_stop: bool,
 }
 
 impl BenchSettings {
@@ -301,6 +303,7 @@ impl BenchSettings {
             seed: 7,
             mu: 0.1,
             fast_solve: true,
+            early_stop: true,
         }
     }
 
@@ -361,6 +364,9 @@ pub struct RatioRow {
     pub modes: [usize; 5],
     /// Optimal classical steps that found no plan.
     pub classical_failed: usize,
+    /// Early-stopped clarabel solves of the suboptimal controller whose plan was checked,
+    /// and how many passed ([`SuboptimalMpc::early_stop_counts`]; set-up steps included).
+    pub early_stop_checked_passed: [u64; 2],
 }
 
 /// Terminal-set computation time of one robot.
@@ -482,6 +488,7 @@ pub fn run_case(
     let opts = SuboptimalOptions {
         mu: settings.mu,
         fast_solve: settings.fast_solve,
+        early_stop: settings.fast_solve && settings.early_stop,
         ..SuboptimalOptions::default()
     };
     let mut sub =
@@ -616,6 +623,10 @@ pub fn run_case(
         ratio_classical: sum_oc / sum_sub,
         modes,
         classical_failed,
+        early_stop_checked_passed: {
+            let (c, p) = sub.early_stop_counts();
+            [c, p]
+        },
     };
     Ok(RunResult { rows, ratio })
 }
@@ -695,7 +706,7 @@ impl BenchReport {
         let _ = writeln!(s);
         let _ = writeln!(
             s,
-            "{:<8} {:>3}  {:>6} {:>12} {:>12} {:>12} {:>9} {:>9}  modes l/w/rc/rs/f",
+            "{:<8} {:>3}  {:>6} {:>12} {:>12} {:>12} {:>9} {:>9}  modes l/w/rc/rs/f  early checked/passed",
             "robot",
             "N",
             "s0",
@@ -708,7 +719,7 @@ impl BenchReport {
         for r in &self.ratios {
             let _ = writeln!(
                 s,
-                "{:<8} {:>3}  {:>6.3} {:>12.2} {:>12.2} {:>12.2} {:>9.1} {:>9.1}  {:?}",
+                "{:<8} {:>3}  {:>6.3} {:>12.2} {:>12.2} {:>12.2} {:>9.1} {:>9.1}  {:?}  {:?}",
                 r.robot,
                 r.horizon,
                 r.initial_scale,
@@ -717,7 +728,8 @@ impl BenchReport {
                 r.optimal_classical_mean_us,
                 r.ratio_dual_mode,
                 r.ratio_classical,
-                r.modes
+                r.modes,
+                r.early_stop_checked_passed
             );
         }
         let _ = writeln!(s);

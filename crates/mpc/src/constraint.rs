@@ -77,6 +77,15 @@ impl BoxConstraints {
         box_violation(x, &self.x_min, &self.x_max)
     }
 
+    /// Whether some entry of `u` lies on (or beyond) its input bound, as after
+    /// [`Self::saturate_u`] clamped it.
+    pub fn saturates(&self, u: &[f64]) -> bool {
+        u.iter()
+            .zip(&self.u_min)
+            .zip(&self.u_max)
+            .any(|((v, lo), hi)| v <= lo || v >= hi)
+    }
+
     /// Clamp `u` into the input box in place.
     pub fn saturate_u(&self, u: &mut [f64]) {
         for ((v, lo), hi) in u.iter_mut().zip(&self.u_min).zip(&self.u_max) {

@@ -51,8 +51,13 @@
 //! (or the tightened problem is infeasible), the exact problem is solved. arm7, N = 20:
 //! time-0 restart 9 iterations at ~240 us instead of 13 at ~460 us.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultInfo, DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use nalgebra::DMatrix;
 
 use crate::constraint::{BoxConstraints, DECREASE_MARGIN, SOLVER_MARGIN, Terminal, TerminalSet};
@@ -103,6 +108,10 @@ pub enum Accuracy {
 /// `c` by this fraction of themselves.
 pub const FAST_MARGIN: f64 = 1e-3;
 
+/// Fewest interior-point iterations before [`ConicMpc::set_early_stop`] may stop a solve
+/// (clarabel's initial point, iteration 0, is not a plan of the tightened problem).
+pub const EARLY_MIN_ITER: u32 = 1;
+
 /// Outcome of one solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConicOutcome {
@@ -114,6 +123,9 @@ pub struct ConicOutcome {
     pub solve_time_s: f64,
     /// Objective value (without constants).
     pub objective: f64,
+    /// The solve was stopped early by [`ConicMpc::set_early_stop`] (the plan is the
+    /// interior-point iterate at that point, not an optimum; it must be checked).
+    pub early: bool,
 }
 
 /// A linear-MPC conic problem with a reusable clarabel solver.
@@ -130,6 +142,9 @@ pub struct ConicMpc {
     dec_margin: f64,
     objective: Objective,
     ax0: Vec<f64>,
+    /// Early-stop tolerance on clarabel's relative primal residual, as `f64` bits (0 = off),
+    /// shared with the termination callback (installed once, see [`Self::set_early_stop`]).
+    early_tol: Option<Arc<AtomicU64>>,
     #[cfg(test)]
     a_csc: CscMatrix<f64>,
     #[cfg(test)]
@@ -435,11 +450,44 @@ impl ConicMpc {
             dec_margin: DECREASE_MARGIN + fast,
             objective: spec.objective,
             ax0: vec![0.0; n],
+            early_tol: None,
             #[cfg(test)]
             a_csc: am.clone(),
             #[cfg(test)]
             cones: bl.cones.clone(),
         })
+    }
+
+    /// Stop the interior-point method as soon as its iterate is primal feasible to
+    /// `primal_tol` (clarabel's relative primal residual `res_primal`, checked after at least
+    /// [`EARLY_MIN_ITER`] iterations), whatever the duality gap; `None` turns it off.
+    ///
+    /// The suboptimal controller needs a feasible plan, not the optimum ("feasibility
+    /// implies stability"): an interior-point iterate keeps its slacks strictly inside the
+    /// cones, so once the equality and inequality residuals are small against the
+    /// tightening of an [`Accuracy::Fast`] problem the inputs, rolled out on the model, meet
+    /// the untightened constraints. That is not assumed: the caller checks the plan exactly
+    /// as any other. The first call installs clarabel's termination callback (one `Box`
+    /// and one `Arc`, at set-up); later calls only store the tolerance (no allocation).
+    pub fn set_early_stop(&mut self, primal_tol: Option<f64>) {
+        let bits = primal_tol.filter(|t| *t > 0.0).map_or(0, f64::to_bits);
+        if let Some(t) = &self.early_tol {
+            t.store(bits, Ordering::Relaxed);
+            return;
+        }
+        if bits == 0 {
+            return;
+        }
+        let tol = Arc::new(AtomicU64::new(bits));
+        let seen = Arc::clone(&tol);
+        self.solver
+            .set_termination_callback(move |info: &DefaultInfo<f64>| {
+                let bits = seen.load(Ordering::Relaxed);
+                bits != 0
+                    && info.iterations >= EARLY_MIN_ITER
+                    && info.res_primal <= f64::from_bits(bits)
+            });
+        self.early_tol = Some(tol);
     }
 
     /// Solve for the state `x0`. `guess` (stage-major `N*m`) is the proximity target;
@@ -458,6 +506,7 @@ impl ConicMpc {
             iterations: 0,
             solve_time_s: 0.0,
             objective: f64::INFINITY,
+            early: false,
         };
         if x0.len() != n || guess.len() != self.horizon * m || plan_out.len() != self.horizon * m {
             return fail;
@@ -495,10 +544,12 @@ impl ConicMpc {
         }
         self.solver.solve();
         let sol = &self.solver.solution;
-        let solved = matches!(
-            sol.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-        );
+        let early = sol.status == SolverStatus::CallbackTerminated;
+        let solved = early
+            || matches!(
+                sol.status,
+                SolverStatus::Solved | SolverStatus::AlmostSolved
+            );
         if solved {
             plan_out[..self.horizon * m].copy_from_slice(&sol.x[..self.horizon * m]);
         }
@@ -507,6 +558,7 @@ impl ConicMpc {
             iterations: sol.iterations,
             solve_time_s: sol.solve_time,
             objective: sol.obj_val,
+            early,
         }
     }
 }

@@ -14,7 +14,7 @@ mod suboptimal;
 
 pub use lqr_law::LqrController;
 pub use optimal::{DualModeCost, OptimalMpc};
-pub use plan::{MpcProblem, PlanEval};
+pub use plan::{LOCAL_INVARIANCE_MARGIN, MpcProblem, PlanEval};
 pub use sqp::SqpOptions;
 pub use suboptimal::{Fallback, SuboptimalMpc, SuboptimalOptions};
 

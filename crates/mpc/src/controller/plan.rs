@@ -1,6 +1,6 @@
 //! The MPC problem data shared by all controllers, and the allocation-free plan check.
 
-use crate::constraint::{BoxConstraints, CHECK_TOL, ORIGIN_TOL, Terminal};
+use crate::constraint::{BoxConstraints, CHECK_TOL, ORIGIN_TOL, Terminal, TerminalSet};
 use crate::cost::QuadraticCost;
 use crate::error::MpcError;
 use crate::model::{PredictionModel, rollout};
@@ -35,6 +35,10 @@ pub struct PlanEval {
     /// Terminal level.
     pub terminal_level: f64,
 }
+
+/// Relative decrease of `x'Px` per local-law step that [`MpcProblem::local_plans_certified`]
+/// requires (strict invariance, so that rounding in the rollout cannot leave `W`).
+pub const LOCAL_INVARIANCE_MARGIN: f64 = 1e-9;
 
 /// What a plan of the wrong size (or a failed rollout) evaluates to.
 const INVALID_PLAN: PlanEval = PlanEval {
@@ -133,6 +137,80 @@ impl<M: PredictionModel> MpcProblem<M> {
             violation,
             phi,
             full_cost: full,
+            terminal_level: level,
+        }
+    }
+
+    /// Whether the stage costs of every local-law plan from a state in `W` are provably
+    /// weighted by `theta = 0`, so that [`Self::certified_local_eval`] may skip the
+    /// per-stage membership tests and cost evaluations of [`Self::check_rolled`]. True only
+    /// for a linear model and an ellipsoid `W = {x : x'Px <= alpha}` with local law
+    /// `u = -Kx` that is strictly invariant, checked here once: `P - A_cl' P A_cl - rho P`
+    /// is positive definite (a Cholesky factorisation), `A_cl = A - BK`, `rho =`
+    /// [`LOCAL_INVARIANCE_MARGIN`]. Then `x_{j+1}'Px_{j+1} <= (1 - rho) x_j'Px_j` along the
+    /// unsaturated rollout, so from `x_0` accepted by [`TerminalSet::contains`] every
+    /// predicted state is accepted too (`rho` is far above the rounding of the rollout) and
+    /// `phi = 0` (15)-(16). This is the positive invariance of `W` under `h_L` that the
+    /// dual-mode design requires (Section III), verified numerically instead of assumed. A
+    /// saturated stage leaves the linear closed loop; the certified evaluation then falls
+    /// back to the full check. Nonlinear models, polytopes and sets that fail the test keep
+    /// the full check.
+    pub fn local_plans_certified(&self) -> bool {
+        let n = self.nx();
+        let Some(lin) = self.model.as_linear() else {
+            return false;
+        };
+        let Terminal::Set {
+            set: TerminalSet::Ellipsoid { p, alpha },
+            k,
+        } = &self.terminal
+        else {
+            return false;
+        };
+        if !(alpha.is_finite() && *alpha > 0.0) || k.nrows() != self.nu() || k.ncols() != n {
+            return false;
+        }
+        let acl = lin.a() - lin.b() * k;
+        let d = p - acl.transpose() * p * &acl - p * LOCAL_INVARIANCE_MARGIN;
+        let d = (&d + d.transpose()) * 0.5;
+        d.cholesky().is_some()
+    }
+
+    /// [`Self::check_rolled`] for a local-law plan from a state in `W` when
+    /// [`Self::local_plans_certified`] holds: the same box and terminal checks on the
+    /// rolled-out plan, but `phi = 0` by invariance instead of a membership test and a stage
+    /// cost per stage (bit for bit what the full check returns, see the tests);
+    /// `full_cost` is not computed (NaN). If a stage of `plan` is not `-K x_j` (the
+    /// saturation acted), the full check runs instead.
+    pub fn certified_local_eval(&self, plan: &[f64], states: &[f64]) -> PlanEval {
+        let (n, m, nh) = (self.nx(), self.nu(), self.horizon);
+        if plan.len() != nh * m || states.len() != (nh + 1) * n {
+            return INVALID_PLAN;
+        }
+        let mut violation: f64 = 0.0;
+        for j in 0..nh {
+            let u = &plan[j * m..(j + 1) * m];
+            let uv = self.bounds.u_violation(u);
+            if uv > 0.0 || self.bounds.saturates(u) {
+                // The saturation may have acted: not the linear closed loop.
+                return self.check_rolled(plan, states);
+            }
+            violation = violation.max(uv);
+            if j >= 1 {
+                violation = violation.max(self.bounds.x_violation(&states[j * n..(j + 1) * n]));
+            }
+        }
+        let x_n = &states[nh * n..(nh + 1) * n];
+        violation = violation.max(self.bounds.x_violation(x_n));
+        let boxes_ok = violation <= CHECK_TOL;
+        let level = self.terminal.level(x_n);
+        let terminal_ok = x_n.iter().all(|v| v.is_finite()) && level <= 1.0 + CHECK_TOL;
+        violation = violation.max((level - 1.0).max(0.0));
+        PlanEval {
+            feasible: violation.is_finite() && boxes_ok && terminal_ok,
+            violation,
+            phi: 0.0,
+            full_cost: f64::NAN,
             terminal_level: level,
         }
     }

@@ -85,7 +85,26 @@ pub struct SuboptimalOptions {
     /// back to the exact one.
     /// `feasible bench` turns it on ([`crate::bench::BenchSettings::fast_solve`]).
     pub fast_solve: bool,
+    /// With [`Self::fast_solve`]: stop the fast solve early, as soon as clarabel's iterate
+    /// is primal feasible to [`EARLY_TOL_DECREASE`] (decrease problem) or
+    /// [`EARLY_TOL_RESTART`] (restart problem), whatever its duality gap
+    /// ([`ConicMpc::set_early_stop`]); the iterate's inputs are rolled out and checked on the
+    /// model like every plan, and if they fail, the fast solve runs to its tolerances, then
+    /// the exact one. `false` (the default): no early stop. Counts in
+    /// [`SuboptimalMpc::early_stop_counts`].
+    pub early_stop: bool,
 }
+
+/// Early-stop tolerance (clarabel's relative primal residual) of the decrease problem.
+/// arm7 N = 20 after a push: the iterate passes the exact check from 1e-2 on (4 of the 9
+/// iterations of the fast solve); 1e-3 keeps a factor 10 (same 4 iterations there).
+pub const EARLY_TOL_DECREASE: f64 = 1e-3;
+
+/// Early-stop tolerance of the restart problem (no decrease cone). arm7 N = 20 at time 0:
+/// the proximity target (the local-law rollout) ends outside `W`, the terminal ellipsoid is
+/// active at the solution, and the rolled-out iterate still leaves `W` by 1.5 % at a
+/// residual of 1e-4 (7 iterations); it passes at 1e-5 (8 iterations of 9).
+pub const EARLY_TOL_RESTART: f64 = 1e-5;
 
 impl Default for SuboptimalOptions {
     fn default() -> Self {
@@ -97,6 +116,7 @@ impl Default for SuboptimalOptions {
             fallback: Fallback::SaturatedGuess,
             candidates: true,
             fast_solve: false,
+            early_stop: false,
         }
     }
 }
@@ -121,8 +141,6 @@ pub struct SuboptimalMpc<M> {
     polish: Option<DMatrix<f64>>,
     has_prev: bool,
     k: usize,
-    prev_plan: Vec<f64>,
-    prev_states: Vec<f64>,
     prev_phi: f64,
     prev_l: f64,
     guess: Vec<f64>,
@@ -135,6 +153,11 @@ pub struct SuboptimalMpc<M> {
     spare: Vec<f64>,
     spare_states: Vec<f64>,
     report: StepReport,
+    /// [`MpcProblem::local_plans_certified`], computed once: local steps skip the check.
+    local_certified: bool,
+    /// Early-stopped solves whose plan was checked, and those that passed.
+    early_tried: u64,
+    early_passed: u64,
 }
 
 impl<M> std::fmt::Debug for SuboptimalMpc<M> {
@@ -144,6 +167,17 @@ impl<M> std::fmt::Debug for SuboptimalMpc<M> {
             .field("opts", &self.opts)
             .finish()
     }
+}
+
+/// Which conic solve [`SuboptimalMpc::search_checked`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// The fast solve stopped at the first primal-feasible iterate.
+    Early,
+    /// The fast solve to its (reduced) tolerances.
+    Fast,
+    /// The full-accuracy solve.
+    Exact,
 }
 
 /// The plan passes (7), the stability constraint and, when there is a bound, the decrease.
@@ -273,15 +307,15 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         polish: Option<DMatrix<f64>>,
     ) -> Self {
         let (n, m, nh) = (problem.nx(), problem.nu(), problem.horizon);
+        let local_certified = problem.local_plans_certified();
         Self {
+            local_certified,
             problem,
             opts,
             planner,
             polish,
             has_prev: false,
             k: 0,
-            prev_plan: vec![0.0; nh * m],
-            prev_states: vec![0.0; (nh + 1) * n],
             prev_phi: f64::NAN,
             prev_l: f64::NAN,
             guess: vec![0.0; nh * m],
@@ -293,7 +327,22 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             spare: vec![0.0; nh * m],
             spare_states: vec![0.0; (nh + 1) * n],
             report: StepReport::new(n, m, nh),
+            early_tried: 0,
+            early_passed: 0,
         }
+    }
+
+    /// Whether local steps (state in `W`) skip the check of the local-law plan because
+    /// [`MpcProblem::local_plans_certified`] holds (computed once at construction).
+    pub fn local_check_skipped(&self) -> bool {
+        self.local_certified
+    }
+
+    /// `(checked, passed)`: how many early-stopped solves ([`SuboptimalOptions::early_stop`])
+    /// returned a plan that was checked on the model, and how many of those passed (the
+    /// others fell back to the full fast solve). Counted since construction.
+    pub fn early_stop_counts(&self) -> (u64, u64) {
+        (self.early_tried, self.early_passed)
     }
 
     /// The problem this controller solves.
@@ -325,9 +374,16 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         }
     }
 
-    /// Run the configured planner from `guess` into `work`; returns (found, iters, time).
-    /// `fast`: the reduced-accuracy conic solver (`false` if there is none).
-    fn plan_search(&mut self, x: &[f64], bound: Option<f64>, fast: bool) -> (bool, u32, f64) {
+    /// Run the configured planner from `guess` into `work`; returns (found, early, iters,
+    /// time). `stage`: which conic solve (the fast ones fall back to the exact solver if
+    /// there is none).
+    fn plan_search(
+        &mut self,
+        x: &[f64],
+        bound: Option<f64>,
+        stage: Stage,
+    ) -> (bool, bool, u32, f64) {
+        let fast = stage != Stage::Exact;
         match &mut self.planner {
             Planner::Conic {
                 decrease,
@@ -341,12 +397,20 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
                     (_, true) => decrease,
                     (_, false) => restart,
                 };
+                if fast {
+                    let tol = if bound.is_some() {
+                        EARLY_TOL_DECREASE
+                    } else {
+                        EARLY_TOL_RESTART
+                    };
+                    solver.set_early_stop((stage == Stage::Early).then_some(tol));
+                }
                 let o = solver.solve(x, &self.guess, bound, &mut self.work);
-                (o.solved, o.iterations, o.solve_time_s)
+                (o.solved, o.early, o.iterations, o.solve_time_s)
             }
             Planner::Sqp(sqp) => {
                 let o = sqp.find(&self.problem, x, &self.guess, bound, &mut self.work);
-                (o.0, o.1, 0.0)
+                (o.0, false, o.1, 0.0)
             }
         }
     }
@@ -361,16 +425,32 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         tol: f64,
     ) -> (Option<PlanEval>, u32, f64) {
         let has_fast = matches!(self.planner, Planner::Conic { fast: Some(_), .. });
+        let early_on = has_fast && self.opts.early_stop;
         let (mut iters, mut time) = (0, 0.0);
-        for fast in [true, false] {
-            if fast && !has_fast {
+        // An early-stop solve that ran to clarabel's own termination (converged, infeasible
+        // or failed) is exactly the fast solve: that is then not run again.
+        let mut skip_fast = !has_fast;
+        for stage in [Stage::Early, Stage::Fast, Stage::Exact] {
+            if (stage == Stage::Fast && skip_fast) || (stage == Stage::Early && !early_on) {
                 continue;
             }
-            let (found, it, t) = self.plan_search(x, bound, fast);
+            let (found, early, it, t) = self.plan_search(x, bound, stage);
             iters += it;
             time += t;
-            if found && let Some(e) = self.accept_work(x, bound, tol, f64::INFINITY) {
+            let accepted = if found {
+                self.accept_work(x, bound, tol, f64::INFINITY)
+            } else {
+                None
+            };
+            if early && found {
+                self.early_tried += 1;
+                self.early_passed += u64::from(accepted.is_some());
+            }
+            if let Some(e) = accepted {
                 return (Some(e), iters, time);
+            }
+            if stage == Stage::Early && !early {
+                skip_fast = true;
             }
         }
         (None, iters, time)
@@ -407,7 +487,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         for j in 0..nh {
             let (done, rest) = self.work_states.split_at_mut((j + 1) * n);
             let xj = &done[j * n..];
-            let predicted = &self.prev_states[(j + 1) * n..(j + 2) * n];
+            let predicted = &self.report.predicted[(j + 1) * n..(j + 2) * n];
             for ((d, a), p) in self.dx.iter_mut().zip(xj).zip(predicted) {
                 *d = a - p;
             }
@@ -431,9 +511,12 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         let r = &mut self.report;
         r.k = k;
         r.mode = mode;
-        r.plan.copy_from_slice(&self.work);
-        r.predicted.copy_from_slice(&self.work_states);
-        r.control.copy_from_slice(&self.work[..m]);
+        // The report's buffers become the previous plan and prediction (read by the next
+        // step's shift and candidate C1); `work` takes the old ones as scratch. A swap, not a
+        // copy: the local step is memory-bound when the caches are cold.
+        std::mem::swap(&mut r.plan, &mut self.work);
+        std::mem::swap(&mut r.predicted, &mut self.work_states);
+        r.control.copy_from_slice(&r.plan[..m]);
         r.phi = eval.phi;
         r.terminal_level = eval.terminal_level;
         r.violation = eval.violation;
@@ -449,10 +532,8 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             r.certificate = false;
         }
         self.has_prev = mode != Mode::Failed;
-        self.prev_plan.copy_from_slice(&self.work);
-        self.prev_states.copy_from_slice(&self.work_states);
         self.prev_phi = eval.phi;
-        self.prev_l = self.problem.stage_cost(&x[..n], &self.work[..m]);
+        self.prev_l = self.problem.stage_cost(&x[..n], &self.report.plan[..m]);
     }
 }
 
@@ -469,7 +550,14 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         if self.problem.terminal.set().is_some_and(|w| w.contains(x)) {
             self.problem
                 .local_law_plan(x, &mut self.work, &mut self.work_states);
-            let eval = self.problem.check_rolled(&self.work, &self.work_states);
+            // The plan is still rolled out for the report (plan, predicted states); its
+            // check is skipped when the theory makes it pass (`local_plans_certified`).
+            let eval = if self.local_certified {
+                self.problem
+                    .certified_local_eval(&self.work, &self.work_states)
+            } else {
+                self.problem.check_rolled(&self.work, &self.work_states)
+            };
             let bound = self
                 .has_prev
                 .then_some(self.prev_phi - self.opts.mu * self.prev_l);
@@ -482,11 +570,11 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         let tol = 1e-9 * (1.0 + self.prev_phi.abs());
         // The initial guess: shifted plan closed by h_L(x_{N|k-1}), or the local-law rollout.
         if self.has_prev {
-            self.guess[..(nh - 1) * m].copy_from_slice(&self.prev_plan[m..]);
+            self.guess[..(nh - 1) * m].copy_from_slice(&self.report.plan[m..]);
             self.ubuf.iter_mut().for_each(|v| *v = 0.0);
             self.problem
                 .terminal
-                .local_law(&self.prev_states[nh * n..(nh + 1) * n], &mut self.ubuf);
+                .local_law(&self.report.predicted[nh * n..(nh + 1) * n], &mut self.ubuf);
             self.guess[(nh - 1) * m..].copy_from_slice(&self.ubuf);
         } else {
             self.problem
