@@ -290,6 +290,10 @@ pub struct BenchSettings {
     pub fast_solve: bool,
     /// [`SuboptimalOptions::early_stop`] of the suboptimal controller (with `fast_solve`).
     pub early_stop: bool,
+    /// Runs of the headline case (arm7, N = 20): the headline ratio is the median of their
+    /// ratios (each run's ratio as defined in [`BenchReport::ratio_optimal_over_suboptimal`]);
+    /// the first run gives the rows. 1: a single run.
+    pub ratio_repeats: usize,
 }
 
 impl BenchSettings {
@@ -304,6 +308,7 @@ impl BenchSettings {
             mu: 0.1,
             fast_solve: true,
             early_stop: true,
+            ratio_repeats: 5,
         }
     }
 
@@ -312,6 +317,7 @@ impl BenchSettings {
         Self {
             steps: 60,
             pulse_every: 30,
+            ratio_repeats: 1,
             ..Self::full()
         }
     }
@@ -388,8 +394,14 @@ pub struct BenchReport {
     /// Per-path rows.
     pub rows: Vec<Row>,
     /// Headline ratio: `arm7`, `N = 20` if measured, else the last run; optimal dual-mode
-    /// over suboptimal, mean step time over the disturbed run.
+    /// over suboptimal, mean (wall-clock) step time over the disturbed run, both measured
+    /// side by side in that run. With [`BenchSettings::ratio_repeats`] `R > 1` the case is
+    /// run `R` times (identical, deterministic runs: same states, same modes) and this is
+    /// the median of the `R` ratios, listed in [`Self::ratio_repeats`]: preemption by other
+    /// processes only adds time, and to one run more than another.
     pub ratio_optimal_over_suboptimal: f64,
+    /// The headline case's ratio in each of its runs (the first is the one in `ratios`).
+    pub ratio_repeats: Vec<f64>,
     /// Which run the headline ratio comes from (`robot N=..`).
     pub ratio_case: String,
     /// Per-run mean-time comparisons.
@@ -641,6 +653,7 @@ pub fn run(
     let mut rows = Vec::new();
     let mut ratios = Vec::new();
     let mut terminal_sets = Vec::new();
+    let mut problems = Vec::new();
     for (case, robot) in robots {
         let problem = RobotProblem::new(case, robot)?;
         terminal_sets.push(TerminalRow {
@@ -654,14 +667,35 @@ pub fn run(
             rows.extend(r.rows);
             ratios.push(r.ratio);
         }
+        problems.push(problem);
     }
     let head = ratios
         .iter()
         .find(|r| r.robot == "arm7" && r.horizon == 20)
         .or(ratios.last());
-    let (ratio, ratio_case) = head.map_or((f64::NAN, String::new()), |r| {
-        (r.ratio_dual_mode, format!("{} N={}", r.robot, r.horizon))
-    });
+    let mut ratio_repeats: Vec<f64> = head.map(|r| r.ratio_dual_mode).into_iter().collect();
+    let ratio_case = head.map_or(String::new(), |r| format!("{} N={}", r.robot, r.horizon));
+    if let Some(h) = head
+        && let Some(problem) = problems.iter().find(|p| p.name == h.robot)
+    {
+        for _ in 1..settings.ratio_repeats {
+            ratio_repeats.push(
+                run_case(problem, h.horizon, settings)?
+                    .ratio
+                    .ratio_dual_mode,
+            );
+        }
+    }
+    let ratio = {
+        let mut v = ratio_repeats.clone();
+        v.sort_by(f64::total_cmp);
+        let at = |i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+        match v.len() {
+            0 => f64::NAN,
+            l if l % 2 == 1 => at(l / 2),
+            l => 0.5 * (at(l / 2 - 1) + at(l / 2)),
+        }
+    };
     let method = format!(
         "in-process, one thread; plant = the ZOH linear model x+ = Ax + Bu + w (no rapier), \
          w = B d with |d_i| <= {} * effort_i every step and a kick to x'Px = {} alpha every {} \
@@ -679,6 +713,7 @@ pub fn run(
     Ok(BenchReport {
         rows,
         ratio_optimal_over_suboptimal: ratio,
+        ratio_repeats,
         ratio_case,
         ratios,
         terminal_sets,
@@ -740,10 +775,18 @@ impl BenchReport {
                 t.robot, t.n, t.m, t.terminal_set_us
             );
         }
+        let runs: Vec<String> = self
+            .ratio_repeats
+            .iter()
+            .map(|r| format!("{r:.1}"))
+            .collect();
         let _ = writeln!(
             s,
-            "ratio optimal/suboptimal ({}): {:.1}",
-            self.ratio_case, self.ratio_optimal_over_suboptimal
+            "ratio optimal/suboptimal ({}): {:.1} (median of {} runs: {})",
+            self.ratio_case,
+            self.ratio_optimal_over_suboptimal,
+            self.ratio_repeats.len(),
+            runs.join(", ")
         );
         let _ = writeln!(s, "method: {}", self.method);
         s

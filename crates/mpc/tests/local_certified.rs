@@ -71,12 +71,23 @@ fn skipped_check_reports_what_the_full_check_computes() {
         assert_eq!(r.phi, e.phi, "state {i}");
         assert_eq!(r.violation, e.violation, "state {i}");
         assert_eq!(r.terminal_level, e.terminal_level, "state {i}");
-        // And the plan is the rollout of the local law on the model.
+        // And the plan is the rollout of the local law on the model, up to the rounding of
+        // (A - BK) x against A x + B (-K x); the applied control is -K x bit for bit.
         let mut plan = vec![0.0; r.plan.len()];
         let mut states = vec![0.0; r.predicted.len()];
         p.local_law_plan(&x, &mut plan, &mut states);
-        assert_eq!(plan, r.plan);
-        assert_eq!(states, r.predicted);
+        assert_eq!(plan[..p.nu()], r.control[..]);
+        let scale = plan
+            .iter()
+            .chain(&states)
+            .fold(1e-300_f64, |a, v| a.max(v.abs()));
+        for (a, b) in plan
+            .iter()
+            .zip(&r.plan)
+            .chain(states.iter().zip(&r.predicted))
+        {
+            assert!((a - b).abs() <= 1e-12 * scale, "state {i}: {a} vs {b}");
+        }
     }
 }
 

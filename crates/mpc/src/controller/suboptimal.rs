@@ -155,6 +155,9 @@ pub struct SuboptimalMpc<M> {
     report: StepReport,
     /// [`MpcProblem::local_plans_certified`], computed once: local steps skip the check.
     local_certified: bool,
+    /// With `local_certified`: the closed loop `x+ = (A - BK) x` as a model (its one input
+    /// column is zero), for the local-law rollout without the separate `Bu` product.
+    local_cl: Option<LinearModel>,
     /// Early-stopped solves whose plan was checked, and those that passed.
     early_tried: u64,
     early_passed: u64,
@@ -308,8 +311,15 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
     ) -> Self {
         let (n, m, nh) = (problem.nx(), problem.nu(), problem.horizon);
         let local_certified = problem.local_plans_certified();
+        let local_cl = match (&problem.terminal, problem.model.as_linear()) {
+            (Terminal::Set { k, .. }, Some(lin)) if local_certified => {
+                LinearModel::new(lin.a() - lin.b() * k, DMatrix::zeros(n, 1)).ok()
+            }
+            _ => None,
+        };
         Self {
             local_certified,
+            local_cl,
             problem,
             opts,
             planner,
@@ -501,6 +511,32 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         }
     }
 
+    /// The local-law rollout from `x` on the closed loop `x+ = (A - BK) x` into `work` /
+    /// `work_states`; `false` (and nothing usable written) if there is no closed-loop model
+    /// or some stage's input `-K x_j` reaches the input box (the saturation would act, and
+    /// the closed loop is then not linear: the caller uses the saturated rollout instead).
+    /// Equal to [`MpcProblem::local_law_plan`] up to rounding (`(A - BK) x` against
+    /// `A x + B (-K x)`).
+    fn local_closed_loop_plan(&mut self, x: &[f64]) -> bool {
+        let Some(cl) = &self.local_cl else {
+            return false;
+        };
+        let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        self.work_states[..n].copy_from_slice(x);
+        let zero = [0.0];
+        for j in 0..nh {
+            let (done, rest) = self.work_states.split_at_mut((j + 1) * n);
+            let xj = &done[j * n..];
+            let uj = &mut self.work[j * m..(j + 1) * m];
+            self.problem.terminal.local_law(xj, uj);
+            if self.problem.bounds.saturates(uj) {
+                return false;
+            }
+            cl.step(xj, &zero, &mut rest[..n]);
+        }
+        true
+    }
+
     fn keep_spare(&mut self) {
         self.spare.copy_from_slice(&self.work);
         self.spare_states.copy_from_slice(&self.work_states);
@@ -548,14 +584,15 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         self.report.solver_time_s = 0.0;
         // Algorithm 2, inside W: the local law.
         if self.problem.terminal.set().is_some_and(|w| w.contains(x)) {
-            self.problem
-                .local_law_plan(x, &mut self.work, &mut self.work_states);
             // The plan is still rolled out for the report (plan, predicted states); its
-            // check is skipped when the theory makes it pass (`local_plans_certified`).
-            let eval = if self.local_certified {
+            // per-stage membership and cost tests are skipped when the theory makes them
+            // pass (`local_plans_certified`), and it is then rolled out on the closed loop.
+            let eval = if self.local_closed_loop_plan(x) {
                 self.problem
                     .certified_local_eval(&self.work, &self.work_states)
             } else {
+                self.problem
+                    .local_law_plan(x, &mut self.work, &mut self.work_states);
                 self.problem.check_rolled(&self.work, &self.work_states)
             };
             let bound = self
