@@ -50,6 +50,19 @@
 //! [`CHECK_TOL`](crate::constraint::CHECK_TOL) once rolled out on the model; if it does not
 //! (or the tightened problem is infeasible), the exact problem is solved. arm7, N = 20:
 //! time-0 restart 9 iterations at ~240 us instead of 13 at ~460 us.
+//!
+//! Early stop ([`ConicMpc::set_early_stop`], `SuboptimalOptions::early_stop`): a fast solve
+//! may also stop at the first iterate whose relative primal residual (clarabel's
+//! `res_primal`, through its termination callback) is below a tolerance, whatever the gap;
+//! after `CallbackTerminated` clarabel returns that iterate, unscaled and divided by its
+//! homogeneous `tau` (`DefaultSolution::post_process`). The slacks of an interior-point
+//! iterate are strictly inside the cones, so with small residuals and the fast solve's
+//! tightening the inputs, rolled out on the model, are feasible; the controller checks them
+//! exactly like any plan and falls back to the full fast solve, then the exact one. arm7,
+//! N = 20: decrease problem 4 iterations instead of 9 (1.40 ms instead of 2.87 ms), restart
+//! 8 instead of 9 (1.94 ms instead of 2.24 ms; the terminal ellipsoid is active at the
+//! restart's solution, and earlier iterates leave `W` once rolled out). No early-stopped
+//! plan failed the check in those runs.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};

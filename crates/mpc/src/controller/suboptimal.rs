@@ -26,8 +26,15 @@
 //! `recomputed`) the decrease before it is accepted. `StepReport::solver_iterations` is 0
 //! when no solver ran.
 //!
-//! Inside `W` (Algorithm 2) the local law is applied → `local`. Every candidate, whatever
-//! produced it, is rolled out on the model and checked before it is accepted.
+//! Inside `W` (Algorithm 2) the local law is applied → `local`. Its plan is rolled out for
+//! the report; when [`MpcProblem::local_plans_certified`] holds (linear model, ellipsoid
+//! `W` strictly invariant under `A - BK`, checked once at construction), the rollout runs on
+//! the closed loop `x+ = (A - BK) x` and the per-stage membership and cost tests are
+//! skipped (`phi = 0` by invariance; the box and terminal checks still run, and a stage
+//! that reaches the input box falls back to the saturated rollout and the full check).
+//! Every candidate outside `W`, whatever produced it, is rolled out on the model and
+//! checked before it is accepted; with [`SuboptimalOptions::early_stop`] that includes the
+//! early-stopped clarabel iterates.
 //!
 //! For `x_N = 0` with a linear model, plans are projected onto `x_N = 0` exactly
 //! (minimum-norm correction `du = -Γ'(ΓΓ')^{-1} x_N`, `Γ = [A^{N-1}B .. B]`) before the
@@ -79,10 +86,14 @@ pub struct SuboptimalOptions {
     /// that plan fails the check on the model, at full accuracy. `false` (the default):
     /// full accuracy only. What is accepted is checked the same way either way, but the
     /// tightening changes which plan is found, and so the trajectory: with it on, the arm7
-    /// `random-noise` scenario restarts once at t = 0.3 s (its plans differ from the first
-    /// solve on), and under a persistent disturbance (arm3 `payload-drop`) the decrease
-    /// sits at its limit, the tightened problem is infeasible and most fast solves fall
-    /// back to the exact one.
+    /// `random-noise` scenario restarts once at t = 0.30 s (its plans differ from the first
+    /// solve on; at 0.30 s, near `W` (level 1.16) with `phi = 1.79`, the noise leaves no
+    /// plan meeting the bound `phi - mu L = 1.731`, the exact solve included, and the
+    /// restart finds 1.745), which its `failures = 0` expectation (measured on the exact
+    /// path) counts; the closed-loop cost is the same (330.19 against 330.40) and `W` is
+    /// entered at 0.33 s either way. Under a persistent disturbance (arm3 `payload-drop`)
+    /// the decrease sits at its limit, the tightened problem is infeasible and most fast
+    /// solves fall back to the exact one.
     /// `feasible bench` turns it on ([`crate::bench::BenchSettings::fast_solve`]).
     pub fast_solve: bool,
     /// With [`Self::fast_solve`]: stop the fast solve early, as soon as clarabel's iterate
@@ -91,7 +102,11 @@ pub struct SuboptimalOptions {
     /// ([`ConicMpc::set_early_stop`]); the iterate's inputs are rolled out and checked on the
     /// model like every plan, and if they fail, the fast solve runs to its tolerances, then
     /// the exact one. `false` (the default): no early stop. Counts in
-    /// [`SuboptimalMpc::early_stop_counts`].
+    /// [`SuboptimalMpc::early_stop_counts`]. Off by default: the early iterate is further
+    /// from the proximity optimum than the converged plan, so the cost falls more slowly
+    /// along the closed loop; in `scenarios/arm7/random-noise.toml` (with `fast_solve`) it
+    /// entered `W` at 0.41 s instead of 0.33 s, the closed-loop cost `sum x'Qx + u'Ru` over
+    /// the 3 s was 350.8 instead of 330.2, and 3 more steps restarted near `W` (0.38-0.40 s).
     pub early_stop: bool,
 }
 
@@ -255,10 +270,17 @@ impl SuboptimalMpc<LinearModel> {
                 accuracy: Accuracy::Fast,
                 ..spec(Objective::Proximity, decrease)
             };
-            Some((
-                Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(true))?),
-                Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(false))?),
-            ))
+            let mut d = Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(true))?);
+            let mut r = Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(false))?);
+            if opts.early_stop {
+                // Install the termination callbacks now (their one allocation at set-up),
+                // off until a step turns them on.
+                for (s, tol) in [(&mut d, EARLY_TOL_DECREASE), (&mut r, EARLY_TOL_RESTART)] {
+                    s.set_early_stop(Some(tol));
+                    s.set_early_stop(None);
+                }
+            }
+            Some((d, r))
         } else {
             None
         };
