@@ -11,7 +11,11 @@
 //! `phi(x_k, pi_k) <= phi(x_{k-1}, pi_{k-1}) - mu L(x_{k-1}, u_{k-1})`, `mu in (0, 1]`.
 //! In the nominal case the shifted plan closed by `h_L` always qualifies, so most steps
 //! cost one rollout; a solver runs only when disturbances or model error break the
-//! certificate.
+//! certificate. Inside `W` a linear model whose `W` is verified strictly invariant under
+//! `h_L` skips the per-stage cost and membership tests of the local plan (`phi = 0` by
+//! invariance, [`MpcProblem::local_plans_certified`]), and the recompute may stop clarabel
+//! at its first primal-feasible iterate ([`SuboptimalOptions::early_stop`]), checked like
+//! every plan.
 //!
 //! Modules: [`model`] (prediction models), [`cost`], [`constraint`], [`lqr`] (DARE and
 //! Lyapunov), [`terminal_set`] (Appendix ellipsoid, boxes, disturbance margins), [`moas`]

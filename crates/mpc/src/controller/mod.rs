@@ -16,7 +16,9 @@ pub use lqr_law::LqrController;
 pub use optimal::{DualModeCost, OptimalMpc};
 pub use plan::{LOCAL_INVARIANCE_MARGIN, MpcProblem, PlanEval};
 pub use sqp::SqpOptions;
-pub use suboptimal::{Fallback, SuboptimalMpc, SuboptimalOptions};
+pub use suboptimal::{
+    EARLY_TOL_DECREASE, EARLY_TOL_RESTART, Fallback, SuboptimalMpc, SuboptimalOptions,
+};
 
 use crate::error::MpcError;
 
