@@ -32,7 +32,7 @@ fn problem(name: &str) -> RobotProblem {
 }
 
 fn controller(p: &RobotProblem, horizon: usize) -> SuboptimalMpc<LinearModel> {
-    with_options(p, horizon, true, true)
+    with_options(p, horizon, true, true, false)
 }
 
 fn with_options(
@@ -40,11 +40,13 @@ fn with_options(
     horizon: usize,
     candidates: bool,
     fast_solve: bool,
+    early_stop: bool,
 ) -> SuboptimalMpc<LinearModel> {
     let opts = SuboptimalOptions {
         mu: 0.1,
         candidates,
         fast_solve,
+        early_stop,
         ..SuboptimalOptions::default()
     };
     SuboptimalMpc::new_linear(p.dual_mode(horizon), opts).expect("controller")
@@ -108,18 +110,21 @@ fn warm_start(crit: &mut Criterion) {
 /// The step after a push that rejects the shifted plan: `clarabel/..` with the candidates
 /// off (the conic recompute with the decrease cone: fast solve, exact solve only if its plan
 /// fails the check), `clarabel_exact/..` the same at full accuracy only (as before the fast
-/// solve), `candidate/..` with the default options (a solver-free candidate settles it).
+/// solve), `clarabel_early/..` the fast solve with the early stop
+/// (`SuboptimalOptions::early_stop`), `candidate/..` with the default options (a solver-free
+/// candidate settles it).
 fn recompute(crit: &mut Criterion) {
     let mut g = crit.benchmark_group("recompute");
     g.sample_size(20);
     for (name, horizon) in CASES {
         let p = problem(name);
-        for (variant, candidates, fast) in [
-            ("clarabel", false, true),
-            ("clarabel_exact", false, false),
-            ("candidate", true, true),
+        for (variant, candidates, fast, early) in [
+            ("clarabel", false, true, false),
+            ("clarabel_early", false, true, true),
+            ("clarabel_exact", false, false, false),
+            ("candidate", true, true, false),
         ] {
-            let mut c = with_options(&p, horizon, candidates, fast);
+            let mut c = with_options(&p, horizon, candidates, fast, early);
             let x0 = feasible_start(&p, &mut c);
             let n = p.model.nx();
             // x1 = A x0 + B u0 + w, with w a push on the last joint velocity, the smallest

@@ -102,7 +102,11 @@ pub struct SuboptimalOptions {
     /// ([`ConicMpc::set_early_stop`]); the iterate's inputs are rolled out and checked on the
     /// model like every plan, and if they fail, the fast solve runs to its tolerances, then
     /// the exact one. `false` (the default): no early stop. Counts in
-    /// [`SuboptimalMpc::early_stop_counts`]. Off by default: the early iterate is further
+    /// [`SuboptimalMpc::early_stop_counts`]. Each early plan that fails the check divides
+    /// its problem's tolerance by 10 for the rest of the controller's life (down to
+    /// [`EARLY_TOL_FLOOR`]), so a problem on which the constants are too loose (arm7 N = 10
+    /// restart, arm7 N = 40 decrease) pays the wasted early solve a few times, not every
+    /// time. Off by default: the early iterate is further
     /// from the proximity optimum than the converged plan, so the cost falls more slowly
     /// along the closed loop; in `scenarios/arm7/random-noise.toml` (with `fast_solve`) it
     /// entered `W` at 0.41 s instead of 0.33 s, the closed-loop cost `sum x'Qx + u'Ru` over
@@ -120,6 +124,10 @@ pub const EARLY_TOL_DECREASE: f64 = 1e-3;
 /// active at the solution, and the rolled-out iterate still leaves `W` by 1.5 % at a
 /// residual of 1e-4 (7 iterations); it passes at 1e-5 (8 iterations of 9).
 pub const EARLY_TOL_RESTART: f64 = 1e-5;
+
+/// Smallest early-stop tolerance after failed early plans (see
+/// [`SuboptimalOptions::early_stop`]).
+pub const EARLY_TOL_FLOOR: f64 = 1e-8;
 
 impl Default for SuboptimalOptions {
     fn default() -> Self {
@@ -176,6 +184,9 @@ pub struct SuboptimalMpc<M> {
     /// Early-stopped solves whose plan was checked, and those that passed.
     early_tried: u64,
     early_passed: u64,
+    /// Current early-stop tolerances `[decrease, restart]`: start at the constants, and
+    /// each early plan that fails the check divides its problem's tolerance by 10.
+    early_tol: [f64; 2],
 }
 
 impl<M> std::fmt::Debug for SuboptimalMpc<M> {
@@ -361,6 +372,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             report: StepReport::new(n, m, nh),
             early_tried: 0,
             early_passed: 0,
+            early_tol: [EARLY_TOL_DECREASE, EARLY_TOL_RESTART],
         }
     }
 
@@ -430,11 +442,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
                     (_, false) => restart,
                 };
                 if fast {
-                    let tol = if bound.is_some() {
-                        EARLY_TOL_DECREASE
-                    } else {
-                        EARLY_TOL_RESTART
-                    };
+                    let tol = self.early_tol[usize::from(bound.is_none())];
                     solver.set_early_stop((stage == Stage::Early).then_some(tol));
                 }
                 let o = solver.solve(x, &self.guess, bound, &mut self.work);
@@ -477,6 +485,12 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             if early && found {
                 self.early_tried += 1;
                 self.early_passed += u64::from(accepted.is_some());
+                if accepted.is_none() {
+                    // Stop later next time on this problem (never below EARLY_TOL_FLOOR:
+                    // the fast solve's own feasibility tolerance is 1e-5).
+                    let t = &mut self.early_tol[usize::from(bound.is_none())];
+                    *t = (*t * 0.1).max(EARLY_TOL_FLOOR);
+                }
             }
             if let Some(e) = accepted {
                 return (Some(e), iters, time);
