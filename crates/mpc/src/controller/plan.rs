@@ -189,13 +189,12 @@ impl<M: PredictionModel> MpcProblem<M> {
         }
         let mut violation: f64 = 0.0;
         for j in 0..nh {
-            let u = &plan[j * m..(j + 1) * m];
-            let uv = self.bounds.u_violation(u);
-            if uv > 0.0 || self.bounds.saturates(u) {
-                // The saturation may have acted: not the linear closed loop.
+            // An input on or beyond its bound: the saturation may have acted, not the
+            // linear closed loop. Otherwise every input is strictly inside its box and
+            // its violation is 0, as `u_violation` would compute.
+            if self.bounds.saturates(&plan[j * m..(j + 1) * m]) {
                 return self.check_rolled(plan, states);
             }
-            violation = violation.max(uv);
             if j >= 1 {
                 violation = violation.max(self.bounds.x_violation(&states[j * n..(j + 1) * n]));
             }

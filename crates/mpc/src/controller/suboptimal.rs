@@ -53,6 +53,9 @@ use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
 
+/// Register block of the local law's `u = -K x` in the closed-loop rollout.
+const LOCAL_LANES: usize = 8;
+
 /// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
 const WARM_POLISH_LIMIT: f64 = 1e-9;
 
@@ -181,6 +184,9 @@ pub struct SuboptimalMpc<M> {
     /// With `local_certified`: the closed loop `x+ = (A - BK) x` as a model (its one input
     /// column is zero), for the local-law rollout without the separate `Bu` product.
     local_cl: Option<LinearModel>,
+    /// With `local_cl`: `-K` column-major, each column zero-padded to `LOCAL_LANES` rows
+    /// (register-blocked `u = -K x`, bit-identical to [`Terminal::local_law`]).
+    neg_k_padded: Vec<f64>,
     /// Early-stopped solves whose plan was checked, and those that passed.
     early_tried: u64,
     early_passed: u64,
@@ -350,9 +356,23 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             }
             _ => None,
         };
+        let neg_k_padded = match &problem.terminal {
+            Terminal::Set { k, .. } if local_cl.is_some() => {
+                let ld = m.div_ceil(LOCAL_LANES) * LOCAL_LANES;
+                let mut out = vec![0.0; ld * n];
+                for c in 0..n.min(k.ncols()) {
+                    for r in 0..m.min(k.nrows()) {
+                        out[c * ld + r] = -k[(r, c)];
+                    }
+                }
+                out
+            }
+            _ => Vec::new(),
+        };
         Self {
             local_certified,
             local_cl,
+            neg_k_padded,
             problem,
             opts,
             planner,
@@ -558,13 +578,33 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             return false;
         };
         let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        let ld = m.div_ceil(LOCAL_LANES) * LOCAL_LANES;
+        if self.neg_k_padded.len() != ld * n {
+            return false;
+        }
         self.work_states[..n].copy_from_slice(x);
         let zero = [0.0];
         for j in 0..nh {
             let (done, rest) = self.work_states.split_at_mut((j + 1) * n);
             let xj = &done[j * n..];
             let uj = &mut self.work[j * m..(j + 1) * m];
-            self.problem.terminal.local_law(xj, uj);
+            // u_j = 0 + (-K_0) x_0 + (-K_1) x_1 + ..: the order of `local_law` (a + (-b) is
+            // a - b exactly), in LOCAL_LANES registers per block of rows.
+            for (blk, out) in uj.chunks_mut(LOCAL_LANES).enumerate() {
+                let off = blk * LOCAL_LANES;
+                let mut acc = [0.0_f64; LOCAL_LANES];
+                for (col, v) in self.neg_k_padded.chunks_exact(ld).zip(xj) {
+                    if let Some(c) = col
+                        .get(off..off + LOCAL_LANES)
+                        .and_then(|c| <&[f64; LOCAL_LANES]>::try_from(c).ok())
+                    {
+                        for (a, kv) in acc.iter_mut().zip(c) {
+                            *a += kv * v;
+                        }
+                    }
+                }
+                out.copy_from_slice(&acc[..out.len()]);
+            }
             if self.problem.bounds.saturates(uj) {
                 return false;
             }
