@@ -17,8 +17,8 @@ pub use optimal::{DualModeCost, OptimalMpc};
 pub use plan::{LOCAL_INVARIANCE_MARGIN, MpcProblem, PlanEval};
 pub use sqp::SqpOptions;
 pub use suboptimal::{
-    EARLY_TOL_DECREASE, EARLY_TOL_FLOOR, EARLY_TOL_RESTART, Fallback, SuboptimalMpc,
-    SuboptimalOptions,
+    EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL, EARLY_TOL_DECREASE, EARLY_TOL_FLOOR,
+    EARLY_TOL_RESTART, Fallback, SuboptimalMpc, SuboptimalOptions,
 };
 
 use crate::error::MpcError;

@@ -47,7 +47,7 @@ use nalgebra::DMatrix;
 use super::plan::{MpcProblem, PlanEval};
 use super::sqp::{SqpOptions, SqpPlanner};
 use super::{Controller, Mode, StepReport, check_state};
-use crate::constraint::Terminal;
+use crate::constraint::{Terminal, TerminalSet};
 use crate::cost::quad_form;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
@@ -124,9 +124,16 @@ pub const EARLY_TOL_DECREASE: f64 = 1e-3;
 
 /// Early-stop tolerance of the restart problem (no decrease cone). arm7 N = 20 at time 0:
 /// the proximity target (the local-law rollout) ends outside `W`, the terminal ellipsoid is
-/// active at the solution, and the rolled-out iterate still leaves `W` by 1.5 % at a
-/// residual of 1e-4 (7 iterations); it passes at 1e-5 (8 iterations of 9).
-pub const EARLY_TOL_RESTART: f64 = 1e-5;
+/// active at the solution, and the rolled-out iterate at 1e-3 (6 of 9 iterations) leaves
+/// `W` (level 1.19); the terminal repair (`EARLY_REPAIR_LEVEL`) moves its `x_N` back inside
+/// and the plan passes. Without the repair it would need 1e-5 (8 iterations).
+pub const EARLY_TOL_RESTART: f64 = 1e-3;
+
+/// Terminal level an early plan's `x_N` is moved onto when it ended just outside `W`.
+pub const EARLY_REPAIR_LEVEL: f64 = 0.99;
+
+/// Largest terminal level of an early plan that is repaired (beyond it, the full solve).
+pub const EARLY_REPAIR_MAX_LEVEL: f64 = 4.0;
 
 /// Smallest early-stop tolerance after failed early plans (see
 /// [`SuboptimalOptions::early_stop`]).
@@ -165,6 +172,9 @@ pub struct SuboptimalMpc<M> {
     planner: Planner,
     /// `Γ'(ΓΓ')^{-1}` for the `x_N = 0` projection (linear classical only).
     polish: Option<DMatrix<f64>>,
+    /// `Γ'(ΓΓ')^{-1}` for moving an early plan's `x_N` into the ellipsoid `W` (linear
+    /// dual-mode with the early stop only).
+    terminal_fix: Option<DMatrix<f64>>,
     has_prev: bool,
     k: usize,
     prev_phi: f64,
@@ -320,7 +330,15 @@ impl SuboptimalMpc<LinearModel> {
             fast,
             improve,
         };
-        Ok(Self::assemble(problem, opts, planner, polish))
+        let terminal_fix = match problem.terminal.set() {
+            Some(TerminalSet::Ellipsoid { .. }) if opts.fast_solve && opts.early_stop => {
+                origin_projection(&problem.model, nh)
+            }
+            _ => None,
+        };
+        let mut c = Self::assemble(problem, opts, planner, polish);
+        c.terminal_fix = terminal_fix;
+        Ok(c)
     }
 }
 
@@ -377,6 +395,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             opts,
             planner,
             polish,
+            terminal_fix: None,
             has_prev: false,
             k: 0,
             prev_phi: f64::NAN,
@@ -497,11 +516,14 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             let (found, early, it, t) = self.plan_search(x, bound, stage);
             iters += it;
             time += t;
-            let accepted = if found {
+            let mut accepted = if found {
                 self.accept_work(x, bound, tol, f64::INFINITY)
             } else {
                 None
             };
+            if accepted.is_none() && early && found {
+                accepted = self.repair_terminal(x, bound, tol);
+            }
             if early && found {
                 self.early_tried += 1;
                 self.early_passed += u64::from(accepted.is_some());
@@ -531,6 +553,35 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         self.work = work;
         self.work_states = ws;
         e
+    }
+
+    /// An early plan in `work` (rolled out in `work_states`) whose `x_N` ended just outside
+    /// the ellipsoid `W` (level in `(1, EARLY_REPAIR_MAX_LEVEL)`): move `x_N` onto the level
+    /// [`EARLY_REPAIR_LEVEL`] along its ray with the minimum-norm input correction
+    /// `du = -Γ'(ΓΓ')^{-1} (1 - s) x_N`, `s = sqrt(level* / level)` (the model is linear, so
+    /// the new rollout's `x_N` is exactly `s x_N`), and check the result like any plan.
+    fn repair_terminal(&mut self, x: &[f64], bound: Option<f64>, tol: f64) -> Option<PlanEval> {
+        let g = self.terminal_fix.as_ref()?;
+        let (n, nh) = (self.problem.nx(), self.problem.horizon);
+        let x_n = self.work_states.get(nh * n..(nh + 1) * n)?;
+        let level = self.problem.terminal.level(x_n);
+        if !(level > 1.0 && level < EARLY_REPAIR_MAX_LEVEL) {
+            return None;
+        }
+        let shrink = 1.0 - (EARLY_REPAIR_LEVEL / level).sqrt();
+        for (c, xc) in x_n.iter().enumerate() {
+            self.dx[c] = shrink * xc;
+        }
+        let rows = g.nrows();
+        let gs = g.as_slice();
+        for (r, v) in self.work.iter_mut().enumerate().take(rows) {
+            let mut s = 0.0;
+            for (c, d) in self.dx.iter().enumerate() {
+                s += gs[r + c * rows] * d;
+            }
+            *v -= s;
+        }
+        self.accept_work(x, bound, tol, f64::INFINITY)
     }
 
     fn accept_work(
@@ -815,5 +866,51 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
     fn reset(&mut self) {
         self.has_prev = false;
         self.k = 0;
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::bench::{RobotProblem, robot_cases};
+
+    #[test]
+    fn terminal_repair_puts_x_n_on_the_repair_level() {
+        // For a linear model the rollout is affine in the plan: x_N(pi + du) = x_N(pi) +
+        // Γ du, and du = -Γ'(ΓΓ')^{-1} (1 - s) x_N gives x_N' = s x_N exactly, so the
+        // repaired level is s^2 level = EARLY_REPAIR_LEVEL (up to rounding).
+        let case = robot_cases()
+            .into_iter()
+            .find(|c| c.name == "arm7")
+            .unwrap();
+        let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+        let robot = feasible_model::Robot::from_urdf_file(&path).unwrap();
+        let rp = RobotProblem::new(&case, &robot).unwrap();
+        let p = rp.dual_mode(10);
+        let opts = SuboptimalOptions {
+            fast_solve: true,
+            early_stop: true,
+            ..SuboptimalOptions::default()
+        };
+        let mut c = SuboptimalMpc::new_linear(p.clone(), opts).unwrap();
+        let (n, m) = (p.nx(), p.nu());
+        // Zero inputs from a velocity state scaled so that x_N has level 2 (the level is
+        // quadratic in the state).
+        let mut x = vec![0.0; n];
+        x[n - 1] = 1.0;
+        let mut states = vec![0.0; 11 * n];
+        let zero = vec![0.0; 10 * m];
+        let level1 = p.evaluate(&x, &zero, &mut states).terminal_level;
+        x[n - 1] = (2.0 / level1).sqrt();
+        c.work.copy_from_slice(&zero);
+        let e = p.evaluate(&x, &c.work, &mut c.work_states);
+        assert!((e.terminal_level - 2.0).abs() < 1e-9, "{e:?}");
+        let _ = c.repair_terminal(&x, None, 1e-9);
+        let repaired = p.evaluate(&x, &c.work.clone(), &mut states);
+        assert!(
+            (repaired.terminal_level - EARLY_REPAIR_LEVEL).abs() < 1e-8,
+            "{repaired:?}"
+        );
     }
 }
