@@ -58,11 +58,10 @@
 //! homogeneous `tau` (`DefaultSolution::post_process`). The slacks of an interior-point
 //! iterate are strictly inside the cones, so with small residuals and the fast solve's
 //! tightening the inputs, rolled out on the model, are feasible; the controller checks them
-//! exactly like any plan and falls back to the full fast solve, then the exact one. arm7,
-//! N = 20: decrease problem 4 iterations instead of 9 (1.40 ms instead of 2.87 ms), restart
-//! 8 instead of 9 (1.94 ms instead of 2.24 ms; the terminal ellipsoid is active at the
-//! restart's solution, and earlier iterates leave `W` once rolled out). No early-stopped
-//! plan failed the check in those runs.
+//! exactly like any plan (an `x_N` just outside an ellipsoid `W` is first moved inside by
+//! a minimum-norm input correction) and falls back to the full fast solve, then the exact
+//! one. arm7, N = 20: decrease problem 4 iterations instead of 9 (1.40 ms instead of
+//! 2.83 ms), restart 6 instead of 9 (1.51 ms instead of 2.20 ms).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -109,11 +109,14 @@ pub struct SuboptimalOptions {
     /// its problem's tolerance by 10 for the rest of the controller's life (down to
     /// [`EARLY_TOL_FLOOR`]), so a problem on which the constants are too loose (arm7 N = 10
     /// restart, arm7 N = 40 decrease) pays the wasted early solve a few times, not every
-    /// time. Off by default: the early iterate is further
-    /// from the proximity optimum than the converged plan, so the cost falls more slowly
-    /// along the closed loop; in `scenarios/arm7/random-noise.toml` (with `fast_solve`) it
-    /// entered `W` at 0.41 s instead of 0.33 s, the closed-loop cost `sum x'Qx + u'Ru` over
-    /// the 3 s was 350.8 instead of 330.2, and 3 more steps restarted near `W` (0.38-0.40 s).
+    /// time. An early plan whose `x_N` ends just outside an ellipsoid `W` is first repaired
+    /// (`EARLY_REPAIR_LEVEL`). Off by default: the early iterate is further from the
+    /// proximity optimum than the converged plan, so the cost falls more slowly along the
+    /// closed loop. In `scenarios/arm7/random-noise.toml` (with `fast_solve`) it entered `W`
+    /// at 0.36 s instead of 0.33 s, and the closed-loop cost `sum x'Qx + u'Ru` over the 3 s
+    /// was 354.3 instead of 330.4 (+7 %); its expectations still pass. With both options on
+    /// by default, 16 of the 17 scenarios pass. The exception is `arm7/mass-error`, whose
+    /// restarts move from 0.35 s to 0.34 s and 0.36 s, so `fails_at_s = 0.35` fails.
     pub early_stop: bool,
 }
 
