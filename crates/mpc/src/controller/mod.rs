@@ -14,9 +14,12 @@ mod suboptimal;
 
 pub use lqr_law::LqrController;
 pub use optimal::{DualModeCost, OptimalMpc};
-pub use plan::{MpcProblem, PlanEval};
+pub use plan::{LOCAL_INVARIANCE_MARGIN, MpcProblem, PlanEval};
 pub use sqp::SqpOptions;
-pub use suboptimal::{Fallback, SuboptimalMpc, SuboptimalOptions};
+pub use suboptimal::{
+    EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL, EARLY_TOL_DECREASE, EARLY_TOL_FLOOR,
+    EARLY_TOL_RESTART, Fallback, SuboptimalMpc, SuboptimalOptions,
+};
 
 use crate::error::MpcError;
 

@@ -26,8 +26,15 @@
 //! `recomputed`) the decrease before it is accepted. `StepReport::solver_iterations` is 0
 //! when no solver ran.
 //!
-//! Inside `W` (Algorithm 2) the local law is applied → `local`. Every candidate, whatever
-//! produced it, is rolled out on the model and checked before it is accepted.
+//! Inside `W` (Algorithm 2) the local law is applied → `local`. Its plan is rolled out for
+//! the report; when [`MpcProblem::local_plans_certified`] holds (linear model, ellipsoid
+//! `W` strictly invariant under `A - BK`, checked once at construction), the rollout runs on
+//! the closed loop `x+ = (A - BK) x` and the per-stage membership and cost tests are
+//! skipped (`phi = 0` by invariance; the box and terminal checks still run, and a stage
+//! that reaches the input box falls back to the saturated rollout and the full check).
+//! Every candidate outside `W`, whatever produced it, is rolled out on the model and
+//! checked before it is accepted; with [`SuboptimalOptions::early_stop`] that includes the
+//! early-stopped clarabel iterates.
 //!
 //! For `x_N = 0` with a linear model, plans are projected onto `x_N = 0` exactly
 //! (minimum-norm correction `du = -Γ'(ΓΓ')^{-1} x_N`, `Γ = [A^{N-1}B .. B]`) before the
@@ -40,11 +47,14 @@ use nalgebra::DMatrix;
 use super::plan::{MpcProblem, PlanEval};
 use super::sqp::{SqpOptions, SqpPlanner};
 use super::{Controller, Mode, StepReport, check_state};
-use crate::constraint::Terminal;
+use crate::constraint::{Terminal, TerminalSet};
 use crate::cost::quad_form;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
+
+/// Register block of the local law's `u = -K x` in the closed-loop rollout.
+const LOCAL_LANES: usize = 8;
 
 /// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
 const WARM_POLISH_LIMIT: f64 = 1e-9;
@@ -79,13 +89,58 @@ pub struct SuboptimalOptions {
     /// that plan fails the check on the model, at full accuracy. `false` (the default):
     /// full accuracy only. What is accepted is checked the same way either way, but the
     /// tightening changes which plan is found, and so the trajectory: with it on, the arm7
-    /// `random-noise` scenario restarts once at t = 0.3 s (its plans differ from the first
-    /// solve on), and under a persistent disturbance (arm3 `payload-drop`) the decrease
-    /// sits at its limit, the tightened problem is infeasible and most fast solves fall
-    /// back to the exact one.
+    /// `random-noise` scenario restarts once at t = 0.30 s (its plans differ from the first
+    /// solve on; at 0.30 s, near `W` (level 1.16) with `phi = 1.79`, the noise leaves no
+    /// plan meeting the bound `phi - mu L = 1.731`, the exact solve included, and the
+    /// restart finds 1.745), which its `failures = 0` expectation (measured on the exact
+    /// path) counts; the closed-loop cost is the same (330.19 against 330.40) and `W` is
+    /// entered at 0.33 s either way. Under a persistent disturbance (arm3 `payload-drop`)
+    /// the decrease sits at its limit, the tightened problem is infeasible and most fast
+    /// solves fall back to the exact one.
     /// `feasible bench` turns it on ([`crate::bench::BenchSettings::fast_solve`]).
     pub fast_solve: bool,
+    /// With [`Self::fast_solve`]: stop the fast solve early, as soon as clarabel's iterate
+    /// is primal feasible to [`EARLY_TOL_DECREASE`] (decrease problem) or
+    /// [`EARLY_TOL_RESTART`] (restart problem), whatever its duality gap
+    /// ([`ConicMpc::set_early_stop`]); the iterate's inputs are rolled out and checked on the
+    /// model like every plan, and if they fail, the fast solve runs to its tolerances, then
+    /// the exact one. `false` (the default): no early stop. Counts in
+    /// [`SuboptimalMpc::early_stop_counts`]. Each early plan that fails the check divides
+    /// its problem's tolerance by 10 for the rest of the controller's life (down to
+    /// [`EARLY_TOL_FLOOR`]), so a problem on which the constants are too loose (arm7 N = 10
+    /// restart, arm7 N = 40 decrease) pays the wasted early solve a few times, not every
+    /// time. An early plan whose `x_N` ends just outside an ellipsoid `W` is first repaired
+    /// (`EARLY_REPAIR_LEVEL`). Off by default: the early iterate is further from the
+    /// proximity optimum than the converged plan, so the cost falls more slowly along the
+    /// closed loop. In `scenarios/arm7/random-noise.toml` (with `fast_solve`) it entered `W`
+    /// at 0.36 s instead of 0.33 s, and the closed-loop cost `sum x'Qx + u'Ru` over the 3 s
+    /// was 354.3 instead of 330.4 (+7 %); its expectations still pass. With both options on
+    /// by default, 16 of the 17 scenarios pass. The exception is `arm7/mass-error`, whose
+    /// restarts move from 0.35 s to 0.34 s and 0.36 s, so `fails_at_s = 0.35` fails.
+    pub early_stop: bool,
 }
+
+/// Early-stop tolerance (clarabel's relative primal residual) of the decrease problem.
+/// arm7 N = 20 after a push: the iterate passes the exact check from 1e-2 on (4 of the 9
+/// iterations of the fast solve); 1e-3 keeps a factor 10 (same 4 iterations there).
+pub const EARLY_TOL_DECREASE: f64 = 1e-3;
+
+/// Early-stop tolerance of the restart problem (no decrease cone). arm7 N = 20 at time 0:
+/// the proximity target (the local-law rollout) ends outside `W`, the terminal ellipsoid is
+/// active at the solution, and the rolled-out iterate at 1e-3 (6 of 9 iterations) leaves
+/// `W` (level 1.19); the terminal repair (`EARLY_REPAIR_LEVEL`) moves its `x_N` back inside
+/// and the plan passes. Without the repair it would need 1e-5 (8 iterations).
+pub const EARLY_TOL_RESTART: f64 = 1e-3;
+
+/// Terminal level an early plan's `x_N` is moved onto when it ended just outside `W`.
+pub const EARLY_REPAIR_LEVEL: f64 = 0.99;
+
+/// Largest terminal level of an early plan that is repaired (beyond it, the full solve).
+pub const EARLY_REPAIR_MAX_LEVEL: f64 = 4.0;
+
+/// Smallest early-stop tolerance after failed early plans (see
+/// [`SuboptimalOptions::early_stop`]).
+pub const EARLY_TOL_FLOOR: f64 = 1e-8;
 
 impl Default for SuboptimalOptions {
     fn default() -> Self {
@@ -97,6 +152,7 @@ impl Default for SuboptimalOptions {
             fallback: Fallback::SaturatedGuess,
             candidates: true,
             fast_solve: false,
+            early_stop: false,
         }
     }
 }
@@ -119,10 +175,11 @@ pub struct SuboptimalMpc<M> {
     planner: Planner,
     /// `Γ'(ΓΓ')^{-1}` for the `x_N = 0` projection (linear classical only).
     polish: Option<DMatrix<f64>>,
+    /// `Γ'(ΓΓ')^{-1}` for moving an early plan's `x_N` into the ellipsoid `W` (linear
+    /// dual-mode with the early stop only).
+    terminal_fix: Option<DMatrix<f64>>,
     has_prev: bool,
     k: usize,
-    prev_plan: Vec<f64>,
-    prev_states: Vec<f64>,
     prev_phi: f64,
     prev_l: f64,
     guess: Vec<f64>,
@@ -135,6 +192,20 @@ pub struct SuboptimalMpc<M> {
     spare: Vec<f64>,
     spare_states: Vec<f64>,
     report: StepReport,
+    /// [`MpcProblem::local_plans_certified`], computed once: local steps skip the check.
+    local_certified: bool,
+    /// With `local_certified`: the closed loop `x+ = (A - BK) x` as a model (its one input
+    /// column is zero), for the local-law rollout without the separate `Bu` product.
+    local_cl: Option<LinearModel>,
+    /// With `local_cl`: `-K` column-major, each column zero-padded to `LOCAL_LANES` rows
+    /// (register-blocked `u = -K x`, bit-identical to [`Terminal::local_law`]).
+    neg_k_padded: Vec<f64>,
+    /// Early-stopped solves whose plan was checked, and those that passed.
+    early_tried: u64,
+    early_passed: u64,
+    /// Current early-stop tolerances `[decrease, restart]`: start at the constants, and
+    /// each early plan that fails the check divides its problem's tolerance by 10.
+    early_tol: [f64; 2],
 }
 
 impl<M> std::fmt::Debug for SuboptimalMpc<M> {
@@ -144,6 +215,17 @@ impl<M> std::fmt::Debug for SuboptimalMpc<M> {
             .field("opts", &self.opts)
             .finish()
     }
+}
+
+/// Which conic solve [`SuboptimalMpc::search_checked`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// The fast solve stopped at the first primal-feasible iterate.
+    Early,
+    /// The fast solve to its (reduced) tolerances.
+    Fast,
+    /// The full-accuracy solve.
+    Exact,
 }
 
 /// The plan passes (7), the stability constraint and, when there is a bound, the decrease.
@@ -218,10 +300,17 @@ impl SuboptimalMpc<LinearModel> {
                 accuracy: Accuracy::Fast,
                 ..spec(Objective::Proximity, decrease)
             };
-            Some((
-                Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(true))?),
-                Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(false))?),
-            ))
+            let mut d = Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(true))?);
+            let mut r = Box::new(ConicMpc::new(model, cost, bounds, term, nh, f(false))?);
+            if opts.early_stop {
+                // Install the termination callbacks now (their one allocation at set-up),
+                // off until a step turns them on.
+                for (s, tol) in [(&mut d, EARLY_TOL_DECREASE), (&mut r, EARLY_TOL_RESTART)] {
+                    s.set_early_stop(Some(tol));
+                    s.set_early_stop(None);
+                }
+            }
+            Some((d, r))
         } else {
             None
         };
@@ -244,7 +333,15 @@ impl SuboptimalMpc<LinearModel> {
             fast,
             improve,
         };
-        Ok(Self::assemble(problem, opts, planner, polish))
+        let terminal_fix = match problem.terminal.set() {
+            Some(TerminalSet::Ellipsoid { .. }) if opts.fast_solve && opts.early_stop => {
+                origin_projection(&problem.model, nh)
+            }
+            _ => None,
+        };
+        let mut c = Self::assemble(problem, opts, planner, polish);
+        c.terminal_fix = terminal_fix;
+        Ok(c)
     }
 }
 
@@ -273,15 +370,37 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         polish: Option<DMatrix<f64>>,
     ) -> Self {
         let (n, m, nh) = (problem.nx(), problem.nu(), problem.horizon);
+        let local_certified = problem.local_plans_certified();
+        let local_cl = match (&problem.terminal, problem.model.as_linear()) {
+            (Terminal::Set { k, .. }, Some(lin)) if local_certified => {
+                LinearModel::new(lin.a() - lin.b() * k, DMatrix::zeros(n, 1)).ok()
+            }
+            _ => None,
+        };
+        let neg_k_padded = match &problem.terminal {
+            Terminal::Set { k, .. } if local_cl.is_some() => {
+                let ld = m.div_ceil(LOCAL_LANES) * LOCAL_LANES;
+                let mut out = vec![0.0; ld * n];
+                for c in 0..n.min(k.ncols()) {
+                    for r in 0..m.min(k.nrows()) {
+                        out[c * ld + r] = -k[(r, c)];
+                    }
+                }
+                out
+            }
+            _ => Vec::new(),
+        };
         Self {
+            local_certified,
+            local_cl,
+            neg_k_padded,
             problem,
             opts,
             planner,
             polish,
+            terminal_fix: None,
             has_prev: false,
             k: 0,
-            prev_plan: vec![0.0; nh * m],
-            prev_states: vec![0.0; (nh + 1) * n],
             prev_phi: f64::NAN,
             prev_l: f64::NAN,
             guess: vec![0.0; nh * m],
@@ -293,7 +412,23 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             spare: vec![0.0; nh * m],
             spare_states: vec![0.0; (nh + 1) * n],
             report: StepReport::new(n, m, nh),
+            early_tried: 0,
+            early_passed: 0,
+            early_tol: [EARLY_TOL_DECREASE, EARLY_TOL_RESTART],
         }
+    }
+
+    /// Whether local steps (state in `W`) skip the check of the local-law plan because
+    /// [`MpcProblem::local_plans_certified`] holds (computed once at construction).
+    pub fn local_check_skipped(&self) -> bool {
+        self.local_certified
+    }
+
+    /// `(checked, passed)`: how many early-stopped solves ([`SuboptimalOptions::early_stop`])
+    /// returned a plan that was checked on the model, and how many of those passed (the
+    /// others fell back to the full fast solve). Counted since construction.
+    pub fn early_stop_counts(&self) -> (u64, u64) {
+        (self.early_tried, self.early_passed)
     }
 
     /// The problem this controller solves.
@@ -325,9 +460,16 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         }
     }
 
-    /// Run the configured planner from `guess` into `work`; returns (found, iters, time).
-    /// `fast`: the reduced-accuracy conic solver (`false` if there is none).
-    fn plan_search(&mut self, x: &[f64], bound: Option<f64>, fast: bool) -> (bool, u32, f64) {
+    /// Run the configured planner from `guess` into `work`; returns (found, early, iters,
+    /// time). `stage`: which conic solve (the fast ones fall back to the exact solver if
+    /// there is none).
+    fn plan_search(
+        &mut self,
+        x: &[f64],
+        bound: Option<f64>,
+        stage: Stage,
+    ) -> (bool, bool, u32, f64) {
+        let fast = stage != Stage::Exact;
         match &mut self.planner {
             Planner::Conic {
                 decrease,
@@ -341,12 +483,16 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
                     (_, true) => decrease,
                     (_, false) => restart,
                 };
+                if fast {
+                    let tol = self.early_tol[usize::from(bound.is_none())];
+                    solver.set_early_stop((stage == Stage::Early).then_some(tol));
+                }
                 let o = solver.solve(x, &self.guess, bound, &mut self.work);
-                (o.solved, o.iterations, o.solve_time_s)
+                (o.solved, o.early, o.iterations, o.solve_time_s)
             }
             Planner::Sqp(sqp) => {
                 let o = sqp.find(&self.problem, x, &self.guess, bound, &mut self.work);
-                (o.0, o.1, 0.0)
+                (o.0, false, o.1, 0.0)
             }
         }
     }
@@ -361,16 +507,41 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         tol: f64,
     ) -> (Option<PlanEval>, u32, f64) {
         let has_fast = matches!(self.planner, Planner::Conic { fast: Some(_), .. });
+        let early_on = has_fast && self.opts.early_stop;
         let (mut iters, mut time) = (0, 0.0);
-        for fast in [true, false] {
-            if fast && !has_fast {
+        // An early-stop solve that ran to clarabel's own termination (converged, infeasible
+        // or failed) is exactly the fast solve: that is then not run again.
+        let mut skip_fast = !has_fast;
+        for stage in [Stage::Early, Stage::Fast, Stage::Exact] {
+            if (stage == Stage::Fast && skip_fast) || (stage == Stage::Early && !early_on) {
                 continue;
             }
-            let (found, it, t) = self.plan_search(x, bound, fast);
+            let (found, early, it, t) = self.plan_search(x, bound, stage);
             iters += it;
             time += t;
-            if found && let Some(e) = self.accept_work(x, bound, tol, f64::INFINITY) {
+            let mut accepted = if found {
+                self.accept_work(x, bound, tol, f64::INFINITY)
+            } else {
+                None
+            };
+            if accepted.is_none() && early && found {
+                accepted = self.repair_terminal(x, bound, tol);
+            }
+            if early && found {
+                self.early_tried += 1;
+                self.early_passed += u64::from(accepted.is_some());
+                if accepted.is_none() {
+                    // Stop later next time on this problem (never below EARLY_TOL_FLOOR:
+                    // the fast solve's own feasibility tolerance is 1e-5).
+                    let t = &mut self.early_tol[usize::from(bound.is_none())];
+                    *t = (*t * 0.1).max(EARLY_TOL_FLOOR);
+                }
+            }
+            if let Some(e) = accepted {
                 return (Some(e), iters, time);
+            }
+            if stage == Stage::Early && !early {
+                skip_fast = true;
             }
         }
         (None, iters, time)
@@ -385,6 +556,35 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         self.work = work;
         self.work_states = ws;
         e
+    }
+
+    /// An early plan in `work` (rolled out in `work_states`) whose `x_N` ended just outside
+    /// the ellipsoid `W` (level in `(1, EARLY_REPAIR_MAX_LEVEL)`): move `x_N` onto the level
+    /// [`EARLY_REPAIR_LEVEL`] along its ray with the minimum-norm input correction
+    /// `du = -Γ'(ΓΓ')^{-1} (1 - s) x_N`, `s = sqrt(level* / level)` (the model is linear, so
+    /// the new rollout's `x_N` is exactly `s x_N`), and check the result like any plan.
+    fn repair_terminal(&mut self, x: &[f64], bound: Option<f64>, tol: f64) -> Option<PlanEval> {
+        let g = self.terminal_fix.as_ref()?;
+        let (n, nh) = (self.problem.nx(), self.problem.horizon);
+        let x_n = self.work_states.get(nh * n..(nh + 1) * n)?;
+        let level = self.problem.terminal.level(x_n);
+        if !(level > 1.0 && level < EARLY_REPAIR_MAX_LEVEL) {
+            return None;
+        }
+        let shrink = 1.0 - (EARLY_REPAIR_LEVEL / level).sqrt();
+        for (c, xc) in x_n.iter().enumerate() {
+            self.dx[c] = shrink * xc;
+        }
+        let rows = g.nrows();
+        let gs = g.as_slice();
+        for (r, v) in self.work.iter_mut().enumerate().take(rows) {
+            let mut s = 0.0;
+            for (c, d) in self.dx.iter().enumerate() {
+                s += gs[r + c * rows] * d;
+            }
+            *v -= s;
+        }
+        self.accept_work(x, bound, tol, f64::INFINITY)
     }
 
     fn accept_work(
@@ -407,7 +607,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         for j in 0..nh {
             let (done, rest) = self.work_states.split_at_mut((j + 1) * n);
             let xj = &done[j * n..];
-            let predicted = &self.prev_states[(j + 1) * n..(j + 2) * n];
+            let predicted = &self.report.predicted[(j + 1) * n..(j + 2) * n];
             for ((d, a), p) in self.dx.iter_mut().zip(xj).zip(predicted) {
                 *d = a - p;
             }
@@ -421,6 +621,52 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         }
     }
 
+    /// The local-law rollout from `x` on the closed loop `x+ = (A - BK) x` into `work` /
+    /// `work_states`; `false` (and nothing usable written) if there is no closed-loop model
+    /// or some stage's input `-K x_j` reaches the input box (the saturation would act, and
+    /// the closed loop is then not linear: the caller uses the saturated rollout instead).
+    /// Equal to [`MpcProblem::local_law_plan`] up to rounding (`(A - BK) x` against
+    /// `A x + B (-K x)`).
+    fn local_closed_loop_plan(&mut self, x: &[f64]) -> bool {
+        let Some(cl) = &self.local_cl else {
+            return false;
+        };
+        let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        let ld = m.div_ceil(LOCAL_LANES) * LOCAL_LANES;
+        if self.neg_k_padded.len() != ld * n {
+            return false;
+        }
+        self.work_states[..n].copy_from_slice(x);
+        let zero = [0.0];
+        for j in 0..nh {
+            let (done, rest) = self.work_states.split_at_mut((j + 1) * n);
+            let xj = &done[j * n..];
+            let uj = &mut self.work[j * m..(j + 1) * m];
+            // u_j = 0 + (-K_0) x_0 + (-K_1) x_1 + ..: the order of `local_law` (a + (-b) is
+            // a - b exactly), in LOCAL_LANES registers per block of rows.
+            for (blk, out) in uj.chunks_mut(LOCAL_LANES).enumerate() {
+                let off = blk * LOCAL_LANES;
+                let mut acc = [0.0_f64; LOCAL_LANES];
+                for (col, v) in self.neg_k_padded.chunks_exact(ld).zip(xj) {
+                    if let Some(c) = col
+                        .get(off..off + LOCAL_LANES)
+                        .and_then(|c| <&[f64; LOCAL_LANES]>::try_from(c).ok())
+                    {
+                        for (a, kv) in acc.iter_mut().zip(c) {
+                            *a += kv * v;
+                        }
+                    }
+                }
+                out.copy_from_slice(&acc[..out.len()]);
+            }
+            if self.problem.bounds.saturates(uj) {
+                return false;
+            }
+            cl.step(xj, &zero, &mut rest[..n]);
+        }
+        true
+    }
+
     fn keep_spare(&mut self) {
         self.spare.copy_from_slice(&self.work);
         self.spare_states.copy_from_slice(&self.work_states);
@@ -431,9 +677,12 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         let r = &mut self.report;
         r.k = k;
         r.mode = mode;
-        r.plan.copy_from_slice(&self.work);
-        r.predicted.copy_from_slice(&self.work_states);
-        r.control.copy_from_slice(&self.work[..m]);
+        // The report's buffers become the previous plan and prediction (read by the next
+        // step's shift and candidate C1); `work` takes the old ones as scratch. A swap, not a
+        // copy: the local step is memory-bound when the caches are cold.
+        std::mem::swap(&mut r.plan, &mut self.work);
+        std::mem::swap(&mut r.predicted, &mut self.work_states);
+        r.control.copy_from_slice(&r.plan[..m]);
         r.phi = eval.phi;
         r.terminal_level = eval.terminal_level;
         r.violation = eval.violation;
@@ -449,10 +698,8 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             r.certificate = false;
         }
         self.has_prev = mode != Mode::Failed;
-        self.prev_plan.copy_from_slice(&self.work);
-        self.prev_states.copy_from_slice(&self.work_states);
         self.prev_phi = eval.phi;
-        self.prev_l = self.problem.stage_cost(&x[..n], &self.work[..m]);
+        self.prev_l = self.problem.stage_cost(&x[..n], &self.report.plan[..m]);
     }
 }
 
@@ -467,9 +714,17 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         self.report.solver_time_s = 0.0;
         // Algorithm 2, inside W: the local law.
         if self.problem.terminal.set().is_some_and(|w| w.contains(x)) {
-            self.problem
-                .local_law_plan(x, &mut self.work, &mut self.work_states);
-            let eval = self.problem.check_rolled(&self.work, &self.work_states);
+            // The plan is still rolled out for the report (plan, predicted states); its
+            // per-stage membership and cost tests are skipped when the theory makes them
+            // pass (`local_plans_certified`), and it is then rolled out on the closed loop.
+            let eval = if self.local_closed_loop_plan(x) {
+                self.problem
+                    .certified_local_eval(&self.work, &self.work_states)
+            } else {
+                self.problem
+                    .local_law_plan(x, &mut self.work, &mut self.work_states);
+                self.problem.check_rolled(&self.work, &self.work_states)
+            };
             let bound = self
                 .has_prev
                 .then_some(self.prev_phi - self.opts.mu * self.prev_l);
@@ -482,11 +737,11 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         let tol = 1e-9 * (1.0 + self.prev_phi.abs());
         // The initial guess: shifted plan closed by h_L(x_{N|k-1}), or the local-law rollout.
         if self.has_prev {
-            self.guess[..(nh - 1) * m].copy_from_slice(&self.prev_plan[m..]);
+            self.guess[..(nh - 1) * m].copy_from_slice(&self.report.plan[m..]);
             self.ubuf.iter_mut().for_each(|v| *v = 0.0);
             self.problem
                 .terminal
-                .local_law(&self.prev_states[nh * n..(nh + 1) * n], &mut self.ubuf);
+                .local_law(&self.report.predicted[nh * n..(nh + 1) * n], &mut self.ubuf);
             self.guess[(nh - 1) * m..].copy_from_slice(&self.ubuf);
         } else {
             self.problem
@@ -614,5 +869,51 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
     fn reset(&mut self) {
         self.has_prev = false;
         self.k = 0;
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::bench::{RobotProblem, robot_cases};
+
+    #[test]
+    fn terminal_repair_puts_x_n_on_the_repair_level() {
+        // For a linear model the rollout is affine in the plan: x_N(pi + du) = x_N(pi) +
+        // Γ du, and du = -Γ'(ΓΓ')^{-1} (1 - s) x_N gives x_N' = s x_N exactly, so the
+        // repaired level is s^2 level = EARLY_REPAIR_LEVEL (up to rounding).
+        let case = robot_cases()
+            .into_iter()
+            .find(|c| c.name == "arm7")
+            .unwrap();
+        let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+        let robot = feasible_model::Robot::from_urdf_file(&path).unwrap();
+        let rp = RobotProblem::new(&case, &robot).unwrap();
+        let p = rp.dual_mode(10);
+        let opts = SuboptimalOptions {
+            fast_solve: true,
+            early_stop: true,
+            ..SuboptimalOptions::default()
+        };
+        let mut c = SuboptimalMpc::new_linear(p.clone(), opts).unwrap();
+        let (n, m) = (p.nx(), p.nu());
+        // Zero inputs from a velocity state scaled so that x_N has level 2 (the level is
+        // quadratic in the state).
+        let mut x = vec![0.0; n];
+        x[n - 1] = 1.0;
+        let mut states = vec![0.0; 11 * n];
+        let zero = vec![0.0; 10 * m];
+        let level1 = p.evaluate(&x, &zero, &mut states).terminal_level;
+        x[n - 1] = (2.0 / level1).sqrt();
+        c.work.copy_from_slice(&zero);
+        let e = p.evaluate(&x, &c.work, &mut c.work_states);
+        assert!((e.terminal_level - 2.0).abs() < 1e-9, "{e:?}");
+        let _ = c.repair_terminal(&x, None, 1e-9);
+        let repaired = p.evaluate(&x, &c.work.clone(), &mut states);
+        assert!(
+            (repaired.terminal_level - EARLY_REPAIR_LEVEL).abs() < 1e-8,
+            "{repaired:?}"
+        );
     }
 }
