@@ -10,7 +10,7 @@ use feasible_mpc::{
     design_terminal,
 };
 use feasible_scenario::{
-    Algorithm, BoxBounds, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario, StepMode,
+    Algorithm, BoxBounds, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario, SolveMode, StepMode,
     TerminalSet,
 };
 use nalgebra::DMatrix;
@@ -227,6 +227,8 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
             Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
         },
         candidates: c.candidates,
+        fast_solve: c.solve != SolveMode::Exact,
+        early_stop: c.solve == SolveMode::Early,
         ..SuboptimalOptions::default()
     };
     let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;

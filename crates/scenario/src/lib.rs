@@ -54,8 +54,8 @@ pub use expect::{
 pub use spec::{
     Algorithm, BoxBounds, Constraints, ControllerSpec, DisturbanceSpec, Fallback, JointLimits,
     LinearModel, LocalLaw, ModelSpec, PaperModel, PaperModelSpec, PlantKind, PlantSpec,
-    RealtimeSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec, TerminalSet, TerminalSpec,
-    UrdfModel,
+    RealtimeSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec, SolveMode, TerminalSet,
+    TerminalSpec, UrdfModel,
 };
 pub use spec::{
     DEFAULT_CONTROLLER_PRIORITY, DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING,

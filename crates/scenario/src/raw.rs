@@ -10,7 +10,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::spec::{
-    Algorithm, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback, SchedPolicy,
+    Algorithm, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback, SchedPolicy, SolveMode,
 };
 use crate::values::{CountRange, FlexVec, Weight};
 
@@ -103,6 +103,7 @@ pub(crate) struct RawController {
     pub terminal: Option<Spanned<RawTerminal>>,
     pub fallback: Option<Spanned<Fallback>>,
     pub candidates: Option<Spanned<bool>>,
+    pub solve: Option<Spanned<SolveMode>>,
 }
 
 /// Which terminal set `[controller.terminal]` declares.

@@ -403,6 +403,23 @@ pub enum Fallback {
     SaturatedLocalLaw,
 }
 
+/// How the suboptimal controller's conic recompute (clarabel) is solved, `[controller]
+/// solve`; every plan, however found, is checked on the model before it is accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolveMode {
+    /// Full accuracy only (the default; the scenarios' expectations were measured so).
+    #[default]
+    Exact,
+    /// A reduced-accuracy solve on slightly tightened constraints first, the exact solve
+    /// only if its plan fails the check (`feasible_mpc::SuboptimalOptions::fast_solve`).
+    Fast,
+    /// As `fast`, and the interior-point method stops at its first primal-feasible iterate
+    /// (`feasible_mpc::SuboptimalOptions::early_stop`): the shortest solves, plans further
+    /// from the optimum.
+    Early,
+}
+
 /// Box bounds in controller coordinates (`x`, `u`); infinite where unbounded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoxBounds {
@@ -527,6 +544,8 @@ pub struct ControllerSpec {
     /// solver when the shifted plan fails (`feasible_mpc::SuboptimalOptions::candidates`).
     /// Off by default: the paper's algorithms as written.
     pub candidates: bool,
+    /// How the recompute is solved (`exact` by default).
+    pub solve: SolveMode,
 }
 
 /// The plant implementations.

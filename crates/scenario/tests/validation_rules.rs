@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use feasible_scenario::{
-    Algorithm, Constraints, LocalLaw, Scenario, ScenarioError, TerminalSet, load_str,
+    Algorithm, Constraints, LocalLaw, Scenario, ScenarioError, SolveMode, TerminalSet, load_str,
 };
 
 const BASE: &str = r#"
@@ -76,6 +76,35 @@ fn lqr_needs_neither_horizon_nor_mu_and_refuses_a_terminal_set() {
         err(&with_terminal),
         ScenarioError::Inconsistent { .. }
     ));
+}
+
+#[test]
+fn the_solve_mode_defaults_to_exact_and_is_for_suboptimal_algorithms_only() {
+    assert_eq!(ok(BASE).controller.solve, SolveMode::Exact);
+    for (text, mode) in [
+        ("exact", SolveMode::Exact),
+        ("fast", SolveMode::Fast),
+        ("early", SolveMode::Early),
+    ] {
+        let s = ok(&BASE.replace("mu = 0.1\n", &format!("mu = 0.1\nsolve = \"{text}\"\n")));
+        assert_eq!(s.controller.solve, mode, "solve = {text}");
+    }
+    let unknown = err(&BASE.replace("mu = 0.1\n", "mu = 0.1\nsolve = \"quick\"\n"));
+    assert!(unknown.to_string().contains("quick"), "{unknown}");
+    let optimal = BASE
+        .replace(
+            "algorithm = \"suboptimal-dual\"",
+            "algorithm = \"optimal-dual\"",
+        )
+        .replace("mu = 0.1\n", "mu = 0.1\nsolve = \"early\"\n");
+    let e = err(&optimal);
+    assert!(
+        matches!(&e, ScenarioError::Inconsistent { field, .. } if field == "controller.solve"),
+        "{e}"
+    );
+    // Asking an optimal baseline for what it does anyway is accepted.
+    let exact = optimal.replace("solve = \"early\"", "solve = \"exact\"");
+    assert_eq!(ok(&exact).controller.solve, SolveMode::Exact);
 }
 
 #[test]

@@ -106,6 +106,20 @@ pub(super) fn validate_controller(
         .as_ref()
         .map_or(Fallback::default(), |f| *f.get_ref());
     let candidates = c.candidates.as_ref().is_some_and(|b| *b.get_ref());
+    let solve = match &c.solve {
+        Some(sm) if !algorithm.is_suboptimal() && *sm.get_ref() != SolveMode::Exact => {
+            cx.err(
+                Kind::Conflict,
+                &sm.span(),
+                "controller.solve",
+                "only the suboptimal algorithms have a recompute to shorten \
+                 (the optimal baselines always solve to full accuracy)",
+            );
+            SolveMode::Exact
+        }
+        Some(sm) => *sm.get_ref(),
+        None => SolveMode::default(),
+    };
 
     Some(ControllerSpec {
         algorithm,
@@ -118,6 +132,7 @@ pub(super) fn validate_controller(
         terminal: terminal?,
         fallback,
         candidates,
+        solve,
     })
 }
 

@@ -32,8 +32,8 @@ use crate::raw::{
 use crate::robot::{RobotFault, RobotInfo, load_robot};
 use crate::spec::{
     Algorithm, BoxBounds, Constraints, ControllerSpec, Fallback, JointLimits, LinearModel,
-    LocalLaw, ModelSpec, PaperModelSpec, PlantKind, PlantSpec, Scenario, TerminalSet, TerminalSpec,
-    UrdfModel,
+    LocalLaw, ModelSpec, PaperModelSpec, PlantKind, PlantSpec, Scenario, SolveMode, TerminalSet,
+    TerminalSpec, UrdfModel,
 };
 use crate::values::{FlexVec, Weight};
 
