@@ -371,15 +371,11 @@ fn a_controller_restarted_after_a_clean_exit_picks_up_the_current_step() {
     assert_eq!(get(&report, "steps"), 10);
 }
 
-#[test]
-fn real_time_plant_sees_a_killed_controller_as_a_status_on_the_next_miss() {
-    let spec = test_spec("rtkill");
-    let mut controller = spawn_child("echo", &spec);
-    let mut plant = PlantEndpoint::create(&spec).unwrap();
-    let step = std::time::Duration::from_millis(20);
-    for k in 0..10 {
+/// Steps `0..steps` of a real-time exchange with the echo controller, each answered on
+/// time (a generous deadline: only the status matters here, not the timing).
+fn echo_on_time(plant: &mut PlantEndpoint, steps: u64) {
+    for k in 0..steps {
         plant.publish_state(&state_of(k)).unwrap();
-        // A generous deadline: only the status matters here, not the timing.
         let poll = plant
             .poll_control(
                 k,
@@ -391,6 +387,15 @@ fn real_time_plant_sees_a_killed_controller_as_a_status_on_the_next_miss() {
             feasible_ipc::ControlPoll::OnTime(echo_reply(&state_of(k)).0)
         );
     }
+}
+
+#[test]
+fn real_time_plant_sees_a_killed_controller_as_a_status_on_the_next_miss() {
+    let spec = test_spec("rtkill");
+    let mut controller = spawn_child("echo", &spec);
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    let step = std::time::Duration::from_millis(20);
+    echo_on_time(&mut plant, 10);
     controller.kill().unwrap();
     controller.wait().unwrap();
     plant.publish_state(&state_of(10)).unwrap();
@@ -420,19 +425,7 @@ fn real_time_plant_with_a_liveness_monitor_sees_a_killed_controller_without_list
             flag.store(true, std::sync::atomic::Ordering::Release);
         })
         .unwrap();
-    for k in 0..10 {
-        plant.publish_state(&state_of(k)).unwrap();
-        let poll = plant
-            .poll_control(
-                k,
-                std::time::Instant::now() + std::time::Duration::from_secs(5),
-            )
-            .unwrap();
-        assert_eq!(
-            poll,
-            feasible_ipc::ControlPoll::OnTime(echo_reply(&state_of(k)).0)
-        );
-    }
+    echo_on_time(&mut plant, 10);
     // No miss yet: no check was asked for.
     assert_eq!(plant.stats().liveness_checks, 0);
     assert!(started.load(std::sync::atomic::Ordering::Acquire));
