@@ -8,7 +8,9 @@
 //!    [`SuboptimalOptions::candidates`] (default, dual-mode only) two solver-free
 //!    candidates are checked first: C1, the shifted plan with the local law acting on the
 //!    deviation from the previous prediction (`u_j = v_{j+1|k-1} - K (x_j - x_{j+1|k-1})`,
-//!    saturated), and C2, the local-law rollout from `x_k`; then the solver (linear model:
+//!    saturated), and C2, the local-law rollout from `x_k`, each one whose `x_N` ends
+//!    outside an ellipsoid `W` moved back onto its level 0.99 by the minimum-norm input
+//!    correction (linear model; see `repair_terminal`); then the solver (linear model:
 //!    one conic problem, [`crate::qp::ConicMpc`], first at reduced accuracy on tightened
 //!    constraints and, if that plan fails the check, at full accuracy
 //!    ([`SuboptimalOptions::fast_solve`]); otherwise the SQP search of
@@ -82,7 +84,11 @@ pub struct SuboptimalOptions {
     /// Declared fallback when no feasible plan exists.
     pub fallback: Fallback,
     /// Try the solver-free candidates before the solver when the shifted plan fails (see
-    /// the module docs); `false` gives the plain algorithm (solver straight away).
+    /// the module docs); `false` gives the plain algorithm (solver straight away). With a
+    /// linear model and an ellipsoid `W`, a candidate whose `x_N` ends outside `W` is first
+    /// corrected onto level [`EARLY_REPAIR_LEVEL`] (minimum-norm input correction) and
+    /// checked again: in `feasible bench` (arm7, N = 20) this settles the time-0 restart,
+    /// which otherwise is the run's one clarabel solve.
     pub candidates: bool,
     /// Linear models: solve the conic problem first at reduced accuracy on constraints
     /// tightened by [`crate::qp::FAST_MARGIN`] ([`crate::qp::Accuracy::Fast`]), and only if
@@ -333,8 +339,12 @@ impl SuboptimalMpc<LinearModel> {
             fast,
             improve,
         };
+        // The minimum-norm terminal correction: early plans (with the early stop) and the
+        // solver-free candidates (with candidates) whose x_N ends outside the ellipsoid.
         let terminal_fix = match problem.terminal.set() {
-            Some(TerminalSet::Ellipsoid { .. }) if opts.fast_solve && opts.early_stop => {
+            Some(TerminalSet::Ellipsoid { .. })
+                if (opts.fast_solve && opts.early_stop) || opts.candidates =>
+            {
                 origin_projection(&problem.model, nh)
             }
             _ => None,
@@ -564,11 +574,19 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
     /// `du = -Γ'(ΓΓ')^{-1} (1 - s) x_N`, `s = sqrt(level* / level)` (the model is linear, so
     /// the new rollout's `x_N` is exactly `s x_N`), and check the result like any plan.
     fn repair_terminal(&mut self, x: &[f64], bound: Option<f64>, tol: f64) -> Option<PlanEval> {
+        self.repair_terminal_below(x, EARLY_REPAIR_MAX_LEVEL)
+            .filter(|e| meets(e, bound, tol))
+    }
+
+    /// The terminal correction of [`Self::repair_terminal`] for a plan in `work` (rolled
+    /// out in `work_states`) whose `x_N` has a level in `(1, max_level)`; returns the check
+    /// of the corrected plan (`None`: no correction applies, `work` is unchanged).
+    fn repair_terminal_below(&mut self, x: &[f64], max_level: f64) -> Option<PlanEval> {
         let g = self.terminal_fix.as_ref()?;
         let (n, nh) = (self.problem.nx(), self.problem.horizon);
         let x_n = self.work_states.get(nh * n..(nh + 1) * n)?;
         let level = self.problem.terminal.level(x_n);
-        if !(level > 1.0 && level < EARLY_REPAIR_MAX_LEVEL) {
+        if !(level > 1.0 && level < max_level) {
             return None;
         }
         let shrink = 1.0 - (EARLY_REPAIR_LEVEL / level).sqrt();
@@ -584,7 +602,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             }
             *v -= s;
         }
-        self.accept_work(x, bound, tol, f64::INFINITY)
+        Some(self.check_work(x, f64::INFINITY))
     }
 
     fn accept_work(
@@ -784,7 +802,16 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
                 }
                 // Both candidates wrote their own rollout on the model (dual-mode: no
                 // x_N = 0 projection applies).
-                let e = self.problem.check_rolled(&self.work, &self.work_states);
+                let mut e = self.problem.check_rolled(&self.work, &self.work_states);
+                if !e.feasible
+                    && let Some(r) = self.repair_terminal_below(x, f64::INFINITY)
+                {
+                    // x_N ended outside the ellipsoid W: the minimum-norm input correction
+                    // onto level EARLY_REPAIR_LEVEL, rolled out and checked like any plan
+                    // (arm7 N = 20 at time 0: the local-law rollout ends at level 9.0 with
+                    // every other constraint met, and the corrected plan is feasible).
+                    e = r;
+                }
                 if reachable && meets(&e, bound, tol) {
                     outcome = Some((Mode::Recomputed, e));
                     break;
