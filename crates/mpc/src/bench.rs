@@ -366,6 +366,15 @@ pub struct RatioRow {
     pub ratio_dual_mode: f64,
     /// `optimal_classical_mean_us / suboptimal_mean_us`.
     pub ratio_classical: f64,
+    /// Mean suboptimal step time when the controller is stepped alone over the run's
+    /// states (no other controller between its steps; microseconds).
+    pub replayed_suboptimal_mean_us: f64,
+    /// Mean optimal dual-mode step time, stepped alone over the same states.
+    pub replayed_optimal_dual_mode_mean_us: f64,
+    /// `replayed_optimal_dual_mode_mean_us / replayed_suboptimal_mean_us`.
+    pub ratio_dual_mode_replayed: f64,
+    /// The suboptimal replay took the run's decisions (same mode counts).
+    pub replay_modes_match: bool,
     /// Suboptimal step modes over the run: local, warm-start, recomputed, restarted, failed.
     pub modes: [usize; 5],
     /// Optimal classical steps that found no plan.
@@ -402,6 +411,11 @@ pub struct BenchReport {
     pub ratio_optimal_over_suboptimal: f64,
     /// The headline case's ratio in each of its runs (the first is the one in `ratios`).
     pub ratio_repeats: Vec<f64>,
+    /// The headline ratio with each controller stepped alone over the same states
+    /// ([`RatioRow::ratio_dual_mode_replayed`]), median over the same runs.
+    pub ratio_replayed_optimal_over_suboptimal: f64,
+    /// The replayed ratio in each run.
+    pub ratio_replayed_repeats: Vec<f64>,
     /// Which run the headline ratio comes from (`robot N=..`).
     pub ratio_case: String,
     /// Per-run mean-time comparisons.
@@ -410,6 +424,18 @@ pub struct BenchReport {
     pub terminal_sets: Vec<TerminalRow>,
     /// How the runs were made (plant, disturbance, build).
     pub method: String,
+}
+
+/// Median of `v` (NaN when empty).
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let at = |i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+    match v.len() {
+        0 => f64::NAN,
+        l if l % 2 == 1 => at(l / 2),
+        l => 0.5 * (at(l / 2 - 1) + at(l / 2)),
+    }
 }
 
 /// Per-path statistics of a list of durations in seconds (`None` when empty).
@@ -561,7 +587,10 @@ pub fn run_case(
     let (mut sum_sub, mut sum_oc, mut sum_od) = (0.0, 0.0, 0.0);
     let mut modes = [0usize; 5];
     let mut classical_failed = 0;
+    // The run's states, for the replay below.
+    let mut xs: Vec<f64> = Vec::with_capacity(settings.steps * n);
     for k in 0..settings.steps {
+        xs.extend_from_slice(&x);
         let t0 = Instant::now();
         let r = sub.step(&x);
         let t = t0.elapsed().as_secs_f64();
@@ -613,6 +642,28 @@ pub fn run_case(
         }
         x.copy_from_slice(&next);
     }
+    // Replay: each controller alone over the same states, so that no other controller runs
+    // between two of its steps. Interleaved, every suboptimal step follows the classical
+    // baseline's clarabel solve (~4 ms on arm7 N = 20), which leaves the caches and branch
+    // predictors cold for it: a local step takes ~1.7-2.5 us back to back and ~3-5 us
+    // after such a solve (BENCHMARKS.md). The controllers are deterministic, so the
+    // suboptimal replay repeats the run's decisions; `replay_modes_match` says whether it did.
+    sub.reset();
+    let mut sum_sub_replay = 0.0;
+    let mut replay_modes = [0usize; 5];
+    for xk in xs.chunks_exact(n) {
+        let t0 = Instant::now();
+        let r = sub.step(xk);
+        let t = t0.elapsed().as_secs_f64();
+        replay_modes[mode_index(r.map_err(mpc_err)?.mode)] += 1;
+        sum_sub_replay += t;
+    }
+    let mut sum_od_replay = 0.0;
+    for xk in xs.chunks_exact(n) {
+        let (r, t) = time(|| opt_d.step(xk).map(|r| r.mode));
+        r.map_err(mpc_err)?;
+        sum_od_replay += t;
+    }
     let steps = settings.steps.max(1) as f64;
     let us = |s: f64| s / steps * 1e6;
     let rows = vec![
@@ -633,6 +684,10 @@ pub fn run_case(
         optimal_classical_mean_us: us(sum_oc),
         ratio_dual_mode: sum_od / sum_sub,
         ratio_classical: sum_oc / sum_sub,
+        replayed_suboptimal_mean_us: us(sum_sub_replay),
+        replayed_optimal_dual_mode_mean_us: us(sum_od_replay),
+        ratio_dual_mode_replayed: sum_od_replay / sum_sub_replay,
+        replay_modes_match: replay_modes == modes,
         modes,
         classical_failed,
         early_stop_checked_passed: {
@@ -674,34 +729,29 @@ pub fn run(
         .find(|r| r.robot == "arm7" && r.horizon == 20)
         .or(ratios.last());
     let mut ratio_repeats: Vec<f64> = head.map(|r| r.ratio_dual_mode).into_iter().collect();
+    let mut replayed_repeats: Vec<f64> = head
+        .map(|r| r.ratio_dual_mode_replayed)
+        .into_iter()
+        .collect();
     let ratio_case = head.map_or(String::new(), |r| format!("{} N={}", r.robot, r.horizon));
     if let Some(h) = head
         && let Some(problem) = problems.iter().find(|p| p.name == h.robot)
     {
         for _ in 1..settings.ratio_repeats {
-            ratio_repeats.push(
-                run_case(problem, h.horizon, settings)?
-                    .ratio
-                    .ratio_dual_mode,
-            );
+            let r = run_case(problem, h.horizon, settings)?.ratio;
+            ratio_repeats.push(r.ratio_dual_mode);
+            replayed_repeats.push(r.ratio_dual_mode_replayed);
         }
     }
-    let ratio = {
-        let mut v = ratio_repeats.clone();
-        v.sort_by(f64::total_cmp);
-        let at = |i: usize| v.get(i).copied().unwrap_or(f64::NAN);
-        match v.len() {
-            0 => f64::NAN,
-            l if l % 2 == 1 => at(l / 2),
-            l => 0.5 * (at(l / 2 - 1) + at(l / 2)),
-        }
-    };
+    let ratio = median(&ratio_repeats);
+    let ratio_replayed = median(&replayed_repeats);
     let method = format!(
         "in-process, one thread; plant = the ZOH linear model x+ = Ax + Bu + w (no rapier), \
          w = B d with |d_i| <= {} * effort_i every step and a kick to x'Px = {} alpha every {} \
          steps (seed {}); {} steps per run; suboptimal dual-mode MPC (mu = {}) drives the \
          plant, optimal classical (x_N = 0) and optimal dual-mode (full quadratic cost, x_N in W) \
-         are stepped on the same states; clarabel {}",
+         are stepped on the same states, interleaved step by step; replayed: each controller \
+         stepped alone over the run's recorded states; clarabel {}",
         settings.noise,
         settings.pulse_level,
         settings.pulse_every,
@@ -714,6 +764,8 @@ pub fn run(
         rows,
         ratio_optimal_over_suboptimal: ratio,
         ratio_repeats,
+        ratio_replayed_optimal_over_suboptimal: ratio_replayed,
+        ratio_replayed_repeats: replayed_repeats,
         ratio_case,
         ratios,
         terminal_sets,
@@ -787,6 +839,19 @@ impl BenchReport {
             self.ratio_optimal_over_suboptimal,
             self.ratio_repeats.len(),
             runs.join(", ")
+        );
+        let replayed: Vec<String> = self
+            .ratio_replayed_repeats
+            .iter()
+            .map(|r| format!("{r:.1}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "ratio, each controller replayed alone over the same states ({}): {:.1} (median of {} runs: {})",
+            self.ratio_case,
+            self.ratio_replayed_optimal_over_suboptimal,
+            self.ratio_replayed_repeats.len(),
+            replayed.join(", ")
         );
         let _ = writeln!(s, "method: {}", self.method);
         s

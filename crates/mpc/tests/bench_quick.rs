@@ -1,5 +1,5 @@
 //! The quick in-process comparison (`feasible bench --quick`) on planar2 at N = 10: the JSON
-//! has the documented keys and every figure is finite and positive. Speed is never
+//! has the documented keys (and the replayed ratio) and every figure is finite and positive. Speed is never
 //! asserted.
 #![allow(clippy::unwrap_used, missing_docs)]
 
@@ -61,6 +61,16 @@ fn quick_bench_on_planar2_has_the_documented_json() {
     let ratio = json["ratio_optimal_over_suboptimal"].as_f64().unwrap();
     assert!(ratio.is_finite() && ratio > 0.0, "ratio {ratio}");
     assert_eq!(json["ratio_case"], "planar2 N=10");
+    // The replay (each controller alone over the run's states) is finite and positive, and
+    // the suboptimal controller, being deterministic, took the same decisions again.
+    let replayed = json["ratio_replayed_optimal_over_suboptimal"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        replayed.is_finite() && replayed > 0.0,
+        "replayed {replayed}"
+    );
+    assert_eq!(json["ratios"][0]["replay_modes_match"], true);
     let t = json["terminal_sets"][0]["terminal_set_us"]
         .as_f64()
         .unwrap();
