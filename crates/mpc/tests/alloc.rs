@@ -234,3 +234,28 @@ fn solver_free_candidate_steps_do_not_allocate() {
     assert!(candidate_steps >= 1, "the pulse was settled by a candidate");
     assert_eq!(allocs, 0, "allocations on solver-free steps");
 }
+
+#[test]
+fn repaired_candidate_at_time_zero_does_not_allocate() {
+    // feasible bench's arm7 start (N = 20, s0 = 1/2): the local-law rollout ends outside W
+    // and its terminal repair is the plan (tests/candidate_repair.rs), so the time-0
+    // restart settles without clarabel. That step, after a reset, allocates nothing.
+    let case = robot_cases()
+        .into_iter()
+        .find(|c| c.name == "arm7")
+        .unwrap();
+    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+    let p = RobotProblem::new(&case, &Robot::from_urdf_file(path).unwrap()).unwrap();
+    let mut c = SuboptimalMpc::new_linear(p.dual_mode(20), SuboptimalOptions::default()).unwrap();
+    let x0: Vec<f64> = p.x_init.iter().map(|v| 0.5 * v).collect();
+    let _ = c.step(&x0).unwrap();
+    for _ in 0..10 {
+        c.reset();
+        let ((mode, iters), a) = count(|| {
+            let r = c.step(&x0).unwrap();
+            (r.mode, r.solver_iterations)
+        });
+        assert_eq!((mode, iters), (Mode::Restarted, 0));
+        assert_eq!(a, 0, "allocations on the repaired time-0 step");
+    }
+}
