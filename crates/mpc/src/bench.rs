@@ -373,8 +373,9 @@ pub struct RatioRow {
     pub replayed_optimal_dual_mode_mean_us: f64,
     /// `replayed_optimal_dual_mode_mean_us / replayed_suboptimal_mean_us`.
     pub ratio_dual_mode_replayed: f64,
-    /// The suboptimal replay took the run's decisions (same mode counts).
-    pub replay_modes_match: bool,
+    /// The suboptimal replay took the run's decisions: the same mode and a bit-identical
+    /// control at every step.
+    pub replay_identical: bool,
     /// Suboptimal step modes over the run: local, warm-start, recomputed, restarted, failed.
     pub modes: [usize; 5],
     /// Optimal classical steps that found no plan.
@@ -587,8 +588,10 @@ pub fn run_case(
     let (mut sum_sub, mut sum_oc, mut sum_od) = (0.0, 0.0, 0.0);
     let mut modes = [0usize; 5];
     let mut classical_failed = 0;
-    // The run's states, for the replay below.
+    // The run's states, modes and controls, for the replay below.
     let mut xs: Vec<f64> = Vec::with_capacity(settings.steps * n);
+    let mut run_modes: Vec<Mode> = Vec::with_capacity(settings.steps);
+    let mut run_controls: Vec<f64> = Vec::with_capacity(settings.steps * m);
     for k in 0..settings.steps {
         xs.extend_from_slice(&x);
         let t0 = Instant::now();
@@ -597,6 +600,8 @@ pub fn run_case(
         let r = r.map_err(mpc_err)?;
         let mode = r.mode;
         u.copy_from_slice(&r.control);
+        run_modes.push(mode);
+        run_controls.extend_from_slice(&r.control);
         sum_sub += t;
         modes[mode_index(mode)] += 1;
         match mode {
@@ -647,17 +652,27 @@ pub fn run_case(
     // baseline's clarabel solve (~4 ms on arm7 N = 20), which leaves the caches and branch
     // predictors cold for it: a local step takes ~1.7-2.5 us back to back and ~3-5 us
     // after such a solve (BENCHMARKS.md). The controllers are deterministic, so the
-    // suboptimal replay repeats the run's decisions; `replay_modes_match` says whether it did.
+    // suboptimal replay (after a reset, which also restores its adapted early-stop
+    // tolerances) repeats the run's decisions; `replay_identical` says whether it did.
+    let early_counts = sub.early_stop_counts();
     sub.reset();
     let mut sum_sub_replay = 0.0;
-    let mut replay_modes = [0usize; 5];
-    for xk in xs.chunks_exact(n) {
+    let mut replay_identical = true;
+    for (k, xk) in xs.chunks_exact(n).enumerate() {
         let t0 = Instant::now();
         let r = sub.step(xk);
         let t = t0.elapsed().as_secs_f64();
-        replay_modes[mode_index(r.map_err(mpc_err)?.mode)] += 1;
+        let r = r.map_err(mpc_err)?;
+        // Same mode and bit-identical control at every step.
+        replay_identical &= run_modes.get(k) == Some(&r.mode)
+            && run_controls.get(k * m..(k + 1) * m).is_some_and(|c| {
+                c.iter()
+                    .zip(&r.control)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            });
         sum_sub_replay += t;
     }
+    opt_d.reset();
     let mut sum_od_replay = 0.0;
     for xk in xs.chunks_exact(n) {
         let (r, t) = time(|| opt_d.step(xk).map(|r| r.mode));
@@ -687,13 +702,10 @@ pub fn run_case(
         replayed_suboptimal_mean_us: us(sum_sub_replay),
         replayed_optimal_dual_mode_mean_us: us(sum_od_replay),
         ratio_dual_mode_replayed: sum_od_replay / sum_sub_replay,
-        replay_modes_match: replay_modes == modes,
+        replay_identical,
         modes,
         classical_failed,
-        early_stop_checked_passed: {
-            let (c, p) = sub.early_stop_counts();
-            [c, p]
-        },
+        early_stop_checked_passed: [early_counts.0, early_counts.1],
     };
     Ok(RunResult { rows, ratio })
 }
@@ -853,6 +865,13 @@ impl BenchReport {
             self.ratio_replayed_repeats.len(),
             replayed.join(", ")
         );
+        for r in self.ratios.iter().filter(|r| !r.replay_identical) {
+            let _ = writeln!(
+                s,
+                "warning: the replay of {} N={} did not repeat the run's decisions",
+                r.robot, r.horizon
+            );
+        }
         let _ = writeln!(s, "method: {}", self.method);
         s
     }

@@ -70,7 +70,7 @@ fn quick_bench_on_planar2_has_the_documented_json() {
         replayed.is_finite() && replayed > 0.0,
         "replayed {replayed}"
     );
-    assert_eq!(json["ratios"][0]["replay_modes_match"], true);
+    assert_eq!(json["ratios"][0]["replay_identical"], true);
     let t = json["terminal_sets"][0]["terminal_set_us"]
         .as_f64()
         .unwrap();

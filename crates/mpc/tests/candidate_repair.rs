@@ -6,7 +6,7 @@
 
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
-use feasible_mpc::controller::EARLY_REPAIR_LEVEL;
+use feasible_mpc::controller::{EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL};
 use feasible_mpc::{Controller, Mode, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
 use nalgebra::{DMatrix, DVector};
 
@@ -56,7 +56,9 @@ fn time_zero_plan_of_the_bench_start_needs_no_solver() {
 
     // The unsaturated local law -K x from x0, rolled out by the test: no input reaches its
     // box, but x_N is outside W (level > 1), so the plain candidate fails the terminal
-    // constraint and, without the repair, the step would need clarabel.
+    // constraint and, without the repair, the step would need clarabel. Its level is
+    // beyond EARLY_REPAIR_MAX_LEVEL, the limit of the early-plan repair: the candidate
+    // repair has no such limit (the check decides).
     let (a, b) = (rp.model.a(), rp.model.b());
     let mut x = x0.clone();
     for _ in 0..N {
@@ -70,7 +72,10 @@ fn time_zero_plan_of_the_bench_start_needs_no_solver() {
         x = a * &x + b * u;
     }
     let law_level = level(p, *alpha, &x);
-    assert!(law_level > 1.5, "local-law x_N level {law_level}");
+    assert!(
+        law_level > EARLY_REPAIR_MAX_LEVEL,
+        "local-law x_N level {law_level}"
+    );
 
     let mut c = SuboptimalMpc::new_linear(problem.clone(), SuboptimalOptions::default()).unwrap();
     let r = c.step(x0.as_slice()).unwrap();

@@ -117,7 +117,8 @@ pub trait Controller {
     /// controller and overwritten at the next call (so the step need not allocate);
     /// clone it to keep it. `Err` only for ill-posed input (wrong length, non-finite).
     fn step(&mut self, x: &[f64]) -> Result<&StepReport, MpcError>;
-    /// Forget the previous plan and the step counter.
+    /// Forget the previous plan, the step counter and anything adapted along the way, so
+    /// that the next step decides as a new controller's first step would.
     fn reset(&mut self);
 }
 

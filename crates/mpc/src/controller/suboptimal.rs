@@ -181,8 +181,8 @@ pub struct SuboptimalMpc<M> {
     planner: Planner,
     /// `Γ'(ΓΓ')^{-1}` for the `x_N = 0` projection (linear classical only).
     polish: Option<DMatrix<f64>>,
-    /// `Γ'(ΓΓ')^{-1}` for moving an early plan's `x_N` into the ellipsoid `W` (linear
-    /// dual-mode with the early stop only).
+    /// `Γ'(ΓΓ')^{-1}` for moving the `x_N` of an early plan or a solver-free candidate into
+    /// the ellipsoid `W` (linear dual-mode, with the early stop or the candidates).
     terminal_fix: Option<DMatrix<f64>>,
     has_prev: bool,
     k: usize,
@@ -893,9 +893,13 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         Ok(&self.report)
     }
 
+    /// Also restores the early-stop tolerances to their constants (what the controller
+    /// adapted after failed early plans), so that a reset controller decides as a new one;
+    /// the counts of [`SuboptimalMpc::early_stop_counts`] are kept.
     fn reset(&mut self) {
         self.has_prev = false;
         self.k = 0;
+        self.early_tol = [EARLY_TOL_DECREASE, EARLY_TOL_RESTART];
     }
 }
 
