@@ -21,7 +21,10 @@
 //!   of the dual-mode baseline inside `W` are not counted in its row).
 //!
 //! The ratio is the mean controller time per step over the whole run (every step, local
-//! ones included) of the optimal dual-mode baseline over that of suboptimal MPC.
+//! ones included) of the optimal dual-mode baseline over that of suboptimal MPC. After the
+//! run, each of the two is also replayed alone over the run's recorded states (the
+//! suboptimal controller reset first, and checked to repeat its decisions), which gives the
+//! same ratio without the other controllers' solves between two of its steps.
 //!
 //! The disturbance: a step `w_k = B d_k` with `|d_ki| <= noise * effort_i` every step, and
 //! every `pulse_every` steps a kick `w = s B r` (`r` uniform in `[-1, 1]^m`, `s` such
