@@ -52,10 +52,10 @@ pub use expect::{
     StepMode, StepSample, SummaryBuilder,
 };
 pub use spec::{
-    Algorithm, BoxBounds, Constraints, ControllerSpec, DisturbanceSpec, Fallback, JointLimits,
-    LinearModel, LocalLaw, ModelSpec, PaperModel, PaperModelSpec, PlantKind, PlantSpec,
-    RealtimeSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec, SolveMode, TerminalSet,
-    TerminalSpec, UrdfModel,
+    Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, DisturbanceSpec, Fallback,
+    JointLimits, LinearModel, LocalLaw, ModelSpec, PaperModel, PaperModelSpec, PlantKind,
+    PlantSpec, RealtimeSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec, SolveMode,
+    TerminalSet, TerminalSpec, UrdfModel,
 };
 pub use spec::{
     DEFAULT_CONTROLLER_PRIORITY, DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING,

@@ -10,7 +10,8 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::spec::{
-    Algorithm, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback, SchedPolicy, SolveMode,
+    Algorithm, ComputeDelay, Fallback, LocalLaw, PaperModel, PlantKind, SafeFallback, SchedPolicy,
+    SolveMode,
 };
 use crate::values::{CountRange, FlexVec, Weight};
 
@@ -104,6 +105,7 @@ pub(crate) struct RawController {
     pub fallback: Option<Spanned<Fallback>>,
     pub candidates: Option<Spanned<bool>>,
     pub solve: Option<Spanned<SolveMode>>,
+    pub compute_delay: Option<Spanned<ComputeDelay>>,
 }
 
 /// Which terminal set `[controller.terminal]` declares.

@@ -420,6 +420,43 @@ pub enum SolveMode {
     Early,
 }
 
+/// When the control computed from state `k` is applied, `[controller] compute_delay`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ComputeDelay {
+    /// The control stamped `k` is computed from the measured state `x_k` and applied in
+    /// period `k` (the default; the paper's loop). In real time it is due
+    /// `deadline_fraction` plant steps after state `k` is published.
+    #[default]
+    None,
+    /// The controller gets one control period to compute: from the measured `x_k` and the
+    /// control it already sent for period `k` it predicts `x_{k+1}` with its own model and
+    /// sends the control stamped `k + 1`, applied in period `k + 1`. The first control (`k
+    /// = 0`) is computed from `x_0` itself. The one-period prediction error acts as one
+    /// more model error, which the decrease check already absorbs. In real time a control
+    /// is then due at the start of its own period (plus `deadline_fraction` plant steps),
+    /// one whole control period after the state it was computed from.
+    OnePeriod,
+}
+
+impl ComputeDelay {
+    /// Control periods between the state a control is computed from and its period.
+    pub fn lead(self) -> u64 {
+        match self {
+            ComputeDelay::None => 0,
+            ComputeDelay::OnePeriod => 1,
+        }
+    }
+
+    /// The scenario-file spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ComputeDelay::None => "none",
+            ComputeDelay::OnePeriod => "one-period",
+        }
+    }
+}
+
 /// Box bounds in controller coordinates (`x`, `u`); infinite where unbounded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoxBounds {
@@ -546,6 +583,8 @@ pub struct ControllerSpec {
     pub candidates: bool,
     /// How the recompute is solved (`exact` by default).
     pub solve: SolveMode,
+    /// Whether the controller computes one period ahead (`none` by default).
+    pub compute_delay: ComputeDelay,
 }
 
 /// The plant implementations.

@@ -73,6 +73,13 @@ const CASES: &[(&str, &str, &str, usize, usize)] = &[
         13,
         13,
     ),
+    (
+        "unknown_compute_delay",
+        "UnknownVariant",
+        "controller.compute_delay",
+        17,
+        17,
+    ),
     ("negative_dt", "OutOfRange", "controller.dt", 14, 6),
     ("unknown_plant_kind", "UnknownVariant", "plant.kind", 28, 8),
     (

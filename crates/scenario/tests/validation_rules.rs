@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use feasible_scenario::{
-    Algorithm, Constraints, LocalLaw, Scenario, ScenarioError, SolveMode, TerminalSet, load_str,
+    Algorithm, ComputeDelay, Constraints, LocalLaw, Scenario, ScenarioError, SolveMode,
+    TerminalSet, load_str,
 };
 
 const BASE: &str = r#"
@@ -105,6 +106,25 @@ fn the_solve_mode_defaults_to_exact_and_is_for_suboptimal_algorithms_only() {
     // Asking an optimal baseline for what it does anyway is accepted.
     let exact = optimal.replace("solve = \"early\"", "solve = \"exact\"");
     assert_eq!(ok(&exact).controller.solve, SolveMode::Exact);
+}
+
+#[test]
+fn the_compute_delay_defaults_to_none_and_names_a_bad_value() {
+    let base = ok(BASE);
+    assert_eq!(base.controller.compute_delay, ComputeDelay::None);
+    assert_eq!(base.controller.compute_delay.lead(), 0);
+    let ahead = ok(&BASE.replace("mu = 0.1\n", "mu = 0.1\ncompute_delay = \"one-period\"\n"));
+    assert_eq!(ahead.controller.compute_delay, ComputeDelay::OnePeriod);
+    assert_eq!(ahead.controller.compute_delay.lead(), 1);
+    let none = ok(&BASE.replace("mu = 0.1\n", "mu = 0.1\ncompute_delay = \"none\"\n"));
+    assert_eq!(none.controller.compute_delay, ComputeDelay::None);
+    let bad = err(&BASE.replace("mu = 0.1\n", "mu = 0.1\ncompute_delay = \"two-periods\"\n"));
+    let text = bad.to_string();
+    assert!(text.contains("two-periods"), "{text}");
+    assert!(
+        text.contains("one-period"),
+        "names the accepted values: {text}"
+    );
 }
 
 #[test]

@@ -120,6 +120,10 @@ pub(super) fn validate_controller(
         Some(sm) => *sm.get_ref(),
         None => SolveMode::default(),
     };
+    let compute_delay = c
+        .compute_delay
+        .as_ref()
+        .map_or(ComputeDelay::default(), |d| *d.get_ref());
 
     Some(ControllerSpec {
         algorithm,
@@ -133,6 +137,7 @@ pub(super) fn validate_controller(
         fallback,
         candidates,
         solve,
+        compute_delay,
     })
 }
 

@@ -31,9 +31,9 @@ use crate::raw::{
 };
 use crate::robot::{RobotFault, RobotInfo, load_robot};
 use crate::spec::{
-    Algorithm, BoxBounds, Constraints, ControllerSpec, Fallback, JointLimits, LinearModel,
-    LocalLaw, ModelSpec, PaperModelSpec, PlantKind, PlantSpec, Scenario, SolveMode, TerminalSet,
-    TerminalSpec, UrdfModel,
+    Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, Fallback, JointLimits,
+    LinearModel, LocalLaw, ModelSpec, PaperModelSpec, PlantKind, PlantSpec, Scenario, SolveMode,
+    TerminalSet, TerminalSpec, UrdfModel,
 };
 use crate::values::{FlexVec, Weight};
 
