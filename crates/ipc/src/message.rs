@@ -87,7 +87,9 @@ pub struct State {
 #[repr(C)]
 #[type_name("feasible::Control.v1")]
 pub struct Control {
-    /// The step this control answers (the `seq` of the state it was computed from).
+    /// The step this control is applied in: the `seq` of the state it was computed from,
+    /// or that `seq + 1` when the controller computes one period ahead (`[controller]
+    /// compute_delay = "one-period"`).
     pub seq: u64,
     /// Number of valid entries in `u`.
     pub n: u32,

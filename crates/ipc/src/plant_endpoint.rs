@@ -20,7 +20,9 @@ pub struct PlantStats {
     pub late_controls: u64,
     /// Real-time polls whose deadline passed without the awaited control.
     pub deadline_misses: u64,
-    /// Controls stamped with a future `seq` (a protocol violation; ignored).
+    /// Controls read before their step (stamped with a future `seq`): a controller that
+    /// computes one period ahead (`[controller] compute_delay = "one-period"`) sends
+    /// control `k + 1` during period `k`. The newest is kept and delivered in its step.
     pub future_controls: u64,
     /// Times the plant switched to a restarted controller's new control ring.
     pub controller_switches: u64,
@@ -61,6 +63,10 @@ pub struct PlantEndpoint {
     connected: bool,
     last_liveness_check: Option<Instant>,
     monitor: Option<LivenessMonitor>,
+    /// A control read before its step, with the instant it was read.
+    ahead: Option<(Control, Instant)>,
+    /// When the awaited control last returned was first read from the stream.
+    received_at: Option<Instant>,
     base: Base,
 }
 
@@ -78,6 +84,8 @@ impl PlantEndpoint {
             connected: false,
             last_liveness_check: None,
             monitor: None,
+            ahead: None,
+            received_at: None,
             base,
         })
     }
@@ -164,8 +172,8 @@ impl PlantEndpoint {
             if self.base.termination_requested() {
                 return Err(self.base.terminated_error());
             }
-            while let Some(control) = self.control.try_receive() {
-                if let Some(found) = self.classify(control, seq)? {
+            while let Some((control, read_at)) = self.read(seq) {
+                if let Some(found) = self.classify(control, read_at, seq)? {
                     return Ok(found);
                 }
             }
@@ -256,8 +264,8 @@ impl PlantEndpoint {
         seq: u64,
         newest_late: &mut Option<Control>,
     ) -> Result<Option<Control>, IpcError> {
-        while let Some(control) = self.control.try_receive() {
-            if let Some(found) = self.classify(control, seq)? {
+        while let Some((control, read_at)) = self.read(seq) {
+            if let Some(found) = self.classify(control, read_at, seq)? {
                 return Ok(Some(found));
             }
             if control.seq < seq && newest_late.is_none_or(|n| n.seq < control.seq) {
@@ -273,8 +281,8 @@ impl PlantEndpoint {
     /// when older); no deadline is counted. No allocation.
     pub fn take_control(&mut self, seq: u64) -> Result<Option<Control>, IpcError> {
         let mut newest: Option<Control> = None;
-        while let Some(control) = self.control.try_receive() {
-            let awaited = self.classify(control, seq)?;
+        while let Some((control, read_at)) = self.read(seq) {
+            let awaited = self.classify(control, read_at, seq)?;
             let c = awaited.or((control.seq < seq).then_some(control));
             if let Some(c) = c
                 && newest.is_none_or(|n| n.seq < c.seq)
@@ -320,7 +328,24 @@ impl PlantEndpoint {
     }
 
     /// Sorts a received control: `Some` if it is the awaited one.
-    fn classify(&mut self, control: Control, seq: u64) -> Result<Option<Control>, IpcError> {
+    /// The next control to look at while `seq` is awaited: the one kept from an earlier
+    /// read once its step has come, else the stream's next, with the instant it was read.
+    fn read(&mut self, seq: u64) -> Option<(Control, Instant)> {
+        if let Some((c, at)) = self.ahead
+            && c.seq <= seq
+        {
+            self.ahead = None;
+            return Some((c, at));
+        }
+        self.control.try_receive().map(|c| (c, Instant::now()))
+    }
+
+    fn classify(
+        &mut self,
+        control: Control,
+        read_at: Instant,
+        seq: u64,
+    ) -> Result<Option<Control>, IpcError> {
         control.validate().map_err(|source| IpcError::BadMessage {
             run_id: self.base.spec.run_id().to_owned(),
             role: Role::Controller,
@@ -328,14 +353,26 @@ impl PlantEndpoint {
         })?;
         if control.seq == seq {
             self.stats.controls_on_time += 1;
+            self.received_at = Some(read_at);
             Ok(Some(control))
         } else if control.seq < seq {
             self.stats.late_controls += 1;
             Ok(None)
         } else {
             self.stats.future_controls += 1;
+            if self.ahead.is_none_or(|(c, _)| c.seq < control.seq) {
+                self.ahead = Some((control, read_at));
+            }
             Ok(None)
         }
+    }
+
+    /// When the awaited control most recently returned by [`Self::wait_control`],
+    /// [`Self::poll_control`] or [`Self::take_control`] was first read from the stream: for
+    /// a control sent ahead of its step (and kept, see [`PlantStats::future_controls`])
+    /// that is earlier than the call that returned it. `None` before the first.
+    pub fn received_at(&self) -> Option<Instant> {
+        self.received_at
     }
 
     /// Ends the run: publishes the end-of-run marker (`seq` = number of steps run, `t` =

@@ -119,6 +119,69 @@ fn on_time_real_time_polls_return_the_matching_control() {
 }
 
 #[test]
+fn a_control_sent_a_period_ahead_is_kept_and_delivered_on_time_in_its_step() {
+    let spec = test_spec("ahead");
+    // A controller one period ahead: state k is answered with the control stamped k + 1
+    // (and state 0 with control 0 too), the protocol of `compute_delay = "one-period"`.
+    let c_spec = spec.clone();
+    let controller = std::thread::spawn(move || {
+        let mut endpoint = ControllerEndpoint::create(&c_spec).unwrap();
+        loop {
+            match endpoint.wait_state().unwrap() {
+                StateEvent::Step(s) => {
+                    if s.seq == 0 {
+                        let c = Control::new(0, &[0.0], feasible_ipc::ControlMode::Local).unwrap();
+                        endpoint.publish_control(&c).unwrap();
+                    }
+                    let u = [(s.seq + 1) as f64];
+                    let c = Control::new(s.seq + 1, &u, feasible_ipc::ControlMode::Local).unwrap();
+                    endpoint.publish_control(&c).unwrap();
+                }
+                StateEvent::Refused { .. } => panic!("refused"),
+                StateEvent::EndOfRun(_) => return,
+            }
+        }
+    });
+    let mut plant = PlantEndpoint::create(&spec).unwrap();
+    plant.wait_for_controller().unwrap();
+    let c0 = plant
+        .exchange(&State::model(0, 0.0, &[0.0]).unwrap())
+        .unwrap();
+    assert_eq!(c0.seq, 0);
+    for k in 1..20u64 {
+        // Mid-period: the control for step k is read ahead of its step (and kept); the
+        // wait is bounded so that a loaded machine still delivers it (the protocol, not the
+        // timing, is tested).
+        let give_up = Instant::now() + Duration::from_secs(5);
+        let early = loop {
+            assert_eq!(plant.take_control(k - 1).unwrap(), None, "step {k}");
+            if plant.stats().future_controls == k {
+                break Instant::now();
+            }
+            assert!(Instant::now() < give_up, "control {k} never came");
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        std::thread::sleep(Duration::from_millis(2));
+        plant
+            .publish_state(&State::model(k, k as f64, &[0.0]).unwrap())
+            .unwrap();
+        match plant.poll_control(k, Instant::now()).unwrap() {
+            ControlPoll::OnTime(c) => assert_eq!((c.seq, c.u()), (k, &[k as f64][..])),
+            other => panic!("step {k}: {other:?}"),
+        }
+        // First read before the poll (at the take_control above), not when it returned.
+        let seen = plant.received_at().unwrap();
+        assert!(seen <= early, "step {k}: read at the poll, not ahead");
+    }
+    let stats = plant.stats();
+    assert_eq!((stats.deadline_misses, stats.late_controls), (0, 0));
+    // Control 0 (lockstep) plus the 19 kept ones; control 20 answers the final state.
+    assert_eq!(stats.controls_on_time, 20);
+    plant.finish(20, 20.0).unwrap();
+    controller.join().unwrap();
+}
+
+#[test]
 fn slow_recorder_loses_samples_but_never_blocks_the_plant() {
     const STEPS: u64 = 100;
     let spec = test_spec("slowrec").map(|s| s.with_ring_size(8));
