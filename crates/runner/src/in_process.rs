@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 
 use feasible_ipc::step_status;
 use feasible_mpc::{Mode, StepReport};
+use feasible_plant::Plant;
 use feasible_scenario::{BoxBounds, RunSummary, Scenario};
 
 use crate::error::RunError;
 use crate::plant::{build_plant, split_state};
-use crate::setup::{LoopController, build_controller, step_mode};
+use crate::setup::{ControlOutcome, LoopController, build_controller, step_mode};
 use crate::sink::{RunSink, SinkStep};
 use crate::trace::{TraceRecord, TraceWriter};
 
@@ -88,35 +89,44 @@ pub fn run_in_process(s: &Scenario, opts: &RunOptions) -> Result<RunOutput, RunE
     let mut state = plant.state().to_vec();
     let mut disturbance = vec![0.0; plant.applied_disturbance().len()];
     let mut params = plant.parameter_values().to_vec();
+    let lead = ctrl.lead();
+    // One period ahead: the control for the coming step, computed in the previous one.
+    let mut ahead: Option<(StepReport, ControlOutcome)> = None;
+    let mut x_measured = vec![0.0; n];
     for k in 0..s.steps as u64 {
         let t = k as f64 * dt;
         let (q, qd) = split_state(&state, robot);
-        let (report, out) = ctrl.step(k, q, qd)?;
-        let rec = TraceRecord::from_report(k, t, &out.x, report, out.terminal_level, n, m);
-        sink.push(&SinkStep {
-            k,
-            t,
-            q,
-            qd,
-            x: &out.x,
-            u: &out.u,
+        frame.coords.state_from_q_qd(q, qd, &mut x_measured);
+        let mut period = Period {
+            plant: plant.as_mut(),
+            sink: &mut sink,
+            writer: writer.as_mut(),
+            trace: &mut trace,
+            bounds: &frame.bounds,
             disturbance: &disturbance,
             parameters: &params,
-            mode: step_mode(report.mode),
-            phi: report.phi,
-            decrease: report.decrease,
-            mu_l: report.mu_l,
-            terminal_level: out.terminal_level,
-            status: status_bits(report, &frame.bounds, &out.x),
-            solve_time_us: out.solve_time_us,
-        })?;
-        plant
-            .advance(&out.plant_input, dt)
-            .map_err(|source| RunError::PlantStep { k, source })?;
-        if let Some(w) = writer.as_mut() {
-            w.write(&rec)?;
+            dims: (n, m),
+            k,
+            t,
+            dt,
+        };
+        if lead == 0 {
+            let (report, out) = ctrl.step(k, q, qd)?;
+            period.apply(q, qd, &x_measured, report, out)?;
+        } else {
+            let (report, out) = match ahead.take() {
+                Some(a) => a,
+                None => {
+                    let (r, o) = ctrl.step(k, q, qd)?;
+                    (r.clone(), o.clone())
+                }
+            };
+            period.apply(q, qd, &x_measured, &report, &out)?;
+            if k + 1 < s.steps as u64 {
+                let (r, o) = ctrl.step_ahead(k + 1, q, qd)?;
+                ahead = Some((r.clone(), o.clone()));
+            }
         }
-        trace.push(rec);
         state.copy_from_slice(plant.state());
         disturbance.copy_from_slice(plant.applied_disturbance());
         params.copy_from_slice(plant.parameter_values());
@@ -135,4 +145,61 @@ pub fn run_in_process(s: &Scenario, opts: &RunOptions) -> Result<RunOutput, RunE
         summary,
         trace,
     })
+}
+
+/// One control period of the in-process loop: record the step, apply its input.
+struct Period<'a> {
+    plant: &'a mut dyn Plant,
+    sink: &'a mut RunSink,
+    writer: Option<&'a mut TraceWriter>,
+    trace: &'a mut Vec<TraceRecord>,
+    bounds: &'a BoxBounds,
+    disturbance: &'a [f64],
+    parameters: &'a [f64],
+    dims: (usize, usize),
+    k: u64,
+    t: f64,
+    dt: f64,
+}
+
+impl Period<'_> {
+    /// Records period `k` (the plant's measured `q`, `qd`, `x`; the controller step that
+    /// produced its input, whose `out.x` is the state it planned from: `x` itself, or its
+    /// one-period prediction) and applies the input for `dt`.
+    fn apply(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        x: &[f64],
+        report: &StepReport,
+        out: &ControlOutcome,
+    ) -> Result<(), RunError> {
+        let (k, t, (n, m)) = (self.k, self.t, self.dims);
+        let rec = TraceRecord::from_report(k, t, &out.x, report, out.terminal_level, n, m);
+        self.sink.push(&SinkStep {
+            k,
+            t,
+            q,
+            qd,
+            x,
+            u: &out.u,
+            disturbance: self.disturbance,
+            parameters: self.parameters,
+            mode: step_mode(report.mode),
+            phi: report.phi,
+            decrease: report.decrease,
+            mu_l: report.mu_l,
+            terminal_level: out.terminal_level,
+            status: status_bits(report, self.bounds, &out.x),
+            solve_time_us: out.solve_time_us,
+        })?;
+        self.plant
+            .advance(&out.plant_input, self.dt)
+            .map_err(|source| RunError::PlantStep { k, source })?;
+        if let Some(w) = self.writer.as_mut() {
+            w.write(&rec)?;
+        }
+        self.trace.push(rec);
+        Ok(())
+    }
 }

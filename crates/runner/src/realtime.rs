@@ -10,6 +10,14 @@
 //! arrived controls before each (a control that arrives late is applied from the next
 //! plant step on).
 //!
+//! One period ahead (`[controller] compute_delay = "one-period"`): control `k` is planned
+//! from state `k - 1` and sent during period `k - 1`; the endpoint keeps it until period
+//! `k`, and it is due at the same instant as above. It is a miss only if the plant first
+//! read it after that deadline. Its latency is counted from the publication of state `k -
+//! 1` to the plant's first read of it, which happens at a plant step: in this mode the
+//! latency is quantized to plant steps (its median is about one plant step), and
+//! the p99.9/median ratio says nothing about the controller's jitter.
+//!
 //! Staleness: control `j` is fresh in period `j` and may be held over periods
 //! `j + 1 ..= j + max_stale_periods`; in a period `k > j + max_stale_periods` (or before
 //! any control arrived) the plant applies the scenario's safe fallback, recomputed at
@@ -521,6 +529,10 @@ fn realtime_loop(
     let mut guard = OverrunGuard::default();
     let mut generation = ep.control_generation();
     let mut t0 = Instant::now();
+    // One period ahead (`[controller] compute_delay = "one-period"`), control k answers
+    // state k - 1: its latency counts from that state's publication.
+    let lead = s.controller.compute_delay.lead();
+    let mut published_prev = t0;
     for k in 0..steps {
         let t = k as f64 * dt;
         let tick0 = k.saturating_mul(sub as u64);
@@ -569,6 +581,12 @@ fn realtime_loop(
         let published = Instant::now();
         ep.publish_state(&state).map_err(ipc("plant"))?;
         work.pause();
+        let answers = if lead == 0 || k == 0 {
+            published
+        } else {
+            published_prev
+        };
+        published_prev = published;
         let mut fresh = false;
         if k == 0 {
             // Lockstep for step 0; the clock starts when its control is in.
@@ -584,13 +602,16 @@ fn realtime_loop(
             let deadline = scheduled + deadline_after;
             let mut polled = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
             let returned = Instant::now();
+            // When the plant first read the control: a control sent a period ahead was
+            // read (and kept) at an earlier plant step; otherwise during this poll.
+            let seen = ep.received_at().unwrap_or(returned);
             if let ControlPoll::OnTime(c) = polled
-                && returned > deadline
+                && seen > deadline
             {
                 // The awaited control, but read only after the deadline (the plant was
                 // late to publish, or was preempted while publishing): a miss and a late
                 // control, though the endpoint found it at its first look.
-                latency.push(returned.saturating_duration_since(published).as_secs_f64() * 1e6);
+                latency.push(seen.saturating_duration_since(answers).as_secs_f64() * 1e6);
                 rep.deadline_misses += 1;
                 rep.late_controls += 1;
                 fresh = true;
@@ -607,7 +628,7 @@ fn realtime_loop(
             rejoin(&mut ep, &mut lost, rep, k, &mut generation);
             match polled {
                 ControlPoll::OnTime(c) => {
-                    latency.push(published.elapsed().as_secs_f64() * 1e6);
+                    latency.push(seen.saturating_duration_since(answers).as_secs_f64() * 1e6);
                     held = Some(c);
                     fresh = true;
                 }
@@ -660,7 +681,7 @@ fn realtime_loop(
                 {
                     if c.seq == k && !fresh {
                         // Control k after its deadline: late, applied from here on.
-                        latency.push(published.elapsed().as_secs_f64() * 1e6);
+                        latency.push(answers.elapsed().as_secs_f64() * 1e6);
                         rep.late_controls += 1;
                         fresh = true;
                     }

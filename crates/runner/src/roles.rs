@@ -4,6 +4,13 @@
 //! the last control it publishes the final state `x_K` (`seq = steps`, which the
 //! controller does not answer and the recorder uses for the summary's final state), then
 //! the end-of-run marker.
+//!
+//! One period ahead (`[controller] compute_delay = "one-period"`): the controller answers
+//! state `k` with control `k + 1`, planned from its prediction of `x_{k+1}` (and answers
+//! the first state it handles with its own control too). In lockstep the plant, after
+//! publishing state `k` and taking control `k`, also waits for control `k + 1` before it
+//! runs period `k`: so the controller plans from every state, as it does without the
+//! lead, and the run is reproducible.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -120,6 +127,11 @@ fn run_plant_lockstep(s: &Scenario, spec: &RunSpec, rep: &mut PlantReport) -> Re
     ep.wait_for_recorder().map_err(ipc("plant"))?;
     let steps = s.steps as u64;
     let mut prev_u = vec![0.0; plant.input_dim()];
+    // One period ahead: after state k the plant also waits for control k + 1, the proof
+    // that the controller has planned from state k, before it runs period k. So every
+    // state is answered (the controller answers only the newest it sees), as without.
+    let lead = s.controller.compute_delay.lead();
+    let mut next: Option<Control> = None;
     for k in 0..steps {
         let t = k as f64 * dt;
         let mut state = state_message(
@@ -133,7 +145,17 @@ fn run_plant_lockstep(s: &Scenario, spec: &RunSpec, rep: &mut PlantReport) -> Re
         if robot && k > 0 {
             state = with_applied(state, &prev_u, k)?;
         }
-        let control = ep.exchange(&state).map_err(ipc("plant"))?;
+        let control = match next.take() {
+            Some(c) => {
+                ep.publish_state(&state).map_err(ipc("plant"))?;
+                c
+            }
+            None => ep.exchange(&state).map_err(ipc("plant"))?,
+        };
+        if lead == 1 && k + 1 < steps && control.flags & control_flags::SHUTDOWN == 0 {
+            let c = ep.wait_control(k + 1).map_err(ipc("plant"))?;
+            next = Some(c);
+        }
         for (p, &u) in prev_u.iter_mut().zip(control.u()) {
             *p = u;
         }
@@ -199,6 +221,11 @@ pub fn run_controller_role(
         None => None,
     };
     let steps = s.steps as u64;
+    let dt = s.controller.dt;
+    let lead = ctrl.lead();
+    // The first state this controller handles is answered for its own step too (the
+    // plant waits for control 0 in lockstep; a restarted controller's first control).
+    let mut first = true;
     let mut x_refused = vec![f64::NAN; n];
     loop {
         let event = ep.wait_state().map_err(ipc("controller"))?;
@@ -208,85 +235,126 @@ pub fn run_controller_role(
                 if k >= steps {
                     continue; // the final state x_K: recorded, not controlled
                 }
-                let (report, out) = match ctrl.step(k, state.q(), state.qd()) {
-                    Ok(r) => r,
-                    Err(e) => {
-                        if let Ok(mut c) = Control::new(k, &[], ControlMode::Failed) {
-                            c.flags |= control_flags::SHUTDOWN;
-                            let _ = ep.publish_control(&c);
-                        }
-                        return Err(e);
-                    }
+                let mut out = Answer {
+                    ep: &mut ep,
+                    writer: writer.as_mut(),
+                    bounds: &bounds,
+                    dt,
+                    dims: (n, m),
                 };
-                let mode = control_mode(step_mode(report.mode));
-                let msg = |source| RunError::Message {
-                    role: "controller",
-                    k,
-                    source,
-                };
-                let mut control = Control::new(k, &out.plant_input, mode).map_err(msg)?;
-                if report.mode == feasible_mpc::Mode::Failed {
-                    control.flags |= control_flags::FALLBACK;
+                if lead == 0 || first {
+                    out.answer(k, ctrl.step(k, state.q(), state.qd()))?;
                 }
-                let diagnostics = Diagnostics {
-                    phi: report.phi,
-                    decrease: report.decrease,
-                    mu_l: report.mu_l,
-                    terminal_level: out.terminal_level,
-                    solve_time_ns: (out.solve_time_us * 1e3) as u64,
-                    status: status_bits(report, &bounds, &out.x),
-                    mode: mode.code(),
-                    ..Diagnostics::empty(k)
-                };
-                ep.publish(&control, &diagnostics)
-                    .map_err(ipc("controller"))?;
-                // The trace (it allocates) only after the control is out.
-                if let Some(w) = writer.as_mut() {
-                    let rec = TraceRecord::from_report(
-                        k,
-                        k as f64 * s.controller.dt,
-                        &out.x,
-                        report,
-                        out.terminal_level,
-                        n,
-                        m,
-                    );
-                    w.write(&rec)?;
+                // One period ahead: control k + 1 from x_k and the control sent for k.
+                if lead == 1 && k + 1 < steps {
+                    out.answer(k + 1, ctrl.step_ahead(k + 1, state.q(), state.qd()))?;
                 }
+                first = false;
             }
             StateEvent::Refused { state, error } => {
                 let k = state.seq;
                 eprintln!("sim-loop[controller]: step {k}: state refused: {error}");
                 let tau = ctrl.refused_input().to_vec();
-                let msg = |source| RunError::Message {
-                    role: "controller",
-                    k,
-                    source,
+                let stamps = match (lead, first) {
+                    (0, _) => k..k + 1,
+                    (_, true) => k..(k + 2).min(steps),
+                    _ => k + 1..(k + 2).min(steps),
                 };
-                let mut control = Control::new(k, &tau, ControlMode::Failed).map_err(msg)?;
-                control.flags |= control_flags::STATE_REFUSED | control_flags::FALLBACK;
-                let diagnostics = Diagnostics {
-                    status: step_status::STATE_REFUSED
-                        | step_status::FALLBACK
-                        | step_status::DECREASE_NOT_MET,
-                    mode: ControlMode::Failed.code(),
-                    ..Diagnostics::empty(k)
-                };
-                ep.publish(&control, &diagnostics)
-                    .map_err(ipc("controller"))?;
-                if let Some(w) = writer.as_mut() {
-                    let u = vec![0.0; m];
-                    w.write(&TraceRecord::refused(
-                        k,
-                        k as f64 * s.controller.dt,
-                        &x_refused,
-                        &u,
-                    ))?;
+                first = false;
+                for j in stamps {
+                    let msg = |source| RunError::Message {
+                        role: "controller",
+                        k: j,
+                        source,
+                    };
+                    let mut control = Control::new(j, &tau, ControlMode::Failed).map_err(msg)?;
+                    control.flags |= control_flags::STATE_REFUSED | control_flags::FALLBACK;
+                    let diagnostics = Diagnostics {
+                        status: step_status::STATE_REFUSED
+                            | step_status::FALLBACK
+                            | step_status::DECREASE_NOT_MET,
+                        mode: ControlMode::Failed.code(),
+                        ..Diagnostics::empty(j)
+                    };
+                    ep.publish(&control, &diagnostics)
+                        .map_err(ipc("controller"))?;
+                    if let Some(w) = writer.as_mut() {
+                        let u = vec![0.0; m];
+                        w.write(&TraceRecord::refused(j, j as f64 * dt, &x_refused, &u))?;
+                    }
                 }
                 x_refused.iter_mut().for_each(|v| *v = f64::NAN);
             }
             StateEvent::EndOfRun(_) => return Ok(()),
         }
+    }
+}
+
+/// Publishes a controller step's control and diagnostics, then writes its trace record.
+struct Answer<'a> {
+    ep: &'a mut ControllerEndpoint,
+    writer: Option<&'a mut TraceWriter>,
+    bounds: &'a feasible_scenario::BoxBounds,
+    dt: f64,
+    dims: (usize, usize),
+}
+
+impl Answer<'_> {
+    /// Answers step `k` (the control applied in period `k`) with a step's result; on a
+    /// controller error the plant is told to shut down and the error is returned.
+    fn answer(
+        &mut self,
+        k: u64,
+        stepped: Result<(&feasible_mpc::StepReport, &crate::setup::ControlOutcome), RunError>,
+    ) -> Result<(), RunError> {
+        let (report, out) = match stepped {
+            Ok(r) => r,
+            Err(e) => {
+                if let Ok(mut c) = Control::new(k, &[], ControlMode::Failed) {
+                    c.flags |= control_flags::SHUTDOWN;
+                    let _ = self.ep.publish_control(&c);
+                }
+                return Err(e);
+            }
+        };
+        let mode = control_mode(step_mode(report.mode));
+        let msg = |source| RunError::Message {
+            role: "controller",
+            k,
+            source,
+        };
+        let mut control = Control::new(k, &out.plant_input, mode).map_err(msg)?;
+        if report.mode == feasible_mpc::Mode::Failed {
+            control.flags |= control_flags::FALLBACK;
+        }
+        let diagnostics = Diagnostics {
+            phi: report.phi,
+            decrease: report.decrease,
+            mu_l: report.mu_l,
+            terminal_level: out.terminal_level,
+            solve_time_ns: (out.solve_time_us * 1e3) as u64,
+            status: status_bits(report, self.bounds, &out.x),
+            mode: mode.code(),
+            ..Diagnostics::empty(k)
+        };
+        self.ep
+            .publish(&control, &diagnostics)
+            .map_err(ipc("controller"))?;
+        // The trace (it allocates) only after the control is out.
+        if let Some(w) = self.writer.as_mut() {
+            let (n, m) = self.dims;
+            let rec = TraceRecord::from_report(
+                k,
+                k as f64 * self.dt,
+                &out.x,
+                report,
+                out.terminal_level,
+                n,
+                m,
+            );
+            w.write(&rec)?;
+        }
+        Ok(())
     }
 }
 

@@ -5,13 +5,13 @@ use std::time::Instant;
 use feasible_model::Linearization;
 use feasible_mpc::{
     BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel, LqrController,
-    MpcProblem, OptimalMpc, QuadraticCost, ScalarPowerModel, StepReport, SuboptimalMpc,
-    SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet, TerminalSetReport,
-    design_terminal,
+    MpcProblem, OptimalMpc, PredictionModel, QuadraticCost, ScalarPowerModel, StepReport,
+    SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
+    TerminalSetReport, design_terminal,
 };
 use feasible_scenario::{
-    Algorithm, BoxBounds, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario, SolveMode, StepMode,
-    TerminalSet,
+    Algorithm, BoxBounds, ComputeDelay, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario,
+    SolveMode, StepMode, TerminalSet,
 };
 use nalgebra::DMatrix;
 
@@ -181,6 +181,11 @@ pub struct ControllerSetup {
     pub algorithm: Algorithm,
     /// Horizon `N`.
     pub horizon: usize,
+    /// The controller's own prediction model `x+ = f(x, u)`, controller coordinates (the
+    /// one-period-ahead step predicts with it).
+    pub predictor: Box<dyn PredictionModel + Send>,
+    /// `[controller] compute_delay`.
+    pub compute_delay: ComputeDelay,
 }
 
 fn to_mpc_bounds(b: &BoxBounds) -> BoxConstraints {
@@ -272,6 +277,8 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
                 report: design.report,
                 algorithm: c.algorithm,
                 horizon: c.horizon,
+                predictor: Box::new(model),
+                compute_delay: c.compute_delay,
             });
         }
         (ModelSpec::Urdf(_), None) => {
@@ -285,6 +292,7 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
     let model = LinearModel::new(a, b).map_err(ctrl_err)?;
     let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
     let terminal = design.terminal.clone();
+    let predictor: Box<dyn PredictionModel + Send> = Box::new(model.clone());
     let controller: Box<dyn Controller + Send> = match c.algorithm {
         Algorithm::Lqr => {
             let k = match &terminal {
@@ -322,6 +330,8 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
         report: design.report,
         algorithm: c.algorithm,
         horizon: c.horizon,
+        predictor,
+        compute_delay: c.compute_delay,
     })
 }
 
@@ -358,6 +368,8 @@ pub struct LoopController {
     /// The setup.
     pub setup: ControllerSetup,
     out: ControlOutcome,
+    /// The measured state of a one-period-ahead step (its prediction goes to `out.x`).
+    measured: Vec<f64>,
 }
 
 impl LoopController {
@@ -373,7 +385,14 @@ impl LoopController {
                 terminal_level: f64::NAN,
                 solve_time_us: 0.0,
             },
+            measured: vec![0.0; n],
         }
+    }
+
+    /// Control periods between the state a control is computed from and the period it is
+    /// applied in (`[controller] compute_delay`: 0 or 1).
+    pub fn lead(&self) -> u64 {
+        self.setup.compute_delay.lead()
     }
 
     /// One step from the plant's joint positions/velocities (robot) or state (models, in `q`).
@@ -386,6 +405,32 @@ impl LoopController {
     ) -> Result<(&StepReport, &ControlOutcome), RunError> {
         let coords = &self.setup.frame.coords;
         coords.state_from_q_qd(q, qd, &mut self.out.x);
+        self.step_on_x(k)
+    }
+
+    /// One step one period ahead (`[controller] compute_delay = "one-period"`): from the
+    /// measured state of step `k - 1` (`q`, `qd`) and the input this controller produced
+    /// last (the control sent for period `k - 1`), predict `x_k = f(x_{k-1}, u_{k-1})` with
+    /// the controller's own model and step on the prediction: the outcome's `x` is the
+    /// prediction, and its input is the control for period `k`. No allocation.
+    pub fn step_ahead(
+        &mut self,
+        k: u64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> Result<(&StepReport, &ControlOutcome), RunError> {
+        self.setup
+            .frame
+            .coords
+            .state_from_q_qd(q, qd, &mut self.measured);
+        self.setup
+            .predictor
+            .step(&self.measured, &self.out.u, &mut self.out.x);
+        self.step_on_x(k)
+    }
+
+    fn step_on_x(&mut self, k: u64) -> Result<(&StepReport, &ControlOutcome), RunError> {
+        let coords = &self.setup.frame.coords;
         let start = Instant::now();
         let report = self
             .setup

@@ -18,7 +18,8 @@ pub struct TraceRecord {
     pub k: u64,
     /// Simulated time (s).
     pub t: f64,
-    /// The controller's state `x_k`.
+    /// The state the controller planned from: the measured `x_k`, or with `[controller]
+    /// compute_delay = "one-period"` its one-period prediction of `x_k`.
     pub x: Vec<f64>,
     /// The applied input `u_k` (controller coordinates).
     pub u: Vec<f64>,
