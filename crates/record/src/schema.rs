@@ -2,7 +2,7 @@
 //!
 //! See the crate documentation for the full table.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use re_log_types::{EntityPath, EntityPathPart};
@@ -30,9 +30,20 @@ pub(crate) fn entity_path(parts: &[&str]) -> EntityPath {
 
 /// `recordings/<scenario>-<UTC timestamp>.rrd`, e.g.
 /// `recordings/arm7-reach-20261212T081500Z.rrd`. Characters other than ASCII letters,
-/// digits, `-`, `_`, `.` in the scenario name become `-`.
+/// digits, `-`, `_`, `.` in the scenario name become `-`. If that file exists already (a
+/// second run of the scenario within the same second), `-2`, `-3`, ... is appended to the
+/// stem, so an earlier recording is never overwritten. (Two runs that start in the same
+/// second in parallel can still pick the same name; give them `--record`.)
 pub fn default_path(scenario: &str) -> PathBuf {
-    let stamp = utc_timestamp(SystemTime::now());
+    free_path(
+        Path::new(DEFAULT_DIR),
+        scenario,
+        &utc_timestamp(SystemTime::now()),
+    )
+}
+
+/// The first `dir/<scenario>-<stamp>[-i].rrd` that does not exist.
+fn free_path(dir: &Path, scenario: &str, stamp: &str) -> PathBuf {
     let name: String = scenario
         .chars()
         .map(|c| {
@@ -44,7 +55,14 @@ pub fn default_path(scenario: &str) -> PathBuf {
         })
         .collect();
     let name = if name.is_empty() { "run".into() } else { name };
-    PathBuf::from(DEFAULT_DIR).join(format!("{name}-{stamp}.rrd"))
+    let first = dir.join(format!("{name}-{stamp}.rrd"));
+    if !first.exists() {
+        return first;
+    }
+    (2u32..)
+        .map(|i| dir.join(format!("{name}-{stamp}-{i}.rrd")))
+        .find(|p| !p.exists())
+        .unwrap_or(first)
 }
 
 /// Formats a time as `YYYYMMDDTHHMMSSZ` in UTC (times before 1970 clamp to the epoch).
@@ -105,6 +123,29 @@ mod tests {
         assert!(s.ends_with("Z.rrd"), "{s}");
         // "recordings/" + name + "-" + 16-char stamp + ".rrd"
         assert_eq!(s.len(), "recordings/arm-7-reach-".len() + 16 + 4);
+    }
+
+    #[test]
+    fn an_existing_recording_is_not_overwritten() {
+        let dir = std::env::temp_dir().join(format!("feasible-free-path-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let stamp = "20261221T134435Z";
+        let first = free_path(&dir, "arm7", stamp);
+        assert_eq!(first, dir.join("arm7-20261221T134435Z.rrd"));
+        std::fs::write(&first, b"first run").unwrap();
+        let second = free_path(&dir, "arm7", stamp);
+        assert_eq!(second, dir.join("arm7-20261221T134435Z-2.rrd"));
+        std::fs::write(&second, b"second run").unwrap();
+        assert_eq!(
+            free_path(&dir, "arm7", stamp),
+            dir.join("arm7-20261221T134435Z-3.rrd")
+        );
+        // Another scenario, or another second, starts its own sequence.
+        assert_eq!(
+            free_path(&dir, "arm3", stamp),
+            dir.join("arm3-20261221T134435Z.rrd")
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
