@@ -241,6 +241,9 @@ pub struct RunSink {
     status_text: String,
     steps: u64,
     terminal: Terminal,
+    /// `compute_delay = "one-period"`: the controller's terminal level is its prediction's,
+    /// so the sink takes the level of the measured state itself.
+    level_of_measured: bool,
 }
 
 impl RunSink {
@@ -273,6 +276,7 @@ impl RunSink {
             steps: 0,
             frame,
             terminal,
+            level_of_measured: s.controller.compute_delay.lead() > 0,
         };
         if let Some(path) = recording {
             let meta = run_meta(s, &sink.frame, parameter_names);
@@ -291,10 +295,17 @@ impl RunSink {
     /// Record one step (steps in order, step 0 first).
     pub fn push(&mut self, st: &SinkStep<'_>) -> Result<(), RunError> {
         let bounds = &self.frame.bounds;
+        // "In W" is a property of the measured state. Without the lead the controller's
+        // level is that state's; with it, the level of the prediction it planned from.
+        let level = if self.level_of_measured {
+            self.terminal.level(st.x)
+        } else {
+            st.terminal_level
+        };
         self.builder.push(&StepSample {
             t_s: st.t,
             mode: st.mode,
-            in_terminal_set: self.frame.in_terminal_set(st.terminal_level),
+            in_terminal_set: self.frame.in_terminal_set(level),
             state_violation: bounds.state_violation(st.x),
             input_violation: bounds.input_violation(st.u),
             certificate_ok: st.status & feasible_ipc::step_status::DECREASE_NOT_MET == 0,
@@ -340,7 +351,7 @@ impl RunSink {
             phi: finite(st.phi),
             decrease: finite(st.decrease),
             mu_l: finite(st.mu_l),
-            terminal_level: finite(st.terminal_level),
+            terminal_level: finite(level),
             mode: st.mode.as_str(),
             mode_code: i64::from(mode_code(st.mode)),
             status: &self.status_text,

@@ -57,6 +57,26 @@ fn one_period_ahead_plans_from_the_models_prediction_of_the_next_state() {
             "k = {k}: {v} vs {want}"
         );
     }
+    // The recorded terminal level is the measured state's, not the prediction's. The box W
+    // {|x| <= b} has level |x| / b: 1 / b is read off the trace (the controller's level of
+    // the state it planned from), then applied to the measured state.
+    let inv_b = out
+        .trace
+        .iter()
+        .find_map(|r| match (r.terminal_level, r.x[0].abs()) {
+            (Some(l), a) if a > 1e-3 => Some(l / a),
+            _ => None,
+        })
+        .unwrap();
+    let levels = rec.scalar_series("/terminal/level").unwrap();
+    assert_eq!(levels.len(), 30);
+    for &(k, v) in levels {
+        let want = measured[k as usize].abs() * inv_b;
+        assert!(
+            (v - want).abs() <= 1e-9 * (1.0 + want),
+            "k = {k}: recorded level {v}, measured state's {want}"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
     // Control 0 is planned from x_0; control k >= 1 from the model (19) x^2 + u^3 at
     // (x_{k-1}, u_{k-1}).
@@ -96,6 +116,10 @@ fn with_a_perfect_model_one_period_ahead_applies_the_same_controls() {
                 assert!((ua - ub).abs() <= 1e-9, "{name} k = {}: {ua} vs {ub}", a.k);
             }
         }
+        assert_eq!(
+            now.summary.entered_terminal_set_at_s, ahead.summary.entered_terminal_set_at_s,
+            "{name}"
+        );
         assert_eq!(
             now.summary.expectations.as_ref().map(|e| e.passed),
             ahead.summary.expectations.as_ref().map(|e| e.passed),
