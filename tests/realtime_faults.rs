@@ -9,7 +9,11 @@
 //! * the recorder SIGKILLed: control runs to the end, the loss is reported on stderr and
 //!   in the summary (`recorder_lost`), exit 3;
 //! * every role of a run SIGKILLed: the next run with the same run id removes the
-//!   leftover shared memory and succeeds.
+//!   leftover shared memory and succeeds;
+//! * not a fault, but only real processes in real time show it: a control computed one
+//!   period ahead (`compute_delay = "one-period"`) is applied in its own period, not at
+//!   once (a mutation of the plant endpoint that delivers it early fails this test with
+//!   198 of 200 inputs wrong).
 //!
 //! Nothing here asserts a speed: rates are slow (plant 200 Hz, control 50 Hz) and every
 //! wall-clock figure is a generous cap on how long we wait, never a pass criterion.
@@ -239,4 +243,88 @@ fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
     let after = feasible_ipc::run_residue(&spec).expect("residue");
     assert!(after.is_empty(), "residue after the second run: {after:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `[controller] compute_delay = "one-period"` in real time, three real processes: the
+/// controller sends control `k + 1` while period `k` runs, and the plant must keep it and
+/// apply it in period `k + 1`, not at once. The recording's applied input of each period
+/// (what the plant says it applied, read back from its next state) is compared with the
+/// control the controller planned for that period (the trace). LQR from a displaced start,
+/// so successive controls differ: a control applied a period early would show in every
+/// period of the transient. Periods whose control never came in time (held or fallback,
+/// `deadline_misses - late_controls` of them, timing-dependent) may differ; no others.
+#[test]
+fn a_control_computed_a_period_ahead_is_applied_in_its_own_period() {
+    let dir = scratch("rt-one-period");
+    let scenario = planar2_analytic_scenario(
+        &dir,
+        "rt-one-period",
+        (
+            "planar2 under LQR one period ahead, real time (tests/realtime_faults.rs).",
+            2.0,
+        ),
+        [0.45, -0.6],
+        r#"algorithm = "lqr"
+dt = 0.02
+compute_delay = "one-period"
+Q = [100.0, 100.0, 1.0, 1.0]
+R = [1.0, 1.0]
+"#,
+        r#"max_stale_periods = 1
+fallback = "gravity-damping"
+damping = 2.0
+deadline_fraction = 0.5
+"#,
+    );
+    let files = RunFiles::in_dir(&dir, "run");
+    let run_id = unique_run_id("rt1p");
+    let out = start_sim_loop(&scenario, &["--realtime", "--run-id", &run_id], &files)
+        .wait_capped(RUN_CAP);
+    assert!(!out.timed_out, "{}", out.describe());
+    assert_eq!(out.code, Some(0), "{}", out.describe());
+
+    let summary = read_json(&files.summary);
+    // 2 s / 20 ms.
+    let steps = u64_of(&summary, "steps");
+    assert_eq!(steps, 100, "{summary}");
+    let unanswered = u64_of(&summary, "deadline_misses") - u64_of(&summary, "late_controls");
+    let trace = read_jsonl(&files.trace);
+    assert_eq!(trace.len() as u64, steps, "one trace record per period");
+
+    let rec = feasible_record::read_recording(&files.rrd).expect("read the recording");
+    assert!(rec.complete, "recording incomplete: {:?}", rec.decode_error);
+    let mut differ = 0;
+    let mut moved = 0;
+    for (j, joint) in ["shoulder", "elbow"].iter().enumerate() {
+        let path = format!("/control/u/{joint}");
+        let applied = rec
+            .scalar_series(&path)
+            .unwrap_or_else(|| panic!("no {path} in {:?}", rec.entities.keys()));
+        assert_eq!(applied.len() as u64, steps, "{path}");
+        for &(k, v) in applied {
+            let row = &trace[k as usize];
+            assert_eq!(row["k"].as_u64(), Some(k as u64), "trace order");
+            let planned = num(&row["u"][j], "u");
+            if (v - planned).abs() > 1e-9 * (1.0 + planned.abs()) {
+                differ += 1;
+            }
+            // How much the control changes from period to period (so that applying the
+            // next one early would be seen).
+            if k > 0 {
+                let before = num(&trace[k as usize - 1]["u"][j], "u");
+                if (planned - before).abs() > 1e-6 * (1.0 + planned.abs()) {
+                    moved += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        moved >= 20,
+        "the controls barely change ({moved} changes): the test would not see an early one"
+    );
+    assert!(
+        differ <= 2 * unanswered,
+        "{differ} applied inputs differ from the control planned for their period \
+         ({unanswered} periods without a control in time): {summary}"
+    );
 }
