@@ -43,18 +43,22 @@ fn planar2_realtime(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
             duration_s,
         ),
         [0.55, -0.75],
-        r#"algorithm = "lqr"
-dt = 0.02
-Q = [100.0, 100.0, 1.0, 1.0]
-R = [1.0, 1.0]
-"#,
-        r#"max_stale_periods = 1
+        &lqr_controller(""),
+        HOLD_THEN_BRAKE,
+    )
+}
+
+/// The `[controller]` body of the LQR tests here (50 Hz), with `extra` lines.
+fn lqr_controller(extra: &str) -> String {
+    format!("algorithm = \"lqr\"\ndt = 0.02\n{extra}Q = [100.0, 100.0, 1.0, 1.0]\nR = [1.0, 1.0]\n")
+}
+
+/// The `[realtime]` body: a stale control held for one period, then the brake.
+const HOLD_THEN_BRAKE: &str = r#"max_stale_periods = 1
 fallback = "gravity-damping"
 damping = 2.0
 deadline_fraction = 0.5
-"#,
-    )
-}
+"#;
 
 #[test]
 fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
@@ -264,17 +268,8 @@ fn a_control_computed_a_period_ahead_is_applied_in_its_own_period() {
             2.0,
         ),
         [0.45, -0.6],
-        r#"algorithm = "lqr"
-dt = 0.02
-compute_delay = "one-period"
-Q = [100.0, 100.0, 1.0, 1.0]
-R = [1.0, 1.0]
-"#,
-        r#"max_stale_periods = 1
-fallback = "gravity-damping"
-damping = 2.0
-deadline_fraction = 0.5
-"#,
+        &lqr_controller("compute_delay = \"one-period\"\n"),
+        HOLD_THEN_BRAKE,
     );
     let files = RunFiles::in_dir(&dir, "run");
     let run_id = unique_run_id("rt1p");
