@@ -283,8 +283,20 @@ fn a_control_computed_a_period_ahead_is_applied_in_its_own_period() {
     let steps = u64_of(&summary, "steps");
     assert_eq!(steps, 100, "{summary}");
     let unanswered = u64_of(&summary, "deadline_misses") - u64_of(&summary, "late_controls");
-    let trace = read_jsonl(&files.trace);
-    assert_eq!(trace.len() as u64, steps, "one trace record per period");
+    // The trace by period. In real time the controller answers the newest state it sees:
+    // if it wakes late and skips a state, that period's control is never made, and the
+    // period is a deadline miss (seen once in CI: control 54 of 100 absent, 1 miss).
+    let mut trace: Vec<Option<serde_json::Value>> = vec![None; steps as usize];
+    for row in read_jsonl(&files.trace) {
+        let k = row["k"].as_u64().expect("trace k") as usize;
+        trace[k] = Some(row);
+    }
+    let absent = trace.iter().filter(|r| r.is_none()).count() as u64;
+    assert!(
+        absent <= unanswered,
+        "{absent} periods have no trace record, more than the {unanswered} periods without a \
+         control in time: {summary}"
+    );
 
     let rec = feasible_record::read_recording(&files.rrd).expect("read the recording");
     assert!(rec.complete, "recording incomplete: {:?}", rec.decode_error);
@@ -296,20 +308,20 @@ fn a_control_computed_a_period_ahead_is_applied_in_its_own_period() {
             .scalar_series(&path)
             .unwrap_or_else(|| panic!("no {path} in {:?}", rec.entities.keys()));
         assert_eq!(applied.len() as u64, steps, "{path}");
+        let planned_u = |k: usize| trace[k].as_ref().map(|r| num(&r["u"][j], "u"));
         for &(k, v) in applied {
-            let row = &trace[k as usize];
-            assert_eq!(row["k"].as_u64(), Some(k as u64), "trace order");
-            let planned = num(&row["u"][j], "u");
+            let Some(planned) = planned_u(k as usize) else {
+                continue; // no control was made for this period (counted above)
+            };
             if (v - planned).abs() > 1e-9 * (1.0 + planned.abs()) {
                 differ += 1;
             }
             // How much the control changes from period to period (so that applying the
             // next one early would be seen).
-            if k > 0 {
-                let before = num(&trace[k as usize - 1]["u"][j], "u");
-                if (planned - before).abs() > 1e-6 * (1.0 + planned.abs()) {
-                    moved += 1;
-                }
+            if let Some(before) = (k > 0).then(|| planned_u(k as usize - 1)).flatten()
+                && (planned - before).abs() > 1e-6 * (1.0 + planned.abs())
+            {
+                moved += 1;
             }
         }
     }
