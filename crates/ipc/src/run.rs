@@ -5,7 +5,7 @@ use std::fmt;
 use std::time::Duration;
 
 use iceoryx2::config::Config;
-use iceoryx2::node::NodeView;
+use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::prelude::*;
 
 use crate::error::{IpcError, PeerLoss, iox};
@@ -231,22 +231,50 @@ pub struct CleanupReport {
     pub failed: u64,
 }
 
+/// Passes over the dead nodes that [`cleanup_stale_resources`] makes while another thread of
+/// this process holds iceoryx2's cleanup section.
+const CLEANUP_PASSES: u32 = 50;
+
+/// Pause between two such passes.
+const CLEANUP_RETRY_PAUSE: Duration = Duration::from_millis(2);
+
 /// Removes the shared memory and management files of every dead iceoryx2 node (any run
 /// that crashed or was killed) under `config`'s file prefix. Endpoints call this at
 /// creation; it is safe to call at any time.
+///
+/// iceoryx2 lets one thread per process clean at a time (a process-wide flag, whatever the
+/// node): a second thread's attempt fails at once with `AnotherInstanceIsCleaningUpTheNode`,
+/// and the first thread may have listed the nodes before this one's dead node appeared, so
+/// nobody would clean it. Such failures are retried, every [`CLEANUP_RETRY_PAUSE`], for at
+/// most [`CLEANUP_PASSES`] passes (~0.1 s); the other failures are not (another process
+/// that holds a node's cleaner lock finishes it itself). Seen in a test binary whose tests
+/// create endpoints in parallel: a dead node left behind after 10 s.
 pub fn cleanup_stale_resources(config: &Config) -> Result<CleanupReport, IpcError> {
-    let mut report = CleanupReport::default();
-    Node::<ipc::Service>::list(config, |state| {
-        if let NodeState::Dead(view) = state {
-            match view.try_remove_stale_resources() {
-                Ok(()) => report.cleaned += 1,
-                Err(_) => report.failed += 1,
+    let mut cleaned = 0;
+    let mut pass = 1;
+    loop {
+        let mut failed = 0;
+        let mut contended = 0;
+        Node::<ipc::Service>::list(config, |state| {
+            if let NodeState::Dead(view) = state {
+                match view.try_remove_stale_resources() {
+                    Ok(()) => cleaned += 1,
+                    Err(NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode) => {
+                        failed += 1;
+                        contended += 1;
+                    }
+                    Err(_) => failed += 1,
+                }
             }
+            CallbackProgression::Continue
+        })
+        .map_err(iox("list nodes", "(all)"))?;
+        if contended == 0 || pass >= CLEANUP_PASSES {
+            return Ok(CleanupReport { cleaned, failed });
         }
-        CallbackProgression::Continue
-    })
-    .map_err(iox("list nodes", "(all)"))?;
-    Ok(report)
+        pass += 1;
+        std::thread::sleep(CLEANUP_RETRY_PAUSE);
+    }
 }
 
 /// Liveness of the nodes of one role.
