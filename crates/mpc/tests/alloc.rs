@@ -1,65 +1,22 @@
 //! The warm-start (and local-law) step does not allocate: a counting global allocator
 //! counts allocations made by this thread while stepping.
-#![allow(unsafe_code, clippy::unwrap_used, missing_docs)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#![allow(clippy::unwrap_used, missing_docs)]
 
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::examples::{example1_problem, example2_problem};
 use feasible_mpc::{Controller, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions};
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn bump() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-// SAFETY: forwards to the system allocator; only adds a thread-local counter.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use feasible_testkit::{CountingAllocator, count};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    COUNT.with(|c| c.set(0));
-    COUNTING.with(|on| on.set(true));
-    let r = f();
-    COUNTING.with(|on| on.set(false));
-    (r, COUNT.with(|c| c.get()))
-}
+static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 fn run_counted<M: PredictionModel>(
     ctrl: &mut SuboptimalMpc<M>,
     model: &M,
     x0: &[f64],
     steps: usize,
-) -> (usize, usize) {
+) -> (usize, u64) {
     let n = x0.len();
     let mut x = [0.0f64; 4];
     let mut next = [0.0f64; 4];

@@ -3,13 +3,7 @@
 //! rapier plant's own code does not either, but rapier allocates inside its
 //! step (e.g. a fresh LU factor of the multibody mass matrix), which is
 //! reported, not asserted.
-//!
-//! The one `unsafe` here is the counting global allocator (a test-only
-//! wrapper around `System` that counts calls), hence the local allow.
-#![allow(unsafe_code)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::Path;
 
 use feasible_model::Robot;
@@ -18,33 +12,13 @@ use feasible_plant::spec::{
     ScheduleSpec,
 };
 use feasible_plant::{AnalyticPlant, PaperModel, PaperPlant, Plant, PlantConfig, RapierPlant};
-
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-// Delegates to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use feasible_testkit::{CountingAllocator, count};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static ALLOCATOR: CountingAllocator = CountingAllocator;
 
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = COUNT.with(Cell::get);
-    f();
-    COUNT.with(Cell::get) - before
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    count(f).1
 }
 
 fn config() -> PlantConfig {

@@ -1,11 +1,10 @@
-//! Shared helpers of the integration tests: a per-thread counting allocator, child-process
+//! Shared helpers of the integration tests: the per-thread counting allocator (from
+//! `feasible-testkit`), child-process
 //! roles (the test binary re-executed with `--exact child_entry`), run specs with private
 //! iceoryx2 file prefixes, and residue checks.
 #![allow(clippy::unwrap_used)]
 #![allow(dead_code)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -13,38 +12,9 @@ use std::time::Duration;
 
 use feasible_ipc::{ControllerEndpoint, RunSpec, StateEvent, Timeouts, echo_reply};
 
-/// Counts allocations made by the current thread (a thread-local counter, so tests running
-/// in parallel do not see each other's allocations).
-pub struct CountingAllocator;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-/// Allocations made by this thread so far.
-pub fn allocations() -> u64 {
-    ALLOCATIONS.with(|c| c.get())
-}
+// Not every test binary that includes this module counts allocations.
+#[allow(unused_imports)]
+pub use feasible_testkit::{CountingAllocator, allocations};
 
 /// An echo controller on a thread of its own that counts its allocations per call, from
 /// state [`WARMUP`] on: the thread returns `(wait_state, publish)` allocations when the
