@@ -246,9 +246,11 @@ const CLEANUP_RETRY_PAUSE: Duration = Duration::from_millis(2);
 /// node): a second thread's attempt fails at once with `AnotherInstanceIsCleaningUpTheNode`,
 /// and the first thread may have listed the nodes before this one's dead node appeared, so
 /// nobody would clean it. Such failures are retried, every [`CLEANUP_RETRY_PAUSE`], for at
-/// most [`CLEANUP_PASSES`] passes (~0.1 s); the other failures are not (another process
-/// that holds a node's cleaner lock finishes it itself). Seen in a test binary whose tests
-/// create endpoints in parallel: a dead node left behind after 10 s.
+/// most [`CLEANUP_PASSES`] passes (~0.1 s). iceoryx2 reports the same failure when another
+/// process holds the node's cleaner lock (it finishes the node itself) or when a cleaner
+/// crashed during the cleanup (then no one can clean it); the bound keeps those from
+/// holding up an endpoint's creation for longer. Other failures are not retried. Seen in a
+/// test binary whose tests create endpoints in parallel: a dead node left behind after 10 s.
 pub fn cleanup_stale_resources(config: &Config) -> Result<CleanupReport, IpcError> {
     let mut cleaned = 0;
     let mut pass = 1;
