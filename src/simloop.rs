@@ -15,7 +15,9 @@ use feasible_ipc::RunSpec;
 use feasible_runner::{PlantReport, RunError, RunOptions, default_timeouts};
 use feasible_scenario::{RunSummary, Scenario};
 
-use crate::exit::{ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, OK};
+use crate::exit::{
+    ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, INTERRUPTED_SIGINT, INTERRUPTED_SIGTERM, OK,
+};
 use crate::supervise;
 
 /// The embedded default scenario (a copy of `scenarios/arm7-reach-push.toml`).
@@ -115,6 +117,14 @@ fn load(path: &Path, duration: Option<f64>) -> Result<Scenario, Failure> {
                 s.controller.dt
             )));
         }
+        // The same limit as the file's `duration_s`.
+        let ratio = d / s.controller.dt;
+        if ratio > 1e7 {
+            return Err(Failure::bad_input(anyhow!(
+                "--duration {d}: at dt = {} s that is {ratio:.3e} steps; at most 1e7 are allowed",
+                s.controller.dt
+            )));
+        }
         s.duration_s = d;
         s.steps = ((d / s.controller.dt) - 1e-9).ceil().max(1.0) as usize;
     }
@@ -146,6 +156,9 @@ pub fn run(a: &SimLoopArgs) -> Result<u8, Failure> {
         .record
         .clone()
         .unwrap_or_else(|| feasible_record::default_path(&scenario.name));
+    // Held (and locked) for the whole run: a second run writing the same recording is
+    // refused at once instead of corrupting it.
+    let _outputs = check_outputs(&recording, a)?;
     let started = Instant::now();
     let summary = if a.single_process {
         // (clap rejects --single-process with --realtime)
@@ -172,6 +185,57 @@ pub fn run(a: &SimLoopArgs) -> Result<u8, Failure> {
         .as_ref()
         .is_none_or(|e| e.passed);
     Ok(if passed { OK } else { EXPECTATIONS_FAILED })
+}
+
+/// Opens every output file of the run before any work starts, so that a path that cannot
+/// be written is bad input (exit 2) now rather than an abort after the run: the parent
+/// folder must exist, the path must not be a folder or a special file (`/dev/full`), and
+/// the file must open for writing. The recording is also locked (an advisory `flock`)
+/// for as long as the returned handle lives; a recording locked by another run is refused.
+fn check_outputs(recording: &Path, a: &SimLoopArgs) -> Result<std::fs::File, Failure> {
+    fn open(path: &Path, flag: &str) -> Result<std::fs::File, Failure> {
+        let bad = |why: String| Failure::bad_input(anyhow!("{flag} {}: {why}", path.display()));
+        if let Ok(meta) = std::fs::metadata(path) {
+            if meta.is_dir() {
+                return Err(bad("is a folder, not a file".into()));
+            }
+            if !meta.is_file() {
+                return Err(bad(
+                    "is not a regular file (a device or a pipe cannot hold the output)".into(),
+                ));
+            }
+        }
+        let parent = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Err(bad(format!(
+                "the folder {} does not exist",
+                parent.display()
+            )));
+        }
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(|e| bad(format!("cannot be opened for writing: {e}")))
+    }
+    let lock = open(recording, "--record")?;
+    if let Err(e) = lock.try_lock() {
+        return Err(Failure::bad_input(anyhow!(
+            "--record {}: is being written by another run ({e}); give this run another path",
+            recording.display()
+        )));
+    }
+    if let Some(p) = &a.summary_json {
+        open(p, "--summary-json")?;
+    }
+    if let Some(p) = &a.trace {
+        open(p, "--trace")?;
+    }
+    Ok(lock)
 }
 
 /// What a run produced: the recorder's summary and the plant's report.
@@ -210,10 +274,20 @@ fn run_processes(
     let exe = std::env::current_exe()
         .context("cannot find the sim-loop executable to start the roles")
         .map_err(Failure::aborted)?;
-    let summary_path = std::env::temp_dir().join(format!("feasible-summary-{run_id}.json"));
-    let report_path = std::env::temp_dir().join(format!("feasible-plant-{run_id}.json"));
-    let _ = std::fs::remove_file(&summary_path);
-    let _ = std::fs::remove_file(&report_path);
+    // The roles' hand-over files live in a folder of this run's own, removed with it.
+    let private = std::env::temp_dir().join(format!("feasible-run-{run_id}"));
+    std::fs::create_dir(&private)
+        .with_context(|| {
+            format!(
+                "cannot create the run's private folder {} (is a run with --run-id {run_id} \
+                 going on?)",
+                private.display()
+            )
+        })
+        .map_err(Failure::bad_input)?;
+    let private = TempDir(private);
+    let summary_path = private.0.join("summary.json");
+    let report_path = private.0.join("plant.json");
     let role = |name: &str| {
         let mut c = Command::new(&exe);
         c.arg(scenario_path)
@@ -280,8 +354,8 @@ fn run_processes(
         );
         Some(controller_role())
     };
-    let outcomes = supervise::wait_all(roles, overall, &grace, &mut restart);
-    let ctrl_c = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+    let (outcomes, interrupt) = supervise::wait_all(roles, overall, &grace, &mut restart);
+    let ctrl_c = interrupt.is_some();
     let plant_report = PlantReport::read(&report_path).ok();
     // A controller that died is a survived fault, not a failure, when a restarted
     // controller joined and the plant finished with it (the plant's report counts the
@@ -310,6 +384,7 @@ fn run_processes(
             summary_path.display()
         )),
     };
+    let summary_from_recorder = summary_value.is_ok();
     if recorder_lost && summary_value.is_err() {
         // What is known without the recorder: the plant's side.
         summary_value = Ok(serde_json::json!({
@@ -321,6 +396,9 @@ fn run_processes(
         }));
     }
     if let Ok(serde_json::Value::Object(o)) = &mut summary_value {
+        if let Some(signal) = interrupt {
+            o.insert("interrupted".into(), serde_json::Value::from(signal.name()));
+        }
         if recorder_lost {
             o.insert("recorder_lost".into(), serde_json::Value::Bool(true));
         }
@@ -334,16 +412,23 @@ fn run_processes(
             }
         }
     }
+    let mut write_failed: Option<anyhow::Error> = None;
     if let (Some(p), Ok(v)) = (&a.summary_json, &summary_value) {
         let text = serde_json::to_string_pretty(v).unwrap_or_default();
         if let Err(e) = std::fs::write(p, text + "\n") {
-            eprintln!("sim-loop: cannot write the summary {}: {e}", p.display());
+            write_failed = Some(anyhow!("cannot write the summary {}: {e}", p.display()));
         }
     }
     let summary = summary_value.and_then(|v| {
         serde_json::from_value::<RunSummary>(v)
             .map_err(|e| format!("cannot read the recorder's summary: {e}"))
     });
+    if let Some(e) = write_failed.filter(|_| failed.is_empty() && !ctrl_c) {
+        if let Ok(s) = &summary {
+            print_summary(s, Duration::ZERO);
+        }
+        return Err(Failure::aborted(e));
+    }
     if failed.is_empty() && !ctrl_c {
         return summary
             .map(|summary| Outcome {
@@ -378,9 +463,14 @@ fn run_processes(
     if recorder_lost {
         let steps = plant_report.as_ref().map_or(0, |r| r.steps);
         eprintln!(
-            "sim-loop: the recorder was lost: the recording {} is cut short and the summary \
-             has no step data; control {} ({steps} of {} steps)",
+            "sim-loop: the recorder was lost: the recording {} is cut short{}; control {} \
+             ({steps} of {} steps)",
             recording.display(),
+            if summary_from_recorder {
+                ", and the summary covers only the steps it recorded"
+            } else {
+                " and the summary has no step data"
+            },
             if plant_ok {
                 "ran to the end"
             } else {
@@ -400,15 +490,17 @@ fn run_processes(
         .find(|o| o.code.is_none() && !o.killed)
         .or(failed.first())
         .map_or("run", |o| o.name);
-    let reason = if ctrl_c && why.is_empty() {
-        "interrupted (Ctrl-C)".to_owned()
-    } else if ctrl_c {
-        format!("interrupted (Ctrl-C): {}", why.join("; "))
-    } else {
-        why.join("; ")
+    let reason = match interrupt {
+        Some(signal) if why.is_empty() => format!("interrupted by {}", signal.name()),
+        Some(signal) => format!("interrupted by {}: {}", signal.name(), why.join("; ")),
+        None => why.join("; "),
     };
     Err(Failure {
-        code: ABORTED,
+        code: match interrupt {
+            Some(supervise::Interrupt::Int) => INTERRUPTED_SIGINT,
+            Some(supervise::Interrupt::Term) => INTERRUPTED_SIGTERM,
+            None => ABORTED,
+        },
         error: anyhow!(
             "run aborted ({first} first): {reason}; recording: {}",
             recording.display()
@@ -484,6 +576,7 @@ fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
     // Latch Ctrl-C from the start (before the endpoints exist, e.g. while the terminal set
     // is designed), so that every role stops through its own bounded waits.
     let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
+    supervise::die_with_parent();
     let name = match role {
         RoleArg::Plant => "plant",
         RoleArg::Controller => "controller",
@@ -537,6 +630,22 @@ fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
             r.map(|_| ())
         }
     };
+    if supervise::supervisor_gone() {
+        // Nobody will read the hand-over files in the run's private folder: remove them,
+        // and the folder once it is empty (the last role out removes it).
+        let handover = [a.plant_report.as_ref(), a.summary_json.as_ref()];
+        for p in handover.into_iter().flatten() {
+            let private = p.parent().filter(|d| {
+                d.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("feasible-run-"))
+            });
+            if let Some(d) = private {
+                let _ = std::fs::remove_file(p);
+                let _ = std::fs::remove_dir(d);
+            }
+        }
+    }
     match result {
         Ok(()) => Ok(OK),
         Err(e) => Err(Failure {
@@ -561,6 +670,10 @@ impl Progress {
     }
 
     fn show(&mut self, k: u64, n: u64) {
+        // A progress line is for a person at a terminal; in a log file it is noise.
+        if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            return;
+        }
         let now = Instant::now();
         if now.duration_since(self.start) < Duration::from_secs(2)
             || self
@@ -613,6 +726,12 @@ pub fn print_summary(s: &RunSummary, wall: Duration) {
         println!(
             "  steps                  {} ({:.3} s simulated)",
             s.steps, s.duration_s
+        );
+    }
+    if s.steps < s.steps_expected || s.recording_lost_steps > 0 {
+        println!(
+            "  INCOMPLETE             {} of {} steps recorded ({} lost by the recorder)",
+            s.steps, s.steps_expected, s.recording_lost_steps
         );
     }
     println!(

@@ -14,6 +14,73 @@
 use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
 
+use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+
+/// How long the roles get, after a SIGINT/SIGTERM was forwarded to them, to finish the
+/// recording and the summary and exit before they are killed.
+const INTERRUPT_GRACE: Duration = Duration::from_secs(3);
+
+/// The environment variable that tells a role the supervisor's pid: a role whose parent
+/// is gone (it was SIGKILLed) stops on its own (see [`die_with_parent`]).
+pub const SUPERVISOR_PID_ENV: &str = "FEASIBLE_SUPERVISOR_PID";
+
+/// The termination signal a supervisor received.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interrupt {
+    /// SIGINT (Ctrl-C).
+    Int,
+    /// SIGTERM (`kill`, `timeout`, `docker stop`, systemd, Kubernetes).
+    Term,
+}
+
+impl Interrupt {
+    /// The signal's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Interrupt::Int => "SIGINT",
+            Interrupt::Term => "SIGTERM",
+        }
+    }
+
+    fn signal(self) -> Signal {
+        match self {
+            Interrupt::Int => Signal::SIGINT,
+            Interrupt::Term => Signal::SIGTERM,
+        }
+    }
+}
+
+/// A termination signal latched since the last call (iceoryx2's handler, installed by the
+/// caller), if any.
+fn take_interrupt() -> Option<Interrupt> {
+    match SignalHandler::last_signal() {
+        Some(NonFatalFetchableSignal::Interrupt) => Some(Interrupt::Int),
+        Some(NonFatalFetchableSignal::Terminate) => Some(Interrupt::Term),
+        _ => None,
+    }
+}
+
+/// In a role process: asks the kernel for SIGTERM when the supervisor dies (a SIGKILLed
+/// or crashed supervisor would otherwise leave the roles running to the end), and stops
+/// at once if it died before this call. The role latches SIGTERM like any other
+/// (iceoryx2's handler), so it finishes its files and exits through its bounded waits.
+pub fn die_with_parent() {
+    let Some(expected) = std::env::var(SUPERVISOR_PID_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return; // started by hand (a controller restarted by a user): no supervisor
+    };
+    if nix::sys::prctl::set_pdeathsig(Signal::SIGTERM).is_ok()
+        && nix::unistd::getppid() != Pid::from_raw(expected)
+    {
+        // The parent died between fork and prctl: nobody will send the signal.
+        let _ = kill(nix::unistd::getpid(), Signal::SIGTERM);
+    }
+}
+
 /// One launched role.
 pub struct RoleProcess {
     /// Role name, for messages (`plant`, `controller`, `recorder`).
@@ -42,8 +109,19 @@ impl RoleOutcome {
     }
 }
 
-/// Spawns `command` as the role `name`.
+/// In a role process started by a supervisor: whether that supervisor is gone (the role
+/// was re-parented). Its hand-over files then have no reader and are removed.
+pub fn supervisor_gone() -> bool {
+    std::env::var(SUPERVISOR_PID_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+        .is_some_and(|pid| nix::unistd::getppid() != Pid::from_raw(pid))
+}
+
+/// Spawns `command` as the role `name` (told the supervisor's pid, see
+/// [`die_with_parent`]).
 pub fn spawn(name: &'static str, mut command: Command) -> std::io::Result<RoleProcess> {
+    command.env(SUPERVISOR_PID_ENV, std::process::id().to_string());
     let child = command.spawn()?;
     Ok(RoleProcess {
         name,
@@ -62,14 +140,19 @@ pub fn spawn(name: &'static str, mut command: Command) -> std::io::Result<RolePr
 /// * `restart(name)` is asked, when the role `name` fails, for the command of a
 ///   replacement; `Some` starts it (the failed one is reported `replaced` and does not
 ///   count as the first failure), `None` lets the failure stand.
+///
+/// A SIGINT or SIGTERM to the supervisor (latched by iceoryx2's handler, which the caller
+/// installs) is forwarded to every running role, which then finishes its files and exits;
+/// what is still running after [`INTERRUPT_GRACE`] is killed. The signal is returned.
 pub fn wait_all(
     mut roles: Vec<RoleProcess>,
     overall: Duration,
     grace: &dyn Fn(&str) -> Duration,
     restart: &mut dyn FnMut(&str) -> Option<Command>,
-) -> Vec<RoleOutcome> {
+) -> (Vec<RoleOutcome>, Option<Interrupt>) {
     let start = Instant::now();
     let mut first_failure: Option<(Instant, Duration)> = None;
+    let mut interrupt: Option<(Interrupt, Instant)> = None;
     let mut killed = vec![false; roles.len()];
     let mut replaced = vec![false; roles.len()];
     loop {
@@ -122,7 +205,18 @@ pub fn wait_all(
         if running == 0 {
             break;
         }
-        let past_grace = first_failure.is_some_and(|(t, g)| t.elapsed() > g);
+        if interrupt.is_none()
+            && let Some(signal) = take_interrupt()
+        {
+            interrupt = Some((signal, Instant::now()));
+            for role in roles.iter().filter(|r| r.status.is_none()) {
+                if let Ok(pid) = i32::try_from(role.child.id()) {
+                    let _ = kill(Pid::from_raw(pid), signal.signal());
+                }
+            }
+        }
+        let past_grace = first_failure.is_some_and(|(t, g)| t.elapsed() > g)
+            || interrupt.is_some_and(|(_, t)| t.elapsed() > INTERRUPT_GRACE);
         if past_grace || start.elapsed() > overall {
             for (i, role) in roles.iter_mut().enumerate() {
                 if role.status.is_none() {
@@ -135,7 +229,7 @@ pub fn wait_all(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    roles
+    let outcomes = roles
         .into_iter()
         .zip(killed)
         .zip(replaced)
@@ -145,5 +239,8 @@ pub fn wait_all(
             killed,
             replaced,
         })
-        .collect()
+        .collect();
+    // A signal that came as the last role exited was not forwarded, but it still counts.
+    let signal = interrupt.map(|(s, _)| s).or_else(take_interrupt);
+    (outcomes, signal)
 }

@@ -200,7 +200,20 @@ fn print_report(r: &TerminalSetReport) {
     for row in &r.p {
         println!("  {}", fmt_row(row));
     }
-    println!("disturbance margin = {}", fmt_row(&r.disturbance_margin));
+    match &r.plant_disturbance_margin {
+        Some(pm) => {
+            println!(
+                "disturbance margin = {}   (process {})",
+                fmt_row(&pm.margin),
+                pm.plant
+            );
+            println!(
+                "                     {}   (prediction model)",
+                fmt_row(&r.disturbance_margin)
+            );
+        }
+        None => println!("disturbance margin = {}", fmt_row(&r.disturbance_margin)),
+    }
     println!("verified: {}", r.verified);
 }
 

@@ -70,6 +70,12 @@ impl Message for crate::Diagnostics {
     }
 }
 
+impl Message for crate::Recorded {
+    fn blank() -> Self {
+        crate::Recorded { states: 0 }
+    }
+}
+
 fn service_name(spec: &RunSpec, stream: Stream) -> Result<(String, ServiceName), IpcError> {
     let name = spec.service_name(stream);
     let service_name = ServiceName::new(&name).map_err(iox("make service name", name.as_str()))?;

@@ -6,7 +6,7 @@
 //!
 //! ## Protocol
 //!
-//! Three streams per run. Each is a ring of [`RunSpec::ring_size`] slots in shared
+//! Four streams per run. Each is a ring of [`RunSpec::ring_size`] slots in shared
 //! memory (an iceoryx2 blackboard service with one slot per key, written by a single
 //! writer) plus an iceoryx2 event service of the same name that wakes the readers:
 //!
@@ -14,6 +14,7 @@
 //! feasible/<run-id>/state        plant      -> controller, recorder   State
 //! feasible/<run-id>/control      controller -> plant, recorder        Control
 //! feasible/<run-id>/diagnostics  controller -> recorder               Diagnostics
+//! feasible/<run-id>/recorded     recorder   -> plant                  Recorded
 //! ```
 //!
 //! * **Lockstep** (deterministic, default for tests): the plant publishes state `k`
@@ -21,6 +22,13 @@
 //!   receive, not a spin) until the control stamped `k` arrives. The controller
 //!   ([`ControllerEndpoint::wait_state`]) replies with diagnostics, then control, for `k`
 //!   ([`ControllerEndpoint::publish`]).
+//! * **Back-pressure in lockstep**: the recorder reports how many states it has read
+//!   ([`Recorded`]); a lockstep plant that has seen the recorder
+//!   ([`PlantEndpoint::wait_for_recorder`]) calls [`PlantEndpoint::hold_for_recorder`]
+//!   before each state and waits while the recorder is half a ring behind, so no message
+//!   is overwritten before the recorder read it and a recording is complete however slow
+//!   the recorder is. In real time the plant never waits for it; what the recorder
+//!   misses is counted ([`RecorderEndpoint::lost`]).
 //! * **Real time**: the plant publishes and polls with the step's deadline
 //!   ([`PlantEndpoint::poll_control`]); late controls and missed deadlines are counted
 //!   ([`PlantStats`]) and reported as a status ([`ControlPoll`]); the fallback policy
@@ -116,8 +124,8 @@ mod run;
 pub use controller_endpoint::{ControllerEndpoint, ControllerStats, StateEvent};
 pub use error::{IpcError, MessageError, PeerLoss};
 pub use message::{
-    Control, ControlMode, Diagnostics, MAX_JOINTS, State, StepStatus, control_flags, state_flags,
-    step_status,
+    Control, ControlMode, Diagnostics, MAX_JOINTS, Recorded, State, StepStatus, control_flags,
+    state_flags, step_status,
 };
 pub use plant_endpoint::{ControlPoll, PlantEndpoint, PlantStats};
 pub use recorder_endpoint::{Lost, Record, RecorderEndpoint, RecorderStatus};

@@ -128,6 +128,17 @@ pub struct Diagnostics {
     pub reserved: [u8; 3],
 }
 
+/// The recorder's read position: it has read states `0..states` (and, in lockstep, the
+/// controls and diagnostics of the steps before them). A lockstep plant waits on it
+/// before it publishes a state that would overwrite one the recorder has not read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("feasible::Recorded.v1")]
+pub struct Recorded {
+    /// Number of states read.
+    pub states: u64,
+}
+
 /// Which branch of the suboptimal dual-mode algorithm produced the control.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]

@@ -6,7 +6,7 @@ use crate::channel::{Inbox, Outbox, Wake};
 use crate::endpoint::Base;
 use crate::error::{IpcError, PeerLoss};
 use crate::liveness::LivenessMonitor;
-use crate::message::{Control, State};
+use crate::message::{Control, Recorded, State};
 use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
 
 /// Counters kept by the plant endpoint.
@@ -31,6 +31,9 @@ pub struct PlantStats {
     pub liveness_checks: u64,
     /// Of those, checks whose node listing failed (no verdict).
     pub liveness_check_failures: u64,
+    /// Lockstep: states held back because the recorder was half a ring behind
+    /// ([`PlantEndpoint::hold_for_recorder`]).
+    pub recorder_holds: u64,
 }
 
 /// Outcome of a deadline-based poll ([`PlantEndpoint::poll_control`]).
@@ -59,6 +62,10 @@ pub enum ControlPoll {
 pub struct PlantEndpoint {
     state: Outbox<State>,
     control: Inbox<Control>,
+    recorded: Inbox<Recorded>,
+    /// States the recorder has read, once it was seen ([`Self::wait_for_recorder`]);
+    /// `None` without a recorder, or once it was lost.
+    recorder_read: Option<u64>,
     stats: PlantStats,
     connected: bool,
     last_liveness_check: Option<Instant>,
@@ -77,9 +84,12 @@ impl PlantEndpoint {
         let base = Base::create(spec, Role::Plant)?;
         let state = Outbox::create(&base.node, spec, Stream::State, Role::Plant)?;
         let control = Inbox::create(&base.node, spec, Stream::Control, Role::Plant, true)?;
+        let recorded = Inbox::create(&base.node, spec, Stream::Recorded, Role::Plant, true)?;
         Ok(PlantEndpoint {
             state,
             control,
+            recorded,
+            recorder_read: None,
             stats: PlantStats::default(),
             connected: false,
             last_liveness_check: None,
@@ -134,14 +144,61 @@ impl PlantEndpoint {
 
     /// Waits (bounded by the connect timeout) until the recorder has attached to all three
     /// streams ([`crate::RecorderEndpoint::connect`], which needs the controller to be up),
-    /// so it sees step 0 and no stream can vanish before it opened it. The plant never
-    /// waits for the recorder after this.
+    /// so it sees step 0 and no stream can vanish before it opened it. After this the
+    /// plant waits for the recorder only in [`Self::hold_for_recorder`].
     pub fn wait_for_recorder(&mut self) -> Result<(), IpcError> {
-        let state = &self.state;
+        let (state, recorded) = (&self.state, &mut self.recorded);
         let service = state.service().to_owned();
-        self.base.wait_until(Role::Recorder, &service, |_| {
-            Ok(state.has_reader(Role::Recorder))
-        })
+        self.base.wait_until(Role::Recorder, &service, |node| {
+            Ok(state.has_reader(Role::Recorder) && recorded.try_open(node)?)
+        })?;
+        self.recorder_read = Some(0);
+        Ok(())
+    }
+
+    /// Lockstep back-pressure: returns once the recorder has read far enough that
+    /// publishing state `seq` cannot overwrite a message it has not read (it is less than
+    /// half a ring behind; every stream carries at most one message per step). Waits on the
+    /// recorder's [`Recorded`] stream, bounded like every wait: after each silent period
+    /// the recorder's liveness is checked, and a lost recorder ends the holding (the run
+    /// goes on without it, and the supervisor reports the loss). A no-op without a recorder
+    /// ([`Self::wait_for_recorder`] not called). Real-time plants never call it. No
+    /// allocation unless a period passes.
+    pub fn hold_for_recorder(&mut self, seq: u64) -> Result<(), IpcError> {
+        let Some(mut read) = self.recorder_read else {
+            return Ok(());
+        };
+        let window = (self.base.spec.ring_size() as u64 / 2).max(1);
+        let period = self.base.spec.timeouts().period;
+        let mut period_end: Option<Instant> = None;
+        loop {
+            while let Some(r) = self.recorded.try_receive() {
+                read = read.max(r.states);
+            }
+            self.recorder_read = Some(read);
+            if seq < read + window {
+                return Ok(());
+            }
+            if self.base.termination_requested() {
+                return Err(self.base.terminated_error());
+            }
+            let now = Instant::now();
+            let end = *period_end.get_or_insert_with(|| {
+                self.stats.recorder_holds += 1;
+                now + period
+            });
+            if now >= end {
+                if let Presence::Lost(_) = self.base.presence_of(Role::Recorder)? {
+                    self.recorder_read = None;
+                    return Ok(());
+                }
+                period_end = Some(now + period);
+                continue;
+            }
+            if self.recorded.wait(end - now)? == Wake::Terminate {
+                return Err(self.base.terminated_error());
+            }
+        }
     }
 
     /// Publishes `state` (its `seq` is the step number). No allocation.

@@ -2,10 +2,10 @@
 
 use std::time::Instant;
 
-use crate::channel::{Inbox, Wake};
+use crate::channel::{Inbox, Outbox, Wake};
 use crate::endpoint::Base;
 use crate::error::IpcError;
-use crate::message::{Control, Diagnostics, State};
+use crate::message::{Control, Diagnostics, Recorded, State};
 use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
 
 /// One received message, handed to the recorder's callback.
@@ -55,9 +55,11 @@ pub enum RecorderStatus {
     Finished,
 }
 
-/// The recorder role's endpoint. It never sits on the control path: the plant and the
-/// controller never wait for it; if it falls more than a ring behind, the oldest
-/// messages are overwritten (counted in [`RecorderEndpoint::lost`]).
+/// The recorder role's endpoint. In real time it never sits on the control path: the
+/// plant and the controller never wait for it; if it falls more than a ring behind, the
+/// oldest messages are overwritten (counted in [`RecorderEndpoint::lost`]). In lockstep
+/// it reports its read position ([`Recorded`]) after each drain, and the plant holds
+/// back on it ([`crate::PlantEndpoint::hold_for_recorder`]), so nothing is lost.
 #[derive(Debug)]
 pub struct RecorderEndpoint {
     state: Inbox<State>,
@@ -66,6 +68,8 @@ pub struct RecorderEndpoint {
     finished: bool,
     started: bool,
     seen_states: u64,
+    reported_states: u64,
+    recorded: Outbox<Recorded>,
     controller_generation: u64,
     base: Base,
 }
@@ -82,6 +86,7 @@ impl RecorderEndpoint {
         let control = Inbox::create(&base.node, spec, Stream::Control, Role::Recorder, false)?;
         let diagnostics =
             Inbox::create(&base.node, spec, Stream::Diagnostics, Role::Recorder, false)?;
+        let recorded = Outbox::create(&base.node, spec, Stream::Recorded, Role::Recorder)?;
         Ok(RecorderEndpoint {
             state,
             control,
@@ -89,6 +94,8 @@ impl RecorderEndpoint {
             finished: false,
             started: false,
             seen_states: 0,
+            reported_states: 0,
+            recorded,
             controller_generation: 0,
             base,
         })
@@ -214,6 +221,15 @@ impl RecorderEndpoint {
         }
         if end {
             self.finished = true;
+        }
+        // The read position goes out after the controls and diagnostics were drained too:
+        // a lockstep plant publishes state k only after control k - 1 was written, so
+        // every control and diagnostics message before the newest state read is read.
+        if self.seen_states > self.reported_states {
+            self.reported_states = self.seen_states;
+            self.recorded.send(&Recorded {
+                states: self.seen_states,
+            })?;
         }
         Ok(n)
     }

@@ -50,6 +50,9 @@ pub enum Stream {
     Control,
     /// `Diagnostics`, controller -> recorder.
     Diagnostics,
+    /// `Recorded`, recorder -> plant: how many states the recorder has read, so that a
+    /// lockstep plant can hold back instead of overwriting what it has not read yet.
+    Recorded,
 }
 
 impl Stream {
@@ -59,6 +62,7 @@ impl Stream {
             Stream::State => "state",
             Stream::Control => "control",
             Stream::Diagnostics => "diagnostics",
+            Stream::Recorded => "recorded",
         }
     }
 }

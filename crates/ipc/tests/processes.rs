@@ -273,8 +273,9 @@ fn stale_resources_of_a_crashed_run_are_cleaned_by_the_next_run() {
     let before = run_residue(&crashed).unwrap();
     assert_eq!(before.nodes.len(), 2, "{before:?}");
     assert!(before.nodes.iter().all(|(_, alive)| !alive), "{before:?}");
-    // state, control, diagnostics: publish-subscribe and event services each.
-    assert_eq!(before.services.len(), 6, "{before:?}");
+    // state, control, diagnostics: ring and event services each, and the event service of
+    // the recorder's `recorded` stream, which the plant listens on.
+    assert_eq!(before.services.len(), 7, "{before:?}");
 
     // The next run (new id, same iceoryx2 files) removes them when it starts.
     let next_id = format!("next-{}", crashed.run_id());

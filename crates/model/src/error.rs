@@ -192,11 +192,13 @@ pub enum UrdfErrorKind {
         /// The total mass.
         mass: f64,
     },
-    /// The inertia tensor has a non-positive principal moment.
+    /// The inertia tensor has a negative principal moment (beyond rounding). Zero moments
+    /// are accepted: a point mass, or a frame link with a zero tensor, is physical.
     #[error(
-        "link '{link}': inertia tensor is not positive definite (principal moments {moments:?})"
+        "link '{link}': inertia tensor has a negative principal moment (principal moments \
+         {moments:?}); a physical inertia is positive semi-definite"
     )]
-    InertiaNotPositiveDefinite {
+    InertiaNegativeMoment {
         /// The link.
         link: String,
         /// Principal moments, ascending.

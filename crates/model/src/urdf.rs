@@ -328,8 +328,12 @@ fn check_inertia(link: &str, mass: f64, tensor: &Matrix3<f64>) -> Result<(), Urd
     let eig = SymmetricEigen::new(*tensor);
     let mut m = [eig.eigenvalues[0], eig.eigenvalues[1], eig.eigenvalues[2]];
     m.sort_by(f64::total_cmp);
-    if m[0] <= 0.0 || m.iter().any(|v| !v.is_finite()) {
-        return Err(UrdfErrorKind::InertiaNotPositiveDefinite {
+    // Positive semi-definite, as Pinocchio and KDL accept: vendor files attach tool and
+    // frame links with a zero tensor (and a tiny mass) by fixed joints. A zero tensor's
+    // eigenvalues come out as tiny negatives of rounding size, hence the relative slack.
+    let rounding = 1e-12 * m[2].abs().max(m[0].abs());
+    if m[0] < -rounding || m.iter().any(|v| !v.is_finite()) {
+        return Err(UrdfErrorKind::InertiaNegativeMoment {
             link: link.to_owned(),
             moments: m,
         });

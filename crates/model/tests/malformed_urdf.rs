@@ -29,7 +29,7 @@ fn expected(name: &str) -> Option<fn(&K) -> bool> {
         }
         "negative_mass" => |k| matches!(k, K::InvalidMass { mass, .. } if *mass == -2.0),
         "inertia_not_positive_definite" | "inertia_off_diagonal_indefinite" => {
-            |k| matches!(k, K::InertiaNotPositiveDefinite { link, .. } if link == "a")
+            |k| matches!(k, K::InertiaNegativeMoment { link, .. } if link == "a")
         }
         "inertia_triangle_inequality" => |k| matches!(k, K::InertiaTriangleInequality { .. }),
         "nan_in_origin" => |k| matches!(k, K::NonFinite { attribute, .. } if attribute == "xyz"),

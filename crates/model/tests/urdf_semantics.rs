@@ -147,3 +147,55 @@ fn a_robot_without_moving_joints_has_zero_dof() {
     let locks: Vec<(&str, f64)> = names.iter().map(|n| (n.as_str(), 0.0)).collect();
     assert_eq!(arm7.lock(&locks).expect("lock all").dof(), 0);
 }
+
+/// A tool frame attached by a fixed joint with a tiny mass and a zero inertia tensor, as
+/// widely used vendor descriptions have: a point mass is physical (Pinocchio and KDL load
+/// it), so the robot loads and the frame's mass adds to its parent.
+#[test]
+fn a_point_mass_tool_frame_on_a_fixed_joint_loads() {
+    let text = r#"<robot name="t">
+  <link name="base"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/>
+  </joint>
+  <link name="l1"><inertial><origin xyz="0.1 0 0"/><mass value="1"/>
+    <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>
+  <joint name="tool_fixed" type="fixed"><parent link="l1"/><child link="tool0"/>
+    <origin xyz="0.2 0 0"/></joint>
+  <link name="tool0"><inertial><mass value="1e-9"/>
+    <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+</robot>"#;
+    let robot = Robot::from_urdf_str(text).expect("a PSD (zero) inertia loads");
+    assert_eq!(robot.joint_names(), ["j1"]);
+    // M about the z axis: 1e-3 + 1 * 0.1^2 for l1, plus 1e-9 * 0.2^2 for the point mass
+    // (parallel-axis theorem).
+    let mut ws = DynamicsWorkspace::new(&robot);
+    let mut m = nalgebra::DMatrix::zeros(1, 1);
+    robot
+        .mass_matrix(&robot.nominal_parameters(), &[0.0], &mut ws, &mut m)
+        .expect("mass matrix");
+    let expected = 1e-3 + 0.01 + 1e-9 * 0.04;
+    assert!((m[(0, 0)] - expected).abs() <= 1e-12 * expected, "M = {m}");
+}
+
+/// A negative principal moment is still refused, naming the link.
+#[test]
+fn a_negative_principal_moment_is_refused() {
+    let text = r#"<robot name="t">
+  <link name="base"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="bad_link"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/>
+  </joint>
+  <link name="bad_link"><inertial><mass value="1"/>
+    <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="-1e-6"/></inertial></link>
+</robot>"#;
+    let err = Robot::from_urdf_str(text)
+        .expect_err("negative moment")
+        .to_string();
+    assert!(
+        err.contains("bad_link") && err.contains("negative principal moment"),
+        "{err}"
+    );
+}

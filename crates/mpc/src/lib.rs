@@ -61,6 +61,6 @@ pub use cost::QuadraticCost;
 pub use error::MpcError;
 pub use model::{LinearModel, PredictionModel, ScalarPowerModel};
 pub use report::{
-    ControllerKind, PaperExample, TerminalDesign, TerminalKind, TerminalSetReport,
+    ControllerKind, PaperExample, PlantMargin, TerminalDesign, TerminalKind, TerminalSetReport,
     build_linear_controller, design_terminal, terminal_set_report, terminal_set_report_linear,
 };

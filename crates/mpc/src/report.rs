@@ -29,10 +29,26 @@ pub struct TerminalSetReport {
     pub p: Vec<Vec<f64>>,
     /// Level of the ellipsoid (`None` otherwise).
     pub alpha: Option<f64>,
-    /// Largest per-state additive disturbance under which `h_L` keeps `W` invariant.
+    /// Largest per-state additive disturbance under which `h_L` keeps `W` invariant, for
+    /// the prediction model.
     pub disturbance_margin: Vec<f64>,
+    /// The same margin for the process the scenario runs, when that process is known in
+    /// closed form and differs from the model (Example 2's mismatched process), with its
+    /// name; `None` otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant_disturbance_margin: Option<PlantMargin>,
     /// What was verified, and how.
     pub verified: String,
+}
+
+/// The disturbance margin of `W` for a closed-form process other than the model.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PlantMargin {
+    /// The process, e.g. `x^3 + 0.5u^3`.
+    pub plant: String,
+    /// Largest per-state additive disturbance under which `h_L`, applied to this process,
+    /// keeps `W` invariant.
+    pub margin: Vec<f64>,
 }
 
 /// The paper's examples accepted by `feasible terminal-set --paper NAME`.
@@ -115,6 +131,7 @@ pub fn design_terminal(
                 p: rows(&p),
                 alpha: None,
                 disturbance_margin: vec![0.0; model.nx()],
+                plant_disturbance_margin: None,
                 verified: "terminal equality x_N = 0 (h_L = 0); no disturbance margin".into(),
             },
         }),
@@ -134,6 +151,7 @@ pub fn design_terminal(
                     p: rows(&cert.p),
                     alpha: Some(cert.alpha),
                     disturbance_margin: cert.disturbance_margin,
+                    plant_disturbance_margin: None,
                     verified: cert.verified,
                 },
             })
@@ -161,6 +179,7 @@ pub fn design_terminal(
                     p: rows(&p),
                     alpha: None,
                     disturbance_margin: moas.disturbance_margin,
+                    plant_disturbance_margin: None,
                     verified: format!(
                         "maximal output admissible set (Gilbert-Tan): O_inf = O_t, t* = {}, \
                          {nrows} rows, {} LPs (clarabel); invariant and admissible by construction; \
@@ -197,6 +216,7 @@ pub fn design_terminal(
                     p: rows(&p),
                     alpha: None,
                     disturbance_margin: cert.disturbance_margin,
+                    plant_disturbance_margin: None,
                     verified: format!("{}{extra}", cert.verified),
                 },
             })

@@ -723,6 +723,7 @@ pub fn robot_terminal_design(
             p: rows(&cert.p),
             alpha: Some(cert.alpha),
             disturbance_margin: cert.disturbance_margin,
+            plant_disturbance_margin: None,
             verified,
         },
     })

@@ -30,10 +30,10 @@ pub(crate) fn entity_path(parts: &[&str]) -> EntityPath {
 
 /// `recordings/<scenario>-<UTC timestamp>.rrd`, e.g.
 /// `recordings/arm7-reach-20261212T081500Z.rrd`. Characters other than ASCII letters,
-/// digits, `-`, `_`, `.` in the scenario name become `-`. If that file exists already (a
-/// second run of the scenario within the same second), `-2`, `-3`, ... is appended to the
-/// stem, so an earlier recording is never overwritten. (Two runs that start in the same
-/// second in parallel can still pick the same name; give them `--record`.)
+/// digits, `-`, `_`, `.` in the scenario name become `-`. The file is claimed (created
+/// empty, exclusively) before the path is returned; if that name is taken (a second run
+/// of the scenario within the same second, even one started in parallel), `-2`, `-3`,
+/// ... is appended to the stem, so two runs never share a recording.
 pub fn default_path(scenario: &str) -> PathBuf {
     free_path(
         Path::new(DEFAULT_DIR),
@@ -42,7 +42,9 @@ pub fn default_path(scenario: &str) -> PathBuf {
     )
 }
 
-/// The first `dir/<scenario>-<stamp>[-i].rrd` that does not exist.
+/// The first `dir/<scenario>-<stamp>[-i].rrd` that this call could create exclusively
+/// (creating `dir` if needed). If none can be created (the folder is not writable), the
+/// first name is returned unclaimed, and the run's own output check reports the fault.
 fn free_path(dir: &Path, scenario: &str, stamp: &str) -> PathBuf {
     let name: String = scenario
         .chars()
@@ -56,13 +58,24 @@ fn free_path(dir: &Path, scenario: &str, stamp: &str) -> PathBuf {
         .collect();
     let name = if name.is_empty() { "run".into() } else { name };
     let first = dir.join(format!("{name}-{stamp}.rrd"));
-    if !first.exists() {
-        return first;
+    let _ = std::fs::create_dir_all(dir);
+    let claim = |p: &Path| {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(p)
+    };
+    let mut candidate = first.clone();
+    for i in 2u32..10_000 {
+        match claim(&candidate) {
+            Ok(_) => return candidate,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                candidate = dir.join(format!("{name}-{stamp}-{i}.rrd"));
+            }
+            Err(_) => break,
+        }
     }
-    (2u32..)
-        .map(|i| dir.join(format!("{name}-{stamp}-{i}.rrd")))
-        .find(|p| !p.exists())
-        .unwrap_or(first)
+    first
 }
 
 /// Formats a time as `YYYYMMDDTHHMMSSZ` in UTC (times before 1970 clamp to the epoch).
@@ -118,12 +131,28 @@ mod tests {
 
     #[test]
     fn default_path_sanitises_the_scenario_name() {
-        let p = default_path("arm 7/reach");
-        let s = p.to_string_lossy();
-        assert!(s.starts_with("recordings/arm-7-reach-"), "{s}");
-        assert!(s.ends_with("Z.rrd"), "{s}");
-        // "recordings/" + name + "-" + 16-char stamp + ".rrd"
-        assert_eq!(s.len(), "recordings/arm-7-reach-".len() + 16 + 4);
+        let dir = std::env::temp_dir().join(format!("feasible-sanitise-{}", std::process::id()));
+        let p = free_path(&dir, "arm 7/reach", "20261221T134435Z");
+        assert_eq!(p, dir.join("arm-7-reach-20261221T134435Z.rrd"));
+        assert!(p.is_file(), "the name is claimed by creating the file");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn runs_started_in_parallel_get_distinct_recordings() {
+        let dir = std::env::temp_dir().join(format!("feasible-parallel-{}", std::process::id()));
+        let stamp = "20261221T134435Z";
+        let paths: Vec<PathBuf> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..8)
+                .map(|_| s.spawn(|| free_path(&dir, "arm7", stamp)))
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let mut unique = paths.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), 8, "{paths:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -62,7 +62,7 @@ pub use roles::{
 };
 pub use setup::{
     ControlOutcome, ControllerSetup, Coordinates, Frame, LEVEL_TOLERANCE, LoopController,
-    ORIGIN_TOLERANCE, build_controller, step_mode, terminal_level,
+    ORIGIN_TOLERANCE, build_controller, build_terminal, step_mode, terminal_level,
 };
 pub use sink::{
     RunSink, SinkStep, control_mode, from_control_mode, mode_code, robot_visual, run_meta,

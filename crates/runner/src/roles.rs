@@ -145,6 +145,9 @@ fn run_plant_lockstep(s: &Scenario, spec: &RunSpec, rep: &mut PlantReport) -> Re
         if robot && k > 0 {
             state = with_applied(state, &prev_u, k)?;
         }
+        // Lockstep may wait for the recorder: the recording is then complete however
+        // far the recorder falls behind the loop.
+        ep.hold_for_recorder(k).map_err(ipc("plant"))?;
         let control = match next.take() {
             Some(c) => {
                 ep.publish_state(&state).map_err(ipc("plant"))?;
@@ -184,7 +187,9 @@ fn run_plant_lockstep(s: &Scenario, spec: &RunSpec, rep: &mut PlantReport) -> Re
     if robot && steps > 0 {
         last = with_applied(last, &prev_u, steps)?;
     }
+    ep.hold_for_recorder(steps).map_err(ipc("plant"))?;
     ep.publish_state(&last).map_err(ipc("plant"))?;
+    ep.hold_for_recorder(steps + 1).map_err(ipc("plant"))?;
     ep.finish(steps + 1, t).map_err(ipc("plant"))
 }
 
@@ -395,13 +400,9 @@ pub fn run_recorder_role_with(
     realtime: bool,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RunSummary, RunError> {
-    // The same controller set-up as the controller role (for the frame and the terminal
-    // set, so that x_K's membership of W is decided the same way); the controller itself
-    // is dropped.
-    let setup = build_controller(s)?;
-    let frame = setup.frame.clone();
-    let terminal = setup.terminal.clone();
-    drop(setup);
+    // The controller role's frame and terminal set, designed the same way (so that x_K's
+    // membership of W is decided the same way), without the controller's solver.
+    let (frame, terminal) = crate::setup::build_terminal(s)?;
     let plant = build_plant(s)?;
     let names: Vec<String> = plant
         .parameter_names()
@@ -422,6 +423,20 @@ pub fn run_recorder_role_with(
     let dt = s.controller.dt;
     let lag = realtime.then_some(s.realtime.max_stale_periods as u64 + 2);
     let result = record_loop(spec, &frame, &mut sink, steps, (n, m), (lag, dt), progress);
+    // Every step not recorded is counted: the verdict needs complete data.
+    let lost_steps = steps.saturating_sub(sink.steps());
+    if lost_steps > 0 && result.is_ok() {
+        let k = sink.steps();
+        sink.event(
+            k,
+            k as f64 * dt,
+            EventLevel::Error,
+            &format!(
+                "{lost_steps} of {steps} steps were lost by the recorder: the recording and \
+                 the summary do not cover the run, so it cannot pass"
+            ),
+        );
+    }
     let (x_final, abort) = match result {
         Ok(x) => (x, None),
         Err(e) => {
@@ -440,7 +455,12 @@ pub fn run_recorder_role_with(
     } else {
         sink.steps() as f64 * dt
     };
-    let (summary, rec_err) = sink.finish(t_end, x_final.as_deref());
+    let (mut summary, rec_err) = sink.finish(t_end, x_final.as_deref());
+    summary.recording_lost_steps = lost_steps;
+    if lost_steps > 0 {
+        // `finish` judged before the count was in; the completeness rule is re-applied.
+        summary.expectations = Some(s.expect.evaluate(&summary));
+    }
     if let Some(p) = &opts.summary_json {
         write_summary(p, &summary)?;
     }
@@ -478,8 +498,12 @@ fn record_loop(
     let mut x = vec![0.0; n];
     let mut u = vec![0.0; m];
     let mut generation = 0u64;
+    let mut prev_lost = false;
     loop {
         let status = ep.poll(|r| inbox.push(r));
+        // Anything overwritten in a ring before it was read (real time only: a lockstep
+        // plant holds back for the recorder) means some step may never be complete.
+        let lost_any = ep.lost().total() > 0;
         let finished = matches!(status, Ok(RecorderStatus::Finished));
         if ep.controller_generation() != generation {
             generation = ep.controller_generation();
@@ -524,6 +548,9 @@ fn record_loop(
             let step = match lag {
                 None => match (st, c, d) {
                     (Some(st), Some(c), Some(d)) => Some((st, Some(c), Some(d))),
+                    // A message of this step was lost and a later step is in: it will
+                    // never be complete; waiting for it would stall the recording.
+                    _ if lost_any && (finished || newest_state.is_some_and(|s| s > k + 1)) => None,
                     _ => break,
                 },
                 Some(lag) => {
@@ -537,8 +564,23 @@ fn record_loop(
             };
             pending.pop_first();
             let Some((st, c, d)) = step else {
-                continue; // real time: the state of this step was lost
+                // Lost (its state, or in lockstep any of its messages): counted at the end
+                // against the steps recorded; the start of each gap is an event.
+                if !prev_lost {
+                    sink.event(
+                        k,
+                        k as f64 * dt,
+                        EventLevel::Error,
+                        &format!(
+                            "step {k} was lost by the recorder (overwritten in the shared-memory \
+                             ring before it was read)"
+                        ),
+                    );
+                }
+                prev_lost = true;
+                continue;
             };
+            prev_lost = false;
             if k < next {
                 continue;
             }

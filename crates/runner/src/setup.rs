@@ -5,13 +5,13 @@ use std::time::Instant;
 use feasible_model::Linearization;
 use feasible_mpc::{
     BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel, LqrController,
-    MpcProblem, OptimalMpc, PredictionModel, QuadraticCost, ScalarPowerModel, StepReport,
-    SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
+    MpcProblem, OptimalMpc, PlantMargin, PredictionModel, QuadraticCost, ScalarPowerModel,
+    StepReport, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
     TerminalSetReport, design_terminal,
 };
 use feasible_scenario::{
-    Algorithm, BoxBounds, ComputeDelay, Fallback, LocalLaw, ModelSpec, PaperModel, Scenario,
-    SolveMode, StepMode, TerminalSet,
+    Algorithm, BoxBounds, ComputeDelay, Fallback, LocalLaw, ModelSpec, PaperModel, PlantKind,
+    Scenario, SolveMode, StepMode, TerminalSet,
 };
 use nalgebra::DMatrix;
 
@@ -218,50 +218,22 @@ fn terminal_kind(set: &TerminalSet) -> TerminalKind {
 /// The terminal set is designed by `feasible_mpc::design_terminal` for the scenario's
 /// kind (local law LQR, or zero).
 pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
-    let frame = Frame::of(s)?;
+    let d = design(s)?;
     let c = &s.controller;
     let ctrl_err = |source| RunError::Controller {
         file: s.path.clone(),
         source,
     };
-    let bounds = to_mpc_bounds(&frame.bounds);
-    let opts = SuboptimalOptions {
-        mu: c.mu,
-        fallback: match c.fallback {
-            Fallback::SaturatedGuess => MpcFallback::SaturatedGuess,
-            Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
-        },
-        candidates: c.candidates,
-        fast_solve: c.solve != SolveMode::Exact,
-        early_stop: c.solve == SolveMode::Early,
-        ..SuboptimalOptions::default()
-    };
-    let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;
-    let kind = terminal_kind(&c.terminal.set);
-    let zero_gain = DMatrix::zeros(frame.coords.m, frame.coords.n);
-    let gain = match c.terminal.local_law {
-        LocalLaw::Lqr => None,
-        LocalLaw::Zero => Some(&zero_gain),
-    };
-    let (a, b) = match (&s.model, &frame.linearization) {
-        (ModelSpec::Urdf(_), Some(lin)) => (lin.a.clone(), lin.b.clone()),
-        (ModelSpec::Linear(l), _) => (l.a.clone(), l.b.clone()),
-        (ModelSpec::Paper(p), _) => {
-            let PaperModel::Example2 = p.name;
-            let model = ScalarPowerModel::EXAMPLE2;
-            let design =
-                design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
-            if !c.algorithm.is_suboptimal() {
-                return Err(RunError::Unsupported {
-                    file: s.path.clone(),
-                    field: "controller.algorithm".into(),
-                    reason: format!(
-                        "`{}` needs a linear prediction model; the paper's Example 2 runs \
-                         suboptimal-dual or suboptimal-classical",
-                        c.algorithm.as_str()
-                    ),
-                });
-            }
+    let Designed {
+        frame,
+        cost,
+        bounds,
+        opts,
+        design,
+        model,
+    } = d;
+    let model = match model {
+        Modeled::Paper(model) => {
             let problem = MpcProblem {
                 model,
                 cost,
@@ -281,16 +253,8 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
                 compute_delay: c.compute_delay,
             });
         }
-        (ModelSpec::Urdf(_), None) => {
-            return Err(RunError::Unsupported {
-                file: s.path.clone(),
-                field: "model".into(),
-                reason: "internal: robot without linearization".into(),
-            });
-        }
+        Modeled::Linear(model) => model,
     };
-    let model = LinearModel::new(a, b).map_err(ctrl_err)?;
-    let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
     let terminal = design.terminal.clone();
     let predictor: Box<dyn PredictionModel + Send> = Box::new(model.clone());
     let controller: Box<dyn Controller + Send> = match c.algorithm {
@@ -332,6 +296,118 @@ pub fn build_controller(s: &Scenario) -> Result<ControllerSetup, RunError> {
         horizon: c.horizon,
         predictor,
         compute_delay: c.compute_delay,
+    })
+}
+
+/// The frame and the terminal set of a scenario, designed exactly as [`build_controller`]
+/// designs them, without building the controller (and its horizon-sized solver): the
+/// recorder decides `x in W` with these.
+pub fn build_terminal(s: &Scenario) -> Result<(Frame, Terminal), RunError> {
+    let d = design(s)?;
+    Ok((d.frame, d.design.terminal))
+}
+
+/// The prediction model a scenario's controller uses.
+enum Modeled {
+    /// The paper's Example 2, `x+ = x^2 + u^3`.
+    Paper(ScalarPowerModel),
+    /// A linear model (a robot's linearization, or the file's `A`, `B`).
+    Linear(LinearModel),
+}
+
+/// Everything of a controller but the controller.
+struct Designed {
+    frame: Frame,
+    cost: QuadraticCost,
+    bounds: BoxConstraints,
+    opts: SuboptimalOptions,
+    design: feasible_mpc::TerminalDesign,
+    model: Modeled,
+}
+
+fn design(s: &Scenario) -> Result<Designed, RunError> {
+    let frame = Frame::of(s)?;
+    let c = &s.controller;
+    let ctrl_err = |source| RunError::Controller {
+        file: s.path.clone(),
+        source,
+    };
+    let bounds = to_mpc_bounds(&frame.bounds);
+    let opts = SuboptimalOptions {
+        mu: c.mu,
+        fallback: match c.fallback {
+            Fallback::SaturatedGuess => MpcFallback::SaturatedGuess,
+            Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
+        },
+        candidates: c.candidates,
+        fast_solve: c.solve != SolveMode::Exact,
+        early_stop: c.solve == SolveMode::Early,
+        ..SuboptimalOptions::default()
+    };
+    let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;
+    let kind = terminal_kind(&c.terminal.set);
+    let zero_gain = DMatrix::zeros(frame.coords.m, frame.coords.n);
+    let gain = match c.terminal.local_law {
+        LocalLaw::Lqr => None,
+        LocalLaw::Zero => Some(&zero_gain),
+    };
+    let (a, b) = match (&s.model, &frame.linearization) {
+        (ModelSpec::Urdf(_), Some(lin)) => (lin.a.clone(), lin.b.clone()),
+        (ModelSpec::Linear(l), _) => (l.a.clone(), l.b.clone()),
+        (ModelSpec::Paper(p), _) => {
+            let PaperModel::Example2 = p.name;
+            let model = ScalarPowerModel::EXAMPLE2;
+            let mut design =
+                design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+            // The mismatched process is known in closed form: its own margin is what the
+            // run's disturbances are to be compared with.
+            if s.plant.kind == PlantKind::Example2Mismatch {
+                let process = ScalarPowerModel::EXAMPLE2_MISMATCH;
+                let with_plant =
+                    design_terminal(&model, &cost, &bounds, &kind, gain, Some(&process))
+                        .map_err(ctrl_err)?;
+                design.report.plant_disturbance_margin = Some(PlantMargin {
+                    plant: "example2-mismatch: x+ = x^3 + 0.5u^3".into(),
+                    margin: with_plant.report.disturbance_margin,
+                });
+            }
+            if !c.algorithm.is_suboptimal() {
+                return Err(RunError::Unsupported {
+                    file: s.path.clone(),
+                    field: "controller.algorithm".into(),
+                    reason: format!(
+                        "`{}` needs a linear prediction model; the paper's Example 2 runs \
+                         suboptimal-dual or suboptimal-classical",
+                        c.algorithm.as_str()
+                    ),
+                });
+            }
+            return Ok(Designed {
+                frame,
+                cost,
+                bounds,
+                opts,
+                design,
+                model: Modeled::Paper(model),
+            });
+        }
+        (ModelSpec::Urdf(_), None) => {
+            return Err(RunError::Unsupported {
+                file: s.path.clone(),
+                field: "model".into(),
+                reason: "internal: robot without linearization".into(),
+            });
+        }
+    };
+    let model = LinearModel::new(a, b).map_err(ctrl_err)?;
+    let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+    Ok(Designed {
+        frame,
+        cost,
+        bounds,
+        opts,
+        design,
+        model: Modeled::Linear(model),
     })
 }
 

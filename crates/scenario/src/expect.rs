@@ -172,10 +172,13 @@ pub struct Expectations {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolveTimes {
     /// Median.
+    #[serde(with = "crate::nonfinite")]
     pub p50: f64,
     /// 99th percentile (nearest rank).
+    #[serde(with = "crate::nonfinite")]
     pub p99: f64,
     /// Maximum.
+    #[serde(with = "crate::nonfinite")]
     pub max: f64,
 }
 
@@ -195,15 +198,29 @@ pub struct RunSummary {
     pub scenario: String,
     /// Control steps taken.
     pub steps: u64,
+    /// Control steps the run was to take (`duration_s / dt` of the scenario). A summary
+    /// with fewer `steps` does not cover the run, and its verdict cannot be a pass.
+    #[serde(default)]
+    pub steps_expected: u64,
+    /// Steps the recorder never received (lost in the shared-memory rings in real time,
+    /// or cut off by an abort); they are missing from the recording and the summary.
+    #[serde(default)]
+    pub recording_lost_steps: u64,
     /// Simulated time covered, seconds.
+    #[serde(with = "crate::nonfinite")]
     pub duration_s: f64,
     /// First time the state was in `W` (`null` if never).
+    #[serde(with = "crate::nonfinite::option")]
     pub entered_terminal_set_at_s: Option<f64>,
-    /// Euclidean norm of the final state (controller coordinates).
+    /// Euclidean norm of the final state (controller coordinates; `"inf"` or `"NaN"`
+    /// when the run diverged or the final state never came, see [`crate::nonfinite`]).
+    #[serde(with = "crate::nonfinite")]
     pub final_state_norm: f64,
     /// Largest state-constraint violation over `x_1 .. x_K`.
+    #[serde(with = "crate::nonfinite")]
     pub max_state_violation: f64,
     /// Largest input-constraint violation of the applied inputs.
+    #[serde(with = "crate::nonfinite")]
     pub max_input_violation: f64,
     /// Steps per mode.
     pub counts: ModeCounts,
@@ -212,8 +229,10 @@ pub struct RunSummary {
     /// Controller solve time percentiles.
     pub solve_time_us: SolveTimes,
     /// Times of the failure steps (see the module docs).
+    #[serde(with = "crate::nonfinite::vec")]
     pub failure_times_s: Vec<f64>,
     /// Longest failure-to-recovery time (`null` if no failure recovered).
+    #[serde(with = "crate::nonfinite::option")]
     pub longest_recovery_s: Option<f64>,
     /// A failure episode was still open at the end of the run.
     pub unrecovered_failure: bool,
@@ -248,6 +267,14 @@ impl Expectations {
     /// Check a run against these expectations.
     pub fn evaluate(&self, run: &RunSummary) -> ExpectOutcome {
         let mut failed = Vec::new();
+        // A verdict is computed from complete data only: whatever the declared
+        // expectations, a summary that misses steps cannot pass.
+        if run.steps < run.steps_expected || run.recording_lost_steps > 0 {
+            failed.push(format!(
+                "complete data: the summary covers {} of {} steps ({} lost by the recorder)",
+                run.steps, run.steps_expected, run.recording_lost_steps
+            ));
+        }
         if let Some(bound) = self.enters_terminal_set_within_s {
             match run.entered_terminal_set_at_s {
                 Some(t) if time_le(t, bound) => {}
@@ -409,6 +436,7 @@ impl SummaryBuilder {
                 scenario: scenario.to_owned(),
                 plant: plant.to_owned(),
                 robot,
+                steps_expected: steps as u64,
                 ..RunSummary::default()
             },
             solve_times: Vec::with_capacity(steps),

@@ -36,6 +36,12 @@
 mod error;
 mod expect;
 mod locate;
+pub mod nonfinite;
+
+/// The most moving joints a run carries: the shared-memory messages between the roles are
+/// fixed arrays of this many (`feasible_ipc::MAX_JOINTS`; the runner's tests check that the
+/// two agree). Validation refuses a robot with more.
+pub const MAX_JOINTS: usize = 16;
 mod raw;
 mod robot;
 mod spec;
@@ -176,7 +182,16 @@ fn parse(text: &str, path: &Path) -> Result<raw::RawScenario, ScenarioError> {
     toml::from_str::<raw::RawScenario>(text).map_err(|e| {
         let (at, offset) = locate(e.span());
         let locator = Locator::new(text);
-        let path_here = locator.path_at(offset);
+        // An error of the whole document (a missing top-level key) is at no key's path:
+        // the first key's path would name the wrong field (`name.description`).
+        let whole = e
+            .span()
+            .is_none_or(|s| s.start == 0 && s.end >= text.trim_end().len());
+        let path_here = if whole {
+            String::new()
+        } else {
+            locator.path_at(offset)
+        };
         let mut err = classify(e.message().trim(), at, path_here);
         // Inside tagged tables (`[[plant.disturbance]]`) serde reports the table's
         // position; move an unknown key's error onto the key itself.

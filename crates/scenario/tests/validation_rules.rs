@@ -222,3 +222,119 @@ fn the_robot_plant_step_must_divide_the_control_period() {
         Err(e) => panic!("{e}"),
     }
 }
+
+/// A serial chain of `n` revolute joints about y, 0.1 m links of 1 kg (a test robot).
+fn chain_urdf(n: usize, effort: f64) -> String {
+    let mut t = String::from("<robot name=\"chain\">\n  <link name=\"l0\"/>\n");
+    for i in 1..=n {
+        t.push_str(&format!(
+            "  <joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/>\
+             <origin xyz=\"0 0 0.1\"/><axis xyz=\"0 1 0\"/>\
+             <limit lower=\"-2\" upper=\"2\" effort=\"{effort}\" velocity=\"2\"/></joint>\n  \
+             <link name=\"l{i}\"><inertial><origin xyz=\"0.05 0 0\"/><mass value=\"1\"/>\
+             <inertia ixx=\"1e-3\" ixy=\"0\" ixz=\"0\" iyy=\"1e-3\" iyz=\"0\" izz=\"1e-3\"/></inertial></link>\n",
+            i - 1
+        ));
+    }
+    t.push_str("</robot>\n");
+    t
+}
+
+/// A scenario for the chain written to `dir`, with `target` on every joint.
+fn chain_scenario(dir: &Path, n: usize, effort: f64, target: f64, extra: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    std::fs::write(dir.join("chain.urdf"), chain_urdf(n, effort)).expect("write urdf");
+    let v = |x: f64| format!("[{}]", vec![format!("{x}"); n].join(", "));
+    let text = format!(
+        r#"name = "chain"
+description = "a chain of {n} joints"
+duration_s = 1.0
+
+[model]
+kind = "urdf"
+urdf = "chain.urdf"
+target_q = {}
+initial_q = {}
+
+[controller]
+algorithm = "suboptimal-dual"
+dt = 0.01
+horizon = 10
+mu = 0.1
+Q = 1.0
+R = 0.01
+{extra}
+
+[plant]
+kind = "analytic"
+
+[expect]
+"#,
+        v(target),
+        v(target)
+    );
+    let path = dir.join("chain.toml");
+    std::fs::write(&path, text).expect("write scenario");
+    path
+}
+
+fn scratch(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("feasible-rules-{name}-{}", std::process::id()))
+}
+
+/// The shared-memory messages carry 16 joints: a robot with more is refused when the file
+/// is checked, naming the count and the limit, not when the run starts.
+#[test]
+fn more_joints_than_a_run_carries_are_refused_at_check_time() {
+    let dir = scratch("chain17");
+    let e = feasible_scenario::load(chain_scenario(&dir, 17, 100.0, 0.0, "")).expect_err("17");
+    let text = e.to_string();
+    assert!(
+        text.contains("17 moving joints")
+            && text.contains("at most 16")
+            && text.contains("model.urdf"),
+        "{text}"
+    );
+    // 16 is fine.
+    let dir16 = scratch("chain16");
+    feasible_scenario::load(chain_scenario(&dir16, 16, 1000.0, 0.0, "")).expect("16 joints load");
+    let _ = std::fs::remove_dir_all(dir);
+    let _ = std::fs::remove_dir_all(dir16);
+}
+
+/// The input is u = tau - g(q*): a target whose gravity torque exceeds an effort limit
+/// cannot be held, and an effort limit of 0 cannot control its joint. Both are refused by
+/// validation, naming the joint and the numbers.
+#[test]
+fn a_target_gravity_cannot_hold_and_a_zero_effort_limit_are_refused() {
+    // Two joints, both links horizontal at q = 0 (the chain points up the z axis, the links'
+    // centres of mass 0.05 m along x): gravity on joint 1 is 9.81 * (1 * 0.05 + 1 * 0.05)
+    // = 0.981 N m (the second link's centre is also 0.05 m off joint 1's axis in x).
+    let dir = scratch("gravity");
+    let path = chain_scenario(&dir, 2, 100.0, 0.0, "tau_max = [0.5, 100.0]");
+    let text = feasible_scenario::load(&path)
+        .expect_err("gravity")
+        .to_string();
+    assert!(
+        text.contains("controller.tau_max")
+            && text.contains("gravity needs")
+            && text.contains("j1"),
+        "{text}"
+    );
+    let path = chain_scenario(&dir, 2, 0.0, 0.0, "");
+    let text = feasible_scenario::load(&path)
+        .expect_err("zero effort")
+        .to_string();
+    assert!(text.contains("no torque cannot be controlled"), "{text}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A missing top-level key is named as itself, not under the first key of the file.
+#[test]
+fn a_missing_top_level_key_is_named_as_itself() {
+    let text = BASE.replace("description = \"validation rules\"\n", "");
+    match err(&text) {
+        ScenarioError::MissingField { field, .. } => assert_eq!(field, "description"),
+        other => panic!("expected a missing field, got {other}"),
+    }
+}

@@ -270,6 +270,51 @@ fn joint_limits(
             ),
         );
     }
+    // The input is u = tau - g(q*): the target can be held only if gravity there is within
+    // the effort limits (else the input box excludes 0 and no controller can be built).
+    let tau_span = c.tau_max.as_ref().map_or(
+        model.target_span.clone().unwrap_or(model.x0_span.clone()),
+        Spanned::span,
+    );
+    let tau_field = if c.tau_max.is_some() {
+        "controller.tau_max"
+    } else {
+        "model.target_q"
+    };
+    if let Some(i) = (0..dof).find(|&i| !(tau_max[i] > 0.0)) {
+        cx.err(
+            Kind::Range,
+            &tau_span,
+            tau_field,
+            format!(
+                "{}: effort limit {} N m; a joint with no torque cannot be controlled (lock it \
+                 with model.lock)",
+                joint(i),
+                tau_max[i]
+            ),
+        );
+    } else {
+        let mut ws = feasible_model::DynamicsWorkspace::new(&u.robot);
+        let mut g = vec![0.0; dof];
+        let held =
+            u.robot
+                .gravity_torque(&u.robot.nominal_parameters(), &u.target_q, &mut ws, &mut g);
+        if held.is_ok()
+            && let Some(i) = (0..dof).find(|&i| !(g[i].abs() <= tau_max[i]))
+        {
+            cx.err(
+                Kind::Range,
+                &tau_span,
+                tau_field,
+                format!(
+                    "{}: gravity needs {:.4} N m to hold target_q, beyond the effort limit {} N m",
+                    joint(i),
+                    g[i],
+                    tau_max[i]
+                ),
+            );
+        }
+    }
     let q_out = (0..dof).find(|&i| !(q_min[i] <= u.initial_q[i] && u.initial_q[i] <= q_max[i]));
     let qd_out = (0..dof).find(|&i| !(u.initial_qd[i].abs() <= qd_max[i]));
     match (q_out, qd_out, model.starts_outside) {

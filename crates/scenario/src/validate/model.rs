@@ -73,6 +73,20 @@ pub(super) fn validate_model(
                 );
                 return None;
             }
+            if dof > crate::MAX_JOINTS {
+                cx.err(
+                    Kind::Robot,
+                    &urdf.span(),
+                    "model.urdf",
+                    format!(
+                        "the robot has {dof} moving joints after locking; a run carries at most \
+                         {} (its shared-memory messages are fixed arrays of that many): lock \
+                         joints with model.lock",
+                        crate::MAX_JOINTS
+                    ),
+                );
+                return None;
+            }
             let names = info.robot.joint_names().join(", ");
             let check = |cx: &mut Ctx<'_>, v: &Spanned<Vec<f64>>, field: &str| {
                 if v.get_ref().len() != dof {
