@@ -338,3 +338,26 @@ fn a_missing_top_level_key_is_named_as_itself() {
         other => panic!("expected a missing field, got {other}"),
     }
 }
+
+/// A horizon whose solver would not fit in memory is refused with the estimate. The
+/// estimate for the 2-state, 1-input model: N (3400 * 3 + 130 * 9) bytes = 11.4 KB per
+/// stage, so N = 100000 is about 1.1 GB (allowed) while a 14-state, 7-input arm at that
+/// horizon would need about 12 GB.
+#[test]
+fn a_horizon_that_does_not_fit_in_memory_is_refused() {
+    ok(&BASE.replace("horizon = 5", "horizon = 100000"));
+    let dir = scratch("horizon");
+    let path = chain_scenario(&dir, 7, 100.0, 0.0, "");
+    let text = std::fs::read_to_string(&path)
+        .expect("read")
+        .replace("horizon = 10", "horizon = 100000");
+    std::fs::write(&path, text).expect("write");
+    let e = feasible_scenario::load(&path)
+        .expect_err("too big")
+        .to_string();
+    assert!(
+        e.contains("controller.horizon") && e.contains("GiB") && e.contains("at most 4"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}

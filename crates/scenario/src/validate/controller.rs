@@ -2,6 +2,22 @@
 
 use super::*;
 
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// The most memory a scenario's controller may ask for (its conic problem and clarabel's
+/// KKT factorisation grow linearly with the horizon): a file that asks for more is refused
+/// when it is checked, not after the roles have run out of memory.
+const SOLVER_MEMORY_LIMIT: u64 = 4 * 1024 * 1024 * 1024;
+
+/// Peak memory of the controller's solver for `n` states, `m` inputs and horizon `N`,
+/// bytes: `N * (3400 (n + m) + 130 (n + m)^2)`. Fitted to the peak resident size of
+/// single-process runs on the 2-core AMD VM: arm7 (n + m = 21) grew by 126 KiB per stage
+/// from N = 200 to 1000, planar2 (n + m = 6) by 24.5 KiB per stage from N = 200 to 2000.
+fn solver_memory_estimate(n: usize, m: usize, horizon: u64) -> u64 {
+    let w = (n + m) as u64;
+    horizon.saturating_mul(3400 * w + 130 * w * w)
+}
+
 pub(super) fn validate_controller(
     cx: &mut Ctx<'_>,
     raw: &Spanned<RawController>,
@@ -22,7 +38,23 @@ pub(super) fn validate_controller(
         }
         (Some(h), _) => {
             let v = *h.get_ref();
-            if (1..=100_000).contains(&v) {
+            let solver_bytes = solver_memory_estimate(n, m, v.max(0) as u64);
+            if (1..=100_000).contains(&v) && solver_bytes > SOLVER_MEMORY_LIMIT {
+                cx.err(
+                    Kind::Range,
+                    &h.span(),
+                    "controller.horizon",
+                    format!(
+                        "N = {v} with n = {n} states and m = {m} inputs needs about {:.1} GiB \
+                         for the controller's solver (about {:.0} KiB per stage); at most {:.0} \
+                         GiB are allowed",
+                        solver_bytes as f64 / GIB,
+                        solver_bytes as f64 / v as f64 / 1024.0,
+                        SOLVER_MEMORY_LIMIT as f64 / GIB
+                    ),
+                );
+                None
+            } else if (1..=100_000).contains(&v) {
                 usize::try_from(v).ok()
             } else {
                 cx.err(
