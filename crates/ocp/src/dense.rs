@@ -1,0 +1,276 @@
+//! In-place dense kernels on preallocated `DMatrix` storage.
+//!
+//! nalgebra's `cholesky()` and `lu()` consume their argument and build new storage; the
+//! solver must not allocate once its workspace exists, so the factorisations and the
+//! triangular solves it needs are written here on borrowed storage.
+
+// Index loops mirror the textbook recurrences of the kernels, row and column at once.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::DMatrix;
+
+/// Overwrites the lower triangle of `a` with its Cholesky factor `L` (`a = L L'`), reading
+/// only the lower triangle; the strict upper triangle is zeroed so that `a` is `L`.
+/// Returns `false` (leaving `a` partly overwritten) when a pivot is not positive.
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    debug_assert_eq!(n, a.ncols());
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            let l = a[(j, k)];
+            d -= l * l;
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        let inv = 1.0 / d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s * inv;
+        }
+        for i in 0..j {
+            a[(i, j)] = 0.0;
+        }
+    }
+    true
+}
+
+/// Solves `L y = b` in place (`L` lower triangular, as left by [`cholesky_in_place`]).
+pub fn forward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// Solves `L' y = b` in place.
+pub fn backward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// Solves `L X = B` in place for every column of `b` (`L` lower triangular).
+pub fn forward_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    let n = l.nrows();
+    for c in 0..b.ncols() {
+        let col = b.column_mut(c);
+        let col = col.data.into_slice_mut();
+        for i in 0..n {
+            let mut s = col[i];
+            for k in 0..i {
+                s -= l[(i, k)] * col[k];
+            }
+            col[i] = s / l[(i, i)];
+        }
+    }
+}
+
+/// Solves the square system `a x = b` in place by Gaussian elimination with partial
+/// pivoting (`a` is destroyed, `b` becomes `x`). Only the leading `n x n` block of `a` and
+/// the first `n` entries of `b` are used. Returns `false` on a zero pivot.
+pub fn lu_solve_in_place(a: &mut DMatrix<f64>, n: usize, b: &mut [f64]) -> bool {
+    for j in 0..n {
+        let mut p = j;
+        let mut best = a[(j, j)].abs();
+        for i in j + 1..n {
+            if a[(i, j)].abs() > best {
+                best = a[(i, j)].abs();
+                p = i;
+            }
+        }
+        if best <= 0.0 || !best.is_finite() {
+            return false;
+        }
+        if p != j {
+            for c in 0..n {
+                let t = a[(j, c)];
+                a[(j, c)] = a[(p, c)];
+                a[(p, c)] = t;
+            }
+            b.swap(j, p);
+        }
+        let piv = a[(j, j)];
+        for i in j + 1..n {
+            let f = a[(i, j)] / piv;
+            if f != 0.0 {
+                for c in j..n {
+                    a[(i, c)] -= f * a[(j, c)];
+                }
+                b[i] -= f * b[j];
+            }
+        }
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for c in i + 1..n {
+            s -= a[(i, c)] * b[c];
+        }
+        b[i] = s / a[(i, i)];
+    }
+    true
+}
+
+/// `y = M x` for a dense `M` (column-major) into a slice, without allocating.
+pub fn mat_vec(m: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
+    let (r, c) = m.shape();
+    debug_assert!(x.len() >= c && y.len() >= r);
+    y[..r].fill(0.0);
+    for j in 0..c {
+        let xj = x[j];
+        if xj != 0.0 {
+            let col = &m.as_slice()[j * r..(j + 1) * r];
+            for (yi, mij) in y[..r].iter_mut().zip(col) {
+                *yi += mij * xj;
+            }
+        }
+    }
+}
+
+/// `y += alpha M x`.
+pub fn mat_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
+    let (r, c) = m.shape();
+    for j in 0..c {
+        let xj = alpha * x[j];
+        if xj != 0.0 {
+            let col = &m.as_slice()[j * r..(j + 1) * r];
+            for (yi, mij) in y[..r].iter_mut().zip(col) {
+                *yi += mij * xj;
+            }
+        }
+    }
+}
+
+/// `y += alpha M' x`.
+pub fn mat_tr_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
+    let (r, c) = m.shape();
+    for j in 0..c {
+        let col = &m.as_slice()[j * r..(j + 1) * r];
+        let mut s = 0.0;
+        for (xi, mij) in x[..r].iter().zip(col) {
+            s += mij * xi;
+        }
+        y[j] += alpha * s;
+    }
+}
+
+/// `x' M x` for a square `M`.
+pub fn quad_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
+    let n = m.nrows();
+    let mut s = 0.0;
+    for j in 0..n {
+        let col = &m.as_slice()[j * n..(j + 1) * n];
+        let mut t = 0.0;
+        for (xi, mij) in x[..n].iter().zip(col) {
+            t += mij * xi;
+        }
+        s += t * x[j];
+    }
+    s
+}
+
+/// `C = A B` for column-major dense blocks, as column axpys that vectorise over the
+/// rows. nalgebra's `gemm` on dynamic matrices calls `matrixmultiply`, which allocates
+/// its packing buffers on every call; at these sizes (14 x 21) packing does not pay.
+pub fn gemm_nn(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+    let (r, inner) = a.shape();
+    let cols = b.ncols();
+    debug_assert_eq!((c.nrows(), c.ncols(), b.nrows()), (r, cols, inner));
+    let a = a.as_slice();
+    let b = b.as_slice();
+    let c = c.as_mut_slice();
+    for j in 0..cols {
+        let cj = &mut c[j * r..(j + 1) * r];
+        cj.fill(0.0);
+        for k in 0..inner {
+            let bkj = b[j * inner + k];
+            let ak = &a[k * r..(k + 1) * r];
+            for (ci, ai) in cj.iter_mut().zip(ak) {
+                *ci += ai * bkj;
+            }
+        }
+    }
+}
+
+/// `C += alpha A' B` where the result is known to be symmetric (`A' B = B' A`, as for
+/// `[B A]' (P [B A])` and `W' W`): the lower triangle is computed by column dot
+/// products and mirrored, half the multiply-adds of the full product.
+pub fn gemm_tn_symmetric(
+    c: &mut DMatrix<f64>,
+    alpha: f64,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    beta: f64,
+) {
+    let inner = a.nrows();
+    let dim = a.ncols();
+    debug_assert_eq!(
+        (c.nrows(), c.ncols(), b.nrows(), b.ncols()),
+        (dim, dim, inner, dim)
+    );
+    let sa = a.as_slice();
+    let sb = b.as_slice();
+    for j in 0..dim {
+        let bj = &sb[j * inner..(j + 1) * inner];
+        for i in j..dim {
+            let ai = &sa[i * inner..(i + 1) * inner];
+            let v = beta * c[(i, j)] + alpha * dot(ai, bj);
+            c[(i, j)] = v;
+            c[(j, i)] = v;
+        }
+    }
+}
+
+/// Dot product of two equally long slices.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_of_a_known_matrix() {
+        // [[4, 2], [2, 3]] = L L' with L = [[2, 0], [1, sqrt(2)]] (by hand).
+        let mut a = DMatrix::from_row_slice(2, 2, &[4.0, 2.0, 2.0, 3.0]);
+        assert!(cholesky_in_place(&mut a));
+        assert_eq!(a[(0, 0)], 2.0);
+        assert_eq!(a[(1, 0)], 1.0);
+        assert!((a[(1, 1)] - 2f64.sqrt()).abs() < 1e-15);
+        assert_eq!(a[(0, 1)], 0.0);
+        let mut b = [2.0, 1.0 + 2f64.sqrt()];
+        forward_solve(&a, &mut b);
+        assert!((b[0] - 1.0).abs() < 1e-15 && (b[1] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn cholesky_rejects_an_indefinite_matrix() {
+        let mut a = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        assert!(!cholesky_in_place(&mut a));
+    }
+
+    #[test]
+    fn lu_solves_a_system_needing_a_pivot() {
+        // [[0, 1], [1, 1]] x = [2, 3] has x = (1, 2).
+        let mut a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 1.0]);
+        let mut b = [2.0, 3.0];
+        assert!(lu_solve_in_place(&mut a, 2, &mut b));
+        assert!((b[0] - 1.0).abs() < 1e-15 && (b[1] - 2.0).abs() < 1e-15);
+    }
+}
