@@ -27,7 +27,7 @@ fn arm7_like(rng: &mut Rng) -> (Problem, Vec<f64>) {
     prob.x_max = vec![2.5; N_X];
     let p_f = prob.state_weight[HORIZON].clone();
     prob.terminal = Terminal::Ellipsoid { p_f, alpha: 2.0 };
-    let x0: Vec<f64> = (0..N_X).map(|_| 1.5 * rng.normal()).collect();
+    let x0: Vec<f64> = (0..N_X).map(|_| 0.5 * rng.normal()).collect();
     (prob, x0)
 }
 
@@ -79,9 +79,10 @@ fn solves(_c: &mut Criterion) {
     let mut hist = [0usize; 61];
     let mut statuses = [0usize; 5];
     let mut clarabel_iters = 0u64;
+    let mut clarabel_solved = 0usize;
     let mut worst_rel = 0.0f64;
     for _ in 0..samples {
-        let x0: Vec<f64> = x_base.iter().map(|v| v + 0.3 * rng.normal()).collect();
+        let x0: Vec<f64> = x_base.iter().map(|v| v + 0.1 * rng.normal()).collect();
         let t = Instant::now();
         let out = solver.solve(&x0, Start::Cold).unwrap();
         ours.push(t.elapsed().as_secs_f64() * 1e6);
@@ -96,6 +97,7 @@ fn solves(_c: &mut Criterion) {
         let ans = clarabel_solve(&plain_case(prob.clone(), x0));
         theirs.push(ans.solve_time_s * 1e6);
         clarabel_iters += u64::from(ans.iterations);
+        clarabel_solved += usize::from(ans.verdict == Verdict::Solved);
         if ans.verdict == Verdict::Solved && out.status == Status::Solved {
             worst_rel =
                 worst_rel.max((out.objective - ans.objective).abs() / ans.objective.abs().max(1.0));
@@ -117,6 +119,7 @@ fn solves(_c: &mut Criterion) {
     );
     row("feasible-ocp", &ours);
     row("clarabel", &theirs);
+    println!("clarabel solved {clarabel_solved} of {samples}");
     println!(
         "speed-up clarabel p50 / ours p99 {:.2}, clarabel p50 / ours p50 {:.2}; clarabel mean iterations {:.1}; worst objective difference (relative) {worst_rel:.1e}",
         percentile(&theirs, 0.5) / percentile(&ours, 0.99),

@@ -40,11 +40,10 @@
 //! with `J` the Jacobian of the inequality rows. How each row enters `J' S^{-1} Lam J`:
 //!
 //! * a box row adds `lam_i / s_i` to one diagonal entry of a stage block;
-//! * the ellipsoid adds `2 lam_e P_f + (lam_e / s_e) g_e g_e'` (`g_e = 2 P_f x_N`) to the
-//!   stage-`N` state block: its rank-one part lives in one dense `n x n` block and is
-//!   folded in exactly;
+//! * the ellipsoid adds `2 lam_e P_f` to the stage-`N` state block and the rank-one
+//!   `rho_e g_e g_e'` (`g_e = 2 P_f x_N`, `rho_e = lam_e / s_e`);
 //! * the decrease row adds `2 lam_d blockdiag(Q_d, R_d, P_d)` (a multiple of the cost
-//!   Hessian, stage-wise) plus `rho g_d g_d'` with `rho = lam_d / s_d` and `g_d` its
+//!   Hessian, stage-wise) to the blocks and the rank-one `rho_d g_d g_d'` with `g_d` its
 //!   gradient over *all* stages, which is not block diagonal.
 //!
 //! The block-diagonal part is a stage-wise LQ problem solved by the Riccati recursion of
@@ -53,28 +52,49 @@
 //!
 //! ## Low-rank terms
 //!
-//! The decrease row's `rho g_d g_d'` is handled exactly by Sherman-Morrison: with
-//! `t = rho g_d'dz` moved to the right-hand side the system becomes block diagonal with
-//! linear term `g + t g_d`, so `dz = w + t v` where `w` is the step for `t = 0` and `v` the
-//! response to `g_d` alone (one extra back-substitution per factorisation, with the same
-//! factors); `t = rho g_d'w / (1 - rho g_d'v)`, and `1 - rho g_d'v >= 1` because `v` solves
-//! a positive-definite system with right-hand side `-g_d`. The terminal equality works the
-//! same way with `n` unit responses to `nu`: `dx_N = a + X dnu`, and `dnu` solves the
-//! `n x n` system `X dnu = -x_N - a`; with both, one `(n + 1)`-sized system couples
-//! `(t, dnu)`. A final back-substitution with the corrected linear term gives the step.
+//! The rank-one terms `rho_r g_r g_r'` are handled exactly by Sherman-Morrison with
+//! back-substitutions on the same factorisation: with `t_r = rho_r g_r'dz` moved to the
+//! right-hand side the system is block diagonal with linear term `g + sum_r t_r g_r`, so
+//! `dz = w + sum_r t_r v_r` where `w` is the step for `t = 0` and `v_r` the response to
+//! `g_r` alone (one extra back-substitution per row and factorisation). For one row,
+//! `t = rho g'w / (1 - rho g'v)`, and `1 - rho g'v >= 1` because `v` solves a
+//! positive-definite system with right-hand side `-g`. The terminal equality works the
+//! same way with `n` unit responses to `nu`: `dx_N = a + X dnu`, and `dnu` solves
+//! `X dnu = -x_N - a`. All of them together are one small dense system in `(t, dnu)`
+//! (size at most `n + 2`, by LU with pivoting); a final back-substitution with the
+//! corrected linear term gives the step.
+//!
+//! The ellipsoid's rank-one term could be folded into the dense stage-`N` block instead;
+//! it is not, because the multiplier step of a quadratic row is
+//! `dlam_r = S^{-1}(Lam rc - rs)_r + rho_r g_r'dz`, and once the row is active `rho_r`
+//! reaches 1e12 and more: formed from `dz`, the rounding of `g_r'dz` is amplified by
+//! `rho_r` and the dual residual stalls near 1e-6; taken as `t_r` from the small system
+//! it is accurate.
 //!
 //! ## Iteration
 //!
 //! Mehrotra's predictor-corrector: an affine step (`rs = s lam`), the centring
 //! `sigma = (mu_aff / mu)^3`, a corrected step (`rs = s lam + ds_aff dlam_aff - sigma mu`)
 //! on the same factorisation, and a step of 0.99 of the largest one keeping `s, lam > 0`.
+//! For the quadratic rows the corrector also adds the curvature the linearisation
+//! misses along the affine step, `dz_aff' (Hess c_r / 2) dz_aff`, to `rc_r` (a
+//! second-order correction; without it an active ellipsoid with active input bounds can
+//! make the iteration cycle). Every back-substitution is followed by one pass of
+//! iterative refinement against the unfactored blocks (`Riccati::refine`), which keeps
+//! the step accurate with barrier weights 16 orders of magnitude apart.
 //! It starts from the inputs given (or zero inputs projected onto the bounds) rolled out,
-//! slacks `max(-c_i(z), 1)` and multipliers 1, and stops when the primal and dual
+//! slacks `max(-c_i(z), 1)` and multipliers 1 (a warm start sets the primal point only), and stops when the primal and dual
 //! residuals and the gap `s'lam` are below the tolerance relative to `1 + |x_0|`,
 //! `1 + |grad f|` and `1 + |f|`. A problem is declared infeasible when the normalised
 //! duals certify it (the Lagrangian without the objective has a vanishing gradient and a
-//! positive value, see `Solver::certifies_infeasibility`); that needs the duals to
-//! diverge, which is what an infeasible-start method does on an infeasible problem.
+//! positive value), or, as a heuristic, when the multipliers exceed `1e9` times the
+//! objective's gradient scale while the primal residual stays above `1e-6` of its scale
+//! (an infeasible-start method drives the duals up geometrically on an infeasible
+//! problem; a feasible one has bounded multipliers). The heuristic is what fires on an
+//! infeasible ellipsoid, whose curvature keeps the normalised dual residual from
+//! vanishing; it is validated against clarabel's certificates in the tests, not proved.
+//! There is no homogeneous embedding and no dual-infeasibility test (the objective is
+//! bounded below whenever `R_k` is positive definite and `Q_k` semidefinite).
 //!
 //! # How to use it for the recompute
 //!

@@ -143,6 +143,11 @@ pub struct Solver {
     rg_u: Vec<Vec<f64>>,
     rv_x: Vec<Vec<f64>>,
     rv_u: Vec<Vec<f64>>,
+    rv_y: Vec<Vec<f64>>,
+    /// Full responses `Y_i` to unit terminal multipliers (with the equality only).
+    ry_x: Vec<Vec<f64>>,
+    ry_u: Vec<Vec<f64>>,
+    ry_y: Vec<Vec<f64>>,
     /// `g_r'V_s` over the rank-one rows.
     g_v: DMatrix<f64>,
     /// `g_r'Y_i` over the rank-one rows and unit terminal multipliers.
@@ -154,7 +159,6 @@ pub struct Solver {
     small_rhs: Vec<f64>,
     scratch_x: Vec<f64>,
     scratch_u: Vec<f64>,
-    scratch_y: Vec<f64>,
     best_x: Vec<f64>,
     best_u: Vec<f64>,
 }
@@ -249,6 +253,10 @@ impl Solver {
             rg_u: vec![vec![0.0; nn * m]; nr],
             rv_x: vec![vec![0.0; xs]; nr],
             rv_u: vec![vec![0.0; nn * m]; nr],
+            rv_y: vec![vec![0.0; nn * n]; nr],
+            ry_x: vec![vec![0.0; xs]; if equality { n } else { 0 }],
+            ry_u: vec![vec![0.0; nn * m]; if equality { n } else { 0 }],
+            ry_y: vec![vec![0.0; nn * n]; if equality { n } else { 0 }],
             g_v: DMatrix::zeros(nr, nr),
             g_y: DMatrix::zeros(nr, n),
             t_rank: vec![0.0; nr],
@@ -257,7 +265,6 @@ impl Solver {
             small_rhs: vec![0.0; n + 2],
             scratch_x: vec![0.0; xs],
             scratch_u: vec![0.0; nn * m],
-            scratch_y: vec![0.0; nn * n],
             best_x: vec![0.0; xs],
             best_u: vec![0.0; nn * m],
             prob: problem,
@@ -397,33 +404,32 @@ impl Solver {
 
     fn initialise(&mut self, x0: &[f64], start: Start<'_>) {
         let (n, m, nn) = (self.n, self.m, self.nn);
+        self.x[..n].copy_from_slice(x0);
         match start {
             Start::Cold => {
+                // Zero inputs and states, moved into their boxes, not the rollout: with an
+                // unstable A the rollout of zero inputs grows like |eig|^N, and its huge
+                // terminal level makes the first steps tiny. The infeasible-start method
+                // closes the dynamics residual (only `x_1 - A x_0` is nonzero) in its
+                // first full step.
                 for k in 0..nn {
                     for j in 0..m {
-                        let (lo, hi) = (self.prob.u_min[j], self.prob.u_max[j]);
-                        self.u[k * m + j] = if lo > 0.0 || hi < 0.0 {
-                            if lo.is_finite() && hi.is_finite() {
-                                0.5 * (lo + hi)
-                            } else if lo.is_finite() {
-                                lo
-                            } else {
-                                hi
-                            }
-                        } else {
-                            0.0
-                        };
+                        self.u[k * m + j] = inside(self.prob.u_min[j], self.prob.u_max[j]);
+                    }
+                    for j in 0..n {
+                        self.x[(k + 1) * n + j] = inside(self.prob.x_min[j], self.prob.x_max[j]);
                     }
                 }
             }
-            Start::Inputs(u) => self.u.copy_from_slice(u),
-        }
-        self.x[..n].copy_from_slice(x0);
-        for k in 0..nn {
-            let (lo, hi) = self.x.split_at_mut((k + 1) * n);
-            let xn = &mut hi[..n];
-            mat_vec(&self.prob.a, &lo[k * n..], xn);
-            mat_vec_add(&self.prob.b, 1.0, &self.u[k * m..(k + 1) * m], xn);
+            Start::Inputs(u) => {
+                self.u.copy_from_slice(u);
+                for k in 0..nn {
+                    let (lo, hi) = self.x.split_at_mut((k + 1) * n);
+                    let xn = &mut hi[..n];
+                    mat_vec(&self.prob.a, &lo[k * n..], xn);
+                    mat_vec_add(&self.prob.b, 1.0, &self.u[k * m..(k + 1) * m], xn);
+                }
+            }
         }
         self.y.fill(0.0);
         self.nu.fill(0.0);
@@ -717,8 +723,20 @@ impl Solver {
                 &self.cv,
                 &mut self.rv_x[r],
                 &mut self.rv_u[r],
-                &mut self.scratch_y,
+                &mut self.rv_y[r],
             );
+            if self.settings.refinement {
+                self.ric.refine(
+                    &self.hx,
+                    &self.hu,
+                    &self.rg_x[r],
+                    &self.rg_u[r],
+                    &self.cv,
+                    &mut self.rv_x[r],
+                    &mut self.rv_u[r],
+                    &mut self.rv_y[r],
+                );
+            }
         }
         for r in 0..nr {
             for c in 0..nr {
@@ -735,16 +753,28 @@ impl Solver {
                     &self.gx,
                     &self.gu,
                     &self.cv,
-                    &mut self.scratch_x,
-                    &mut self.scratch_u,
-                    &mut self.scratch_y,
+                    &mut self.ry_x[i],
+                    &mut self.ry_u[i],
+                    &mut self.ry_y[i],
                 );
+                if self.settings.refinement {
+                    self.ric.refine(
+                        &self.hx,
+                        &self.hu,
+                        &self.gx,
+                        &self.gu,
+                        &self.cv,
+                        &mut self.ry_x[i],
+                        &mut self.ry_u[i],
+                        &mut self.ry_y[i],
+                    );
+                }
                 for r in 0..n {
-                    self.resp_xn[(r, i)] = self.scratch_x[nn * n + r];
+                    self.resp_xn[(r, i)] = self.ry_x[i][nn * n + r];
                 }
                 for r in 0..nr {
                     self.g_y[(r, i)] =
-                        dot(&self.rg_x[r], &self.scratch_x) + dot(&self.rg_u[r], &self.scratch_u);
+                        dot(&self.rg_x[r], &self.ry_x[i]) + dot(&self.rg_u[r], &self.ry_u[i]);
                 }
             }
         }
@@ -888,8 +918,8 @@ impl Solver {
     /// Adds the rank-one Hessian terms `rho_r g_r g_r'` of the quadratic rows
     /// (Sherman-Morrison) and the terminal equality's multiplier (a Schur complement on
     /// `nu`) to the step in `dx, du, dy`: the step is linear in a few scalars
-    /// `(t_r, dnu)`, which a small dense system fixes; one more back-substitution with the
-    /// corrected linear term then gives the step.
+    /// `(t_r, dnu)`, which a small dense system fixes, and is the uncorrected step plus
+    /// the stored responses weighted by them.
     fn low_rank_correction(&mut self) {
         let (n, nn) = (self.n, self.nn);
         let nr = self.rank_rows.len();
@@ -925,19 +955,24 @@ impl Solver {
             // uncorrected step; the iteration then makes no progress and stops at its cap.
             return;
         }
+        // The step is linear in (t, dnu): combine the stored responses rather than
+        // back-substituting once more.
         for r in 0..nr {
             let t = self.small_rhs[r];
             self.t_rank[r] = t;
-            axpy(t, &self.rg_x[r], &mut self.gx);
-            axpy(t, &self.rg_u[r], &mut self.gu);
+            axpy(t, &self.rv_x[r], &mut self.dx);
+            axpy(t, &self.rv_u[r], &mut self.du);
+            axpy(t, &self.rv_y[r], &mut self.dy);
         }
         if self.equality {
             for i in 0..n {
-                self.dnu[i] = self.small_rhs[nr + i];
-                self.gx[nn * n + i] += self.dnu[i];
+                let v = self.small_rhs[nr + i];
+                self.dnu[i] = v;
+                axpy(v, &self.ry_x[i], &mut self.dx);
+                axpy(v, &self.ry_u[i], &mut self.du);
+                axpy(v, &self.ry_y[i], &mut self.dy);
             }
         }
-        self.back_substitute();
     }
 
     /// The step for the current `gx, gu, cv` into `dx, du, dy`, refined once if set.
@@ -981,6 +1016,20 @@ fn push_box(rows: &mut Vec<BoxRow>, on_x: bool, idx: usize, lo: f64, hi: f64) {
             sign: 1.0,
             beta: hi,
         });
+    }
+}
+
+/// The point of `[lo, hi]` nearest zero (the midpoint when both bounds are finite and
+/// exclude zero).
+fn inside(lo: f64, hi: f64) -> f64 {
+    if lo <= 0.0 && 0.0 <= hi {
+        0.0
+    } else if lo.is_finite() && hi.is_finite() {
+        0.5 * (lo + hi)
+    } else if lo.is_finite() {
+        lo
+    } else {
+        hi
     }
 }
 
