@@ -119,6 +119,28 @@ fn solves(_c: &mut Criterion) {
     );
     row("feasible-ocp", &ours);
     row("clarabel", &theirs);
+    // The same states without the refinement pass of each back-substitution.
+    let mut plain = Solver::new(
+        prob.clone(),
+        Settings {
+            refinement: false,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let mut rng2 = Rng::new(15);
+    let mut times = Vec::with_capacity(samples);
+    let mut unsolved = 0;
+    for _ in 0..samples {
+        let x0: Vec<f64> = x_base.iter().map(|v| v + 0.1 * rng2.normal()).collect();
+        let t = Instant::now();
+        let out = plain.solve(&x0, Start::Cold).unwrap();
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        unsolved += usize::from(out.status != Status::Solved);
+    }
+    times.sort_by(f64::total_cmp);
+    row("feasible-ocp without refinement", &times);
+    println!("  (not solved: {unsolved})");
     println!("clarabel solved {clarabel_solved} of {samples}");
     println!(
         "speed-up clarabel p50 / ours p99 {:.2}, clarabel p50 / ours p50 {:.2}; clarabel mean iterations {:.1}; worst objective difference (relative) {worst_rel:.1e}",

@@ -161,6 +161,11 @@ fn ours(case: &Case) -> (Status, f64, Vec<f64>, usize) {
     )
 }
 
+/// Instances to compare, `FEASIBLE_OCP_ORACLE_CASES` (default 2000, ~5 s in the dev
+/// profile here; 10,000 take ~24 s). With 10,000 the same seed reaches two known
+/// disagreements: an input-bound instance (#9409) where Mehrotra's iteration stalls with a
+/// constant gap until the iteration cap, and a decrease instance (#6111) whose `u_0`
+/// differs from clarabel's by 2e-5 with objectives equal to 2e-10.
 fn cases_wanted() -> usize {
     std::env::var("FEASIBLE_OCP_ORACLE_CASES")
         .ok()
