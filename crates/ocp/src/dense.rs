@@ -194,9 +194,33 @@ pub fn gemm_nn(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
     let a = a.as_slice();
     let b = b.as_slice();
     let c = c.as_mut_slice();
-    for j in 0..cols {
+    c.fill(0.0);
+    // Four columns of C at a time: each column of A is loaded once per four updates.
+    let mut j = 0;
+    while j + 4 <= cols {
+        let (c0, rest) = c[j * r..(j + 4) * r].split_at_mut(r);
+        let (c1, rest) = rest.split_at_mut(r);
+        let (c2, c3) = rest.split_at_mut(r);
+        for k in 0..inner {
+            let ak = &a[k * r..(k + 1) * r];
+            let (b0, b1, b2, b3) = (
+                b[j * inner + k],
+                b[(j + 1) * inner + k],
+                b[(j + 2) * inner + k],
+                b[(j + 3) * inner + k],
+            );
+            for i in 0..r {
+                let x = ak[i];
+                c0[i] += x * b0;
+                c1[i] += x * b1;
+                c2[i] += x * b2;
+                c3[i] += x * b3;
+            }
+        }
+        j += 4;
+    }
+    for j in j..cols {
         let cj = &mut c[j * r..(j + 1) * r];
-        cj.fill(0.0);
         for k in 0..inner {
             let bkj = b[j * inner + k];
             let ak = &a[k * r..(k + 1) * r];
@@ -263,6 +287,21 @@ mod tests {
     fn cholesky_rejects_an_indefinite_matrix() {
         let mut a = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky_in_place(&mut a));
+    }
+
+    #[test]
+    fn gemm_kernels_match_nalgebra_products() {
+        // Products of small integer matrices are exact in floating point, so the kernels
+        // must reproduce nalgebra's results bit for bit.
+        let a = DMatrix::from_fn(5, 3, |i, j| (i as f64) - 2.0 * (j as f64));
+        let b = DMatrix::from_fn(3, 7, |i, j| (i * j) as f64 - 1.0);
+        let mut c = DMatrix::zeros(5, 7);
+        gemm_nn(&mut c, &a, &b);
+        assert_eq!(c, &a * &b);
+        let mut s = DMatrix::from_element(3, 3, 1.0);
+        gemm_tn_symmetric(&mut s, -2.0, &a, &a, 1.0);
+        let want = DMatrix::from_element(3, 3, 1.0) - 2.0 * a.transpose() * &a;
+        assert_eq!(s, want);
     }
 
     #[test]

@@ -79,9 +79,10 @@
 //! For the quadratic rows the corrector also adds the curvature the linearisation
 //! misses along the affine step, `dz_aff' (Hess c_r / 2) dz_aff`, to `rc_r` (a
 //! second-order correction; without it an active ellipsoid with active input bounds can
-//! make the iteration cycle). Every back-substitution is followed by one pass of
-//! iterative refinement against the unfactored blocks (`Riccati::refine`), which keeps
-//! the step accurate with barrier weights 16 orders of magnitude apart.
+//! make the iteration cycle). Every back-substitution but the affine predictor's is
+//! followed by one pass of iterative refinement against the unfactored blocks
+//! (`Riccati::refine`), which keeps the step accurate with barrier weights 16 orders of
+//! magnitude apart.
 //! It starts from the inputs given (or zero inputs projected onto the bounds) rolled out,
 //! slacks `max(-c_i(z), 1)` and multipliers 1 (a warm start sets the primal point only), and stops when the primal and dual
 //! residuals and the gap `s'lam` are below the tolerance relative to `1 + |x_0|`,

@@ -19,7 +19,8 @@ pub struct Settings {
     pub tolerance: f64,
     /// Optional time budget per solve, measured from the call.
     pub budget: Option<Duration>,
-    /// One pass of iterative refinement per Newton solve (see `Riccati::refine`).
+    /// One pass of iterative refinement per back-substitution except the affine
+    /// predictor's (see `Riccati::refine`).
     pub refinement: bool,
 }
 
@@ -787,7 +788,9 @@ impl Solver {
         for i in 0..ni {
             self.rs[i] = self.s[i] * self.lam[i];
         }
-        self.newton_direction();
+        // The affine step only sets the centring and the second-order terms, so it is not
+        // refined, unless there are no inequalities and it is the step.
+        self.newton_direction(ni == 0 && self.settings.refinement);
         if ni > 0 {
             let a_aff = self.max_step();
             let mut mu_aff = 0.0;
@@ -803,7 +806,7 @@ impl Solver {
                 self.rs[i] =
                     self.s[i] * self.lam[i] + self.ds_aff[i] * self.dlam_aff[i] - sigma * mu;
             }
-            self.newton_direction();
+            self.newton_direction(self.settings.refinement);
         }
         let alpha = if ni > 0 {
             (0.99 * self.max_step()).min(1.0)
@@ -856,7 +859,7 @@ impl Solver {
     }
 
     /// The Newton direction for the current complementarity target `rs`.
-    fn newton_direction(&mut self) {
+    fn newton_direction(&mut self, refine: bool) {
         let (n, nn) = (self.n, self.nn);
         // Linear term of the step problem: rd + J' S^{-1} (Lam rc - rs).
         self.gx.copy_from_slice(&self.rdx);
@@ -884,7 +887,7 @@ impl Solver {
             *c = -r;
         }
         self.gx[..n].fill(0.0);
-        self.back_substitute();
+        self.back_substitute(refine);
         self.dnu.fill(0.0);
         if !self.rank_rows.is_empty() || self.equality {
             self.low_rank_correction();
@@ -975,8 +978,8 @@ impl Solver {
         }
     }
 
-    /// The step for the current `gx, gu, cv` into `dx, du, dy`, refined once if set.
-    fn back_substitute(&mut self) {
+    /// The step for the current `gx, gu, cv` into `dx, du, dy`, refined once if asked.
+    fn back_substitute(&mut self, refine: bool) {
         self.ric.solve(
             &self.gx,
             &self.gu,
@@ -985,7 +988,7 @@ impl Solver {
             &mut self.du,
             &mut self.dy,
         );
-        if self.settings.refinement {
+        if refine {
             self.ric.refine(
                 &self.hx,
                 &self.hu,
