@@ -83,8 +83,9 @@
 //! followed by one pass of iterative refinement against the unfactored blocks
 //! (`Riccati::refine`), which keeps the step accurate with barrier weights 16 orders of
 //! magnitude apart.
-//! It starts from the inputs given (or zero inputs projected onto the bounds) rolled out,
-//! slacks `max(-c_i(z), 1)` and multipliers 1 (a warm start sets the primal point only), and stops when the primal and dual
+//! It starts from zero inputs and states moved into their boxes (or the given inputs
+//! rolled out), slacks `max(-c_i(z), 1)` and multipliers 1 (a warm start sets the primal
+//! point only), and stops when the primal and dual
 //! residuals and the gap `s'lam` are below the tolerance relative to `1 + |x_0|`,
 //! `1 + |grad f|` and `1 + |f|`. A problem is declared infeasible when the normalised
 //! duals certify it (the Lagrangian without the objective has a vanishing gradient and a
