@@ -1,9 +1,7 @@
 //! The linearized, discretized model against the nonlinear discrete map, and
 //! the map's energy conservation.
 
-mod common;
-
-use common::{Rng, load};
+use crate::common::{Rng, load};
 use feasible_model::{DiscreteMap, DynamicsWorkspace, Robot};
 use nalgebra::DMatrix;
 

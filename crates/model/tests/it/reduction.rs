@@ -1,9 +1,7 @@
 //! Fixed-joint merging, locking, mimic joints and parameters each reduce to an
 //! independently built model: the same robot written differently.
 
-mod common;
-
-use common::{Rng, load, path};
+use crate::common::{Rng, load, path};
 use feasible_model::{DynamicsWorkspace, ModelError, Parameters, Robot};
 use nalgebra::DMatrix;
 

@@ -1,9 +1,7 @@
 //! What the loader makes of URDF constructs that urdf-rs defaults or drops,
 //! and the `inspect` report's JSON shape.
 
-mod common;
-
-use common::load;
+use crate::common::load;
 use feasible_model::{DynamicsWorkspace, Geometry, Robot, inspect};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 

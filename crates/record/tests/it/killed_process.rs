@@ -63,7 +63,7 @@ fn killed_recorder_file_decodes() {
     let mut child = match exe.and_then(|exe| {
         Command::new(exe)
             .args([
-                "child_records_then_waits",
+                "killed_process::child_records_then_waits",
                 "--exact",
                 "--ignored",
                 "--nocapture",

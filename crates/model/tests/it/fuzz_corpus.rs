@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-include!("../../../fuzz/fuzz_targets/shared/urdf.rs");
+include!("../../../../fuzz/fuzz_targets/shared/urdf.rs");
 
 /// Replay at most this many files (sorted by name), so that the test stays a few
 /// seconds in the dev profile however the corpus grows.

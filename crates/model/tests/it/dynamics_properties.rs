@@ -4,9 +4,7 @@
 //! finite-differenced M (which must also reproduce our C(q, qd) qd), and the
 //! analytic dg/dq equal to finite differences of g and symmetric.
 
-mod common;
-
-use common::{ROBOTS, Rng, config_from_unit, load};
+use crate::common::{ROBOTS, Rng, config_from_unit, load};
 use feasible_model::{DynamicsWorkspace, Robot};
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;

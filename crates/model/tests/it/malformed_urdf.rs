@@ -1,9 +1,7 @@
 //! The malformed-URDF corpus: every file in tests/malformed/ gives its own
 //! specific error (never a panic), and the message names the file.
 
-mod common;
-
-use common::path;
+use crate::common::path;
 use feasible_model::{Robot, UrdfErrorKind as K};
 
 /// Expected fault per corpus file.

@@ -1,9 +1,7 @@
 //! Mutated URDF text never panics the loader (nor the dynamics of whatever
 //! still loads): proptest applies random edits to real files.
 
-mod common;
-
-use common::path;
+use crate::common::path;
 use feasible_model::{DynamicsWorkspace, Robot};
 use proptest::prelude::*;
 

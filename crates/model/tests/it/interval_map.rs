@@ -4,9 +4,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::{Rng, load};
+use crate::common::{Rng, load};
 use feasible_model::{DiscreteMap, Dual, GravityOffset, Interval, IntervalMap, Robot, Scalar};
 use nalgebra::DMatrix;
 use proptest::prelude::*;
