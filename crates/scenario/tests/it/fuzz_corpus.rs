@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 /// The repository root, relative to this crate's manifest directory.
 const SCENARIO_REPO_ROOT: &str = "../..";
 
-include!("../../../fuzz/fuzz_targets/shared/scenario.rs");
-include!("../../../fuzz/fuzz_targets/shared/disturbance_csv.rs");
+include!("../../../../fuzz/fuzz_targets/shared/scenario.rs");
+include!("../../../../fuzz/fuzz_targets/shared/disturbance_csv.rs");
 
 /// Replay at most this many files per corpus (sorted by name): scenario validation
 /// loads URDFs, and the test must stay a few seconds in the dev profile.
