@@ -16,9 +16,8 @@
 //! 1e-7 (the documented check tolerance of `feasible-mpc`, `CHECK_TOL`); `x_N = 0` to
 //! 1e-6; the decrease to `1e-9 (1 + phi_{k-1})` (the controller's acceptance slack).
 
-mod common;
 
-use common::*;
+use crate::common::*;
 
 /// One of the paper's prediction models with its sets.
 struct Problem {

@@ -2,13 +2,12 @@
 //! (README, "Guarantees"): nothing recorded is lost, a verdict needs complete data, a
 //! signal stops the run cleanly, outputs are checked before the run starts.
 
-mod common;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 
 /// Two threads spinning for as long as the guard lives: the two cores of the CI machine
 /// are loaded while the run goes on (the recorder then falls behind the loop more).

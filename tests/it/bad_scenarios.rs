@@ -2,12 +2,11 @@
 //! `sim-loop FILE` and `feasible check FILE` each exit 2 with one line on stderr that
 //! names the file, and nothing ever panics (issue 4, "What must show").
 
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 const CAP: Duration = Duration::from_secs(60);
 

@@ -2,11 +2,10 @@
 //! textbook closed form of the two-link arm, the zero-order-hold `A`, `B` against our own
 //! matrix exponential, `--lock` on arm7, and bad inputs (exit 2, one line naming the fault).
 
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use nalgebra::{DMatrix, DVector};
 
 const CAP: Duration = Duration::from_secs(60);

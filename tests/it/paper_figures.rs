@@ -10,12 +10,11 @@
 //! * show the step modes: the colour `feasible_plot::mode_colour` gives each mode that
 //!   occurs in the trace is present (the mode strip draws every step in it).
 
-mod common;
 
 use std::path::Path;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use feasible_plot::StepMode;
 
 /// Cap of one `feasible plot` call (wall time, dev profile, loaded machine).

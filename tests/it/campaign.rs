@@ -18,12 +18,11 @@
 //! `ceil(1/2 / (c - 1/4)) < STEPS`). That is all the sweep asserts about passing; what the
 //! MPC does after the state leaves `W` is not asserted.
 
-mod common;
 
 use std::path::Path;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 /// Cap per command (wall time, dev profile, loaded machine): a run is 30 scalar steps.

@@ -12,13 +12,12 @@
 //!
 //! Runs are bounded (each is killed with its roles after `CAP`) and two run at a time.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use feasible_record::{RecordingSummary, read_recording};
 
 /// Hard cap of one run (wall time, dev profile, shared 2-core machine).

@@ -2,11 +2,10 @@
 //! each exits 2 with exactly one line on stderr that names the fault (the flag, the
 //! value or the file), and nothing panics. Table-driven: one row per case.
 
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// Generous: every case fails while parsing its input, before any run starts.
 const CAP: Duration = Duration::from_secs(60);

@@ -15,9 +15,8 @@
 //! nonnegative multipliers. The problem is strictly convex, so that point is the unique
 //! optimum; its KKT conditions are verified explicitly before it is used.
 
-mod common;
 
-use common::*;
+use crate::common::*;
 use nalgebra::{DMatrix, DVector};
 
 const N: usize = 5;
