@@ -151,6 +151,138 @@ pub fn field_value(s: &str) -> Result<(String, f64), String> {
     Ok((field.to_owned(), value))
 }
 
+/// `--shard`: which share of a campaign's runs this process runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShardArg {
+    /// `I/N`: share `I` (from 0) of `N`.
+    Fixed(Shard),
+    /// `auto`: from a Slurm job array or a Kubernetes Indexed Job (see [`Shard::from_env`]).
+    Auto,
+}
+
+/// Share `index` of `count` disjoint shares of a campaign (`index < count`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which share, counted from 0 (as Slurm array and Kubernetes completion indices are).
+    pub index: u64,
+    /// How many shares.
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole campaign: share 0 of 1.
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// The shard of a Slurm job array task (`SLURM_ARRAY_TASK_ID` less
+    /// `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT`) or of a Kubernetes Indexed Job
+    /// pod (`JOB_COMPLETION_INDEX`, of `FEASIBLE_SHARD_COUNT`: the Job API does not give a
+    /// pod its `completions`, so the manifest sets it beside). `var` reads a variable.
+    pub fn from_env(var: impl Fn(&str) -> Option<String>) -> Result<Shard, String> {
+        let num = |name: &str| -> Result<Option<u64>, String> {
+            match var(name) {
+                None => Ok(None),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| format!("--shard auto: {name}='{v}' is not a whole number")),
+            }
+        };
+        let (index, count, from) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let count = num("SLURM_ARRAY_TASK_COUNT")?.ok_or(
+                "--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not",
+            )?;
+            if let Some(step) = num("SLURM_ARRAY_TASK_STEP")?
+                && step != 1
+            {
+                return Err(format!(
+                    "--shard auto: the job array steps by {step}; give it consecutive \
+                     indices (e.g. --array=0-{})",
+                    count.saturating_sub(1)
+                ));
+            }
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let index = id.checked_sub(min).ok_or_else(|| {
+                format!(
+                    "--shard auto: SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"
+                )
+            })?;
+            (index, count, "SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT")
+        } else if let Some(index) = num("JOB_COMPLETION_INDEX")? {
+            let count = num("FEASIBLE_SHARD_COUNT")?.ok_or(
+                "--shard auto: JOB_COMPLETION_INDEX is set but FEASIBLE_SHARD_COUNT (the \
+                 Job's completions) is not",
+            )?;
+            (index, count, "JOB_COMPLETION_INDEX/FEASIBLE_SHARD_COUNT")
+        } else {
+            return Err(
+                "--shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor \
+                        JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set"
+                    .to_owned(),
+            );
+        };
+        Shard::new(index, count).map_err(|e| format!("--shard auto ({from}): {e}"))
+    }
+
+    /// Checks `index < count` and `count >= 1`.
+    pub fn new(index: u64, count: u64) -> Result<Shard, String> {
+        if count == 0 {
+            return Err("the number of shards N must be at least 1".to_owned());
+        }
+        if index >= count {
+            return Err(format!(
+                "shard index {index} is not below the number of shards {count} (indices count from 0)"
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Whether run `run` belongs to this shard: runs are dealt round-robin, so that the
+    /// shards of a sweep whose runs grow slower along the swept value finish together.
+    pub fn holds(&self, run: u64) -> bool {
+        run % self.count == self.index
+    }
+
+    /// How many of `total` runs this shard holds.
+    pub fn len_of(&self, total: u64) -> u64 {
+        total / self.count + u64::from(total % self.count > self.index)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Parses `--shard I/N` or `--shard auto`.
+pub fn shard(s: &str) -> Result<ShardArg, String> {
+    let s = s.trim();
+    if s == "auto" {
+        return Ok(ShardArg::Auto);
+    }
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("expected I/N (e.g. 0/4) or auto, got '{s}'"))?;
+    let whole = |part: &str, what: &str| -> Result<u64, String> {
+        part.trim()
+            .parse()
+            .map_err(|_| format!("{what} '{part}' in '{s}' is not a whole number"))
+    };
+    let shard = Shard::new(whole(i, "I")?, whole(n, "N")?)?;
+    Ok(ShardArg::Fixed(shard))
+}
+
+/// Parses a pass rate, a fraction in `0..=1`.
+pub fn fraction(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s.trim())?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("must be a fraction from 0 to 1, got {v}"))
+    }
+}
+
 fn parse_finite(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if v.is_finite() {
@@ -182,6 +314,82 @@ mod tests {
         assert!(number_list("1,inf").is_err());
         assert_eq!(positive("0.01"), Ok(0.01));
         assert!(positive("0").is_err());
+    }
+
+    #[test]
+    fn shards_deal_runs_round_robin_and_reject_bad_specs() {
+        let Ok(ShardArg::Fixed(sh)) = shard("2/3") else {
+            panic!("valid shard")
+        };
+        let held: Vec<u64> = (0..10).filter(|r| sh.holds(*r)).collect();
+        assert_eq!(held, vec![2, 5, 8]);
+        assert_eq!(sh.len_of(10), 3);
+        assert_eq!(Shard::WHOLE.len_of(10), 10);
+        // Every run in exactly one of N shards, and len_of counts them.
+        for n in [1, 3, 7] {
+            let mut seen = [0u32; 17];
+            for i in 0..n {
+                let sh = Shard { index: i, count: n };
+                let mine: Vec<u64> = (0..17).filter(|r| sh.holds(*r)).collect();
+                assert_eq!(mine.len() as u64, sh.len_of(17));
+                for r in mine {
+                    seen[r as usize] += 1;
+                }
+            }
+            assert_eq!(seen, [1; 17], "N = {n}");
+        }
+        assert_eq!(shard(" auto "), Ok(ShardArg::Auto));
+        for (bad, why) in [
+            ("3/3", "not below"),
+            ("0/0", "at least 1"),
+            ("x/2", "'x'"),
+            ("1", "I/N"),
+            ("-1/2", "'-1'"),
+            ("1/2/3", "'2/3'"),
+        ] {
+            let e = shard(bad).expect_err(bad);
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn shard_auto_reads_slurm_then_kubernetes() {
+        let env = |pairs: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                pairs
+                    .iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| (*v).to_owned())
+            }
+        };
+        let slurm = env(&[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "4"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("JOB_COMPLETION_INDEX", "0"),
+        ]);
+        assert_eq!(Shard::from_env(slurm), Ok(Shard { index: 1, count: 4 }));
+        let k8s = env(&[("JOB_COMPLETION_INDEX", "2"), ("FEASIBLE_SHARD_COUNT", "3")]);
+        assert_eq!(Shard::from_env(k8s), Ok(Shard { index: 2, count: 3 }));
+        let cases: [(&'static [(&'static str, &'static str)], &str); 5] = [
+            (&[], "neither"),
+            (&[("SLURM_ARRAY_TASK_ID", "1")], "SLURM_ARRAY_TASK_COUNT"),
+            (
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "4"),
+                    ("SLURM_ARRAY_TASK_COUNT", "4"),
+                ],
+                "not below",
+            ),
+            (&[("JOB_COMPLETION_INDEX", "x")], "'x'"),
+            (&[("JOB_COMPLETION_INDEX", "1")], "FEASIBLE_SHARD_COUNT"),
+        ];
+        for (vars, why) in cases {
+            let e = Shard::from_env(env(vars)).expect_err(why);
+            assert!(e.contains(why), "{vars:?}: {e}");
+        }
+        assert_eq!(fraction("0.95"), Ok(0.95));
+        assert!(fraction("1.5").is_err() && fraction("-0.1").is_err() && fraction("nan").is_err());
     }
 
     #[test]

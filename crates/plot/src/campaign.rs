@@ -23,6 +23,8 @@
 //! ```
 //!
 //! `parameter` is the swept field (`null` when only seeds vary; `value` is then the seed).
+//! `run` is the run's index in the campaign's run list (what shards are merged by), and
+//! `"partial": true` marks a campaign that was interrupted before all its runs finished.
 //! Per run, only `value` and `passed` are required; unknown keys are ignored so the
 //! campaign runner may add columns.
 
@@ -59,6 +61,10 @@ pub struct ModeCounts {
 /// One closed-loop run of a campaign.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CampaignRun {
+    /// Index of the run in the campaign's run list (values in order, the seeds of each
+    /// value in order): what sharded campaigns are merged by.
+    #[serde(default)]
+    pub run: Option<u64>,
     /// Value of the swept parameter (the seed when only seeds vary).
     pub value: f64,
     /// Seed of the run's random disturbances.
@@ -108,6 +114,9 @@ pub struct Campaign {
     pub unit: Option<String>,
     /// The runs, in any order.
     pub runs: Vec<CampaignRun>,
+    /// The campaign was interrupted: `runs` holds the runs that finished, not all it planned.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub partial: bool,
 }
 
 /// The runs at one value of the swept parameter.
@@ -263,8 +272,14 @@ fn draw_campaign(
     let s = Sizes::for_figure(w, h);
     let total_runs: usize = curve.iter().map(|p| p.runs).sum();
     let title = format!(
-        "{}: success rate over {} runs",
-        campaign.scenario, total_runs
+        "{}: success rate over {} runs{}",
+        campaign.scenario,
+        total_runs,
+        if campaign.partial {
+            " (partial: interrupted)"
+        } else {
+            ""
+        }
     );
     let title_h = (s.title * 2.2) as u32;
     let legend_h = (s.legend * 2.4) as u32;
@@ -548,6 +563,7 @@ mod tests {
                 run(3.0, true, 0),
                 run(4.0, false, 1),
             ],
+            partial: false,
         };
         let curve = campaign_curve(&c);
         let values: Vec<f64> = curve.iter().map(|p| p.value).collect();

@@ -221,6 +221,7 @@ fn campaign_figure_has_the_size_and_content() {
         parameter: Some("disturbance bound".into()),
         unit: Some("N".into()),
         runs,
+        partial: false,
     };
     let path = out_dir().join("campaign.png");
     plot_campaign(&campaign, &path, (800, 500)).expect("plot");
