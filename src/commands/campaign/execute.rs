@@ -107,8 +107,8 @@ pub fn run_shard(
                 journal.append(&row)?;
                 passed += usize::from(row.passed);
                 rows.push(row);
-                progress.set_message(format!("{passed} passed"));
                 progress.inc(1);
+                progress.set_message(format!("{passed} passed"));
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break None,
