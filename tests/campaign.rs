@@ -865,6 +865,23 @@ fn slurm_conf() -> Option<String> {
     })
 }
 
+/// Whether a Slurm cluster answers, or why not. Without a configuration file the Slurm
+/// clients retry for a minute, so that is checked first, and the probe is bounded.
+fn slurm_up(conf: Option<&str>) -> Result<(), String> {
+    let file = conf.unwrap_or("/etc/slurm/slurm.conf");
+    if !Path::new(file).is_file() {
+        return Err(format!("no Slurm configuration at {file}"));
+    }
+    let s = slurm(conf, "timeout", &["20", "sinfo", "-h", "-o", "%T"])?;
+    if s.lines()
+        .any(|l| ["idle", "mixed", "allocated"].contains(&l.trim()))
+    {
+        Ok(())
+    } else {
+        Err(format!("sinfo: no node up: {s:?}"))
+    }
+}
+
 /// Runs a Slurm client command; its stdout, or why it failed.
 fn slurm(conf: Option<&str>, program: &str, args: &[&str]) -> Result<String, String> {
     let mut cmd = std::process::Command::new(program);
@@ -923,15 +940,7 @@ fn a_slurm_job_array_merges_to_the_unsharded_campaign() {
     let required = std::env::var("FEASIBLE_SLURM").is_ok_and(|v| v == "1");
     let conf = slurm_conf();
     let conf = conf.as_deref();
-    let up = slurm(conf, "sinfo", &["-h", "-o", "%T"]).and_then(|s| {
-        if s.lines()
-            .any(|l| ["idle", "mixed", "allocated"].contains(&l.trim()))
-        {
-            Ok(())
-        } else {
-            Err(format!("sinfo: no node up: {s:?}"))
-        }
-    });
+    let up = slurm_up(conf);
     if let Err(why) = up {
         assert!(
             !required,
