@@ -344,4 +344,28 @@ mod tests {
         );
         std::fs::remove_dir_all(&dir).ok();
     }
+
+    #[test]
+    fn the_document_marks_only_an_interrupted_campaign_partial() {
+        let mut c = Campaign {
+            scenario: "s".into(),
+            parameter: None,
+            unit: None,
+            runs: vec![row(4, &[])],
+            partial: false,
+        };
+        let whole = serde_json::to_string(&c).unwrap_or_else(|e| panic!("{e}"));
+        // An unsharded run and a merge write the same bytes: no `partial` key at all.
+        assert!(
+            !whole.contains("partial") && whole.contains("\"run\":4"),
+            "{whole}"
+        );
+        c.partial = true;
+        let part = serde_json::to_string(&c).unwrap_or_else(|e| panic!("{e}"));
+        assert!(part.ends_with(",\"partial\":true}"), "{part}");
+        let back: Campaign = serde_json::from_str(&part).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(back, c);
+        assert_eq!(csv(&c), format!("{}{}", csv_header(), csv_row(&c.runs[0])));
+        assert!(csv_row(&c.runs[0]).starts_with("4,0.4,4,true,"));
+    }
 }
