@@ -15,9 +15,7 @@ use feasible_ipc::RunSpec;
 use feasible_runner::{PlantReport, RunError, RunOptions, default_timeouts};
 use feasible_scenario::{RunSummary, Scenario};
 
-use crate::exit::{
-    ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, INTERRUPTED_SIGINT, INTERRUPTED_SIGTERM, OK,
-};
+use crate::exit::{ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, OK};
 use crate::supervise;
 
 /// The embedded default scenario (a copy of `scenarios/arm7-reach-push.toml`).
@@ -496,11 +494,7 @@ fn run_processes(
         None => why.join("; "),
     };
     Err(Failure {
-        code: match interrupt {
-            Some(supervise::Interrupt::Int) => INTERRUPTED_SIGINT,
-            Some(supervise::Interrupt::Term) => INTERRUPTED_SIGTERM,
-            None => ABORTED,
-        },
+        code: interrupt.map_or(ABORTED, supervise::Interrupt::exit_code),
         error: anyhow!(
             "run aborted ({first} first): {reason}; recording: {}",
             recording.display()

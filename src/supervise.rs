@@ -44,6 +44,14 @@ impl Interrupt {
         }
     }
 
+    /// The exit code: 128 + the signal's number, as a shell reports a process it ended.
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Interrupt::Int => crate::exit::INTERRUPTED_SIGINT,
+            Interrupt::Term => crate::exit::INTERRUPTED_SIGTERM,
+        }
+    }
+
     fn signal(self) -> Signal {
         match self {
             Interrupt::Int => Signal::SIGINT,
@@ -54,7 +62,7 @@ impl Interrupt {
 
 /// A termination signal latched since the last call (iceoryx2's handler, installed by the
 /// caller), if any.
-fn take_interrupt() -> Option<Interrupt> {
+pub fn take_interrupt() -> Option<Interrupt> {
     match SignalHandler::last_signal() {
         Some(NonFatalFetchableSignal::Interrupt) => Some(Interrupt::Int),
         Some(NonFatalFetchableSignal::Terminate) => Some(Interrupt::Term),

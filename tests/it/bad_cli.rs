@@ -2,7 +2,6 @@
 //! each exits 2 with exactly one line on stderr that names the fault (the flag, the
 //! value or the file), and nothing panics. Table-driven: one row per case.
 
-
 use std::time::Duration;
 
 use crate::common::*;

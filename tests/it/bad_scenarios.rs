@@ -2,7 +2,6 @@
 //! `sim-loop FILE` and `feasible check FILE` each exit 2 with one line on stderr that
 //! names the file, and nothing ever panics (issue 4, "What must show").
 
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

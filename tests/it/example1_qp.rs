@@ -15,7 +15,6 @@
 //! nonnegative multipliers. The problem is strictly convex, so that point is the unique
 //! optimum; its KKT conditions are verified explicitly before it is used.
 
-
 use crate::common::*;
 use nalgebra::{DMatrix, DVector};
 

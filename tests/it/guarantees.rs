@@ -2,7 +2,6 @@
 //! (README, "Guarantees"): nothing recorded is lost, a verdict needs complete data, a
 //! signal stops the run cleanly, outputs are checked before the run starts.
 
-
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};

@@ -2,7 +2,6 @@
 //! textbook closed form of the two-link arm, the zero-order-hold `A`, `B` against our own
 //! matrix exponential, `--lock` on arm7, and bad inputs (exit 2, one line naming the fault).
 
-
 use std::time::Duration;
 
 use crate::common::*;

@@ -10,7 +10,6 @@
 //! * show the step modes: the colour `feasible_plot::mode_colour` gives each mode that
 //!   occurs in the trace is present (the mode strip draws every step in it).
 
-
 use std::path::Path;
 use std::time::Duration;
 

@@ -12,7 +12,6 @@
 //!
 //! Runs are bounded (each is killed with its roles after `CAP`) and two run at a time.
 
-
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Duration;

@@ -1,4 +1,6 @@
-//! `feasible campaign` through the real binary (issue 6, item 3).
+//! `feasible campaign` through the real binary: a sweep against Example 2's invariance
+//! margin, sharding and merging, resuming, interruption, and a job array on a real Slurm
+//! cluster.
 //!
 //! The known outcome comes from the paper's Example 2 (Scokaert, Mayne, Rawlings, Section V):
 //! plant `x+ = x^2 + u^3`, terminal set `W = {|x| <= 1/2}`, local law `h_L = 0`, and the
@@ -18,6 +20,8 @@
 //! `ceil(1/2 / (c - 1/4)) < STEPS`). That is all the sweep asserts about passing; what the
 //! MPC does after the state leaves `W` is not asserted.
 
+mod shards;
+mod slurm;
 
 use std::path::Path;
 use std::time::Duration;
@@ -29,6 +33,9 @@ use serde_json::Value;
 const CAP: Duration = Duration::from_secs(120);
 /// Control steps of the test scenario (`duration_s / dt`).
 const STEPS: u64 = 30;
+/// Control steps of the runs that are interrupted: long enough that a signal arrives
+/// while most of the 60 runs are still to do.
+const LONG_STEPS: u64 = 20_000;
 
 fn scenario(disturbance: &str) -> String {
     format!(
@@ -332,6 +339,33 @@ fn bad_sweeps_are_exit_2_with_one_line_naming_the_field() {
         ),
         (&["--seeds", "3"], &["--seeds", "random"]),
         (&["--jobs", "0"], &["--jobs"]),
+        (&["--shard", "3/3"], &["--shard", "not below"]),
+        (&["--shard", "0/0"], &["--shard", "at least 1"]),
+        (&["--shard", "one/2"], &["--shard", "'one'"]),
+        // 4 runs cannot be cut into 5 shards.
+        (
+            &[
+                "--sweep",
+                "plant.disturbance.0.value=0:0.45:4",
+                "--shard",
+                "1/5",
+            ],
+            &["--shard 1/5", "4 run(s)"],
+        ),
+        (
+            &["--require-pass-rate", "1.5"],
+            &["--require-pass-rate", "0 to 1"],
+        ),
+        // The product is refused before anything is built (it used to abort allocating).
+        (
+            &[
+                "--sweep",
+                "plant.disturbance.0.value=0:1:10000",
+                "--seeds",
+                "10000",
+            ],
+            &["100000000 runs", "at most 1000000"],
+        ),
     ];
     for (args, words) in cases {
         let mut all = vec!["campaign", path_s.as_str(), "-o", out_s.as_str()];
@@ -345,4 +379,69 @@ fn bad_sweeps_are_exit_2_with_one_line_naming_the_field() {
         }
         assert!(!out.join("campaign.json").exists(), "{args:?} wrote output");
     }
+}
+
+/// The Example 2 scenario with a random disturbance whose bound is raised to 0.5, so that
+/// amplitudes beyond the margin of 1/4 can be swept.
+const SHARDED_SWEEP: [&str; 6] = [
+    "--set",
+    "plant.disturbance.0.bound=0.5",
+    "--sweep",
+    "plant.disturbance.0.amplitude=0.1:0.5:3",
+    "--seeds",
+    "3",
+];
+/// Runs in [`SHARDED_SWEEP`]: 3 values x 3 seeds.
+const SHARDED_RUNS: usize = 9;
+
+/// `feasible campaign SCENARIO ARGS... -o OUT` (or `campaign merge`, when `args` starts so).
+fn campaign(dir: &Path, scenario: Option<&Path>, args: &[&str], out: &Path) -> Outcome {
+    let scenario_s = scenario.map(|p| p.to_string_lossy().into_owned());
+    let out_s = out.to_string_lossy().into_owned();
+    let mut all = vec!["campaign"];
+    if let Some(s) = &scenario_s {
+        all.push(s);
+    }
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["-o", &out_s]);
+    run_capped(FEASIBLE, &all, dir, CAP)
+}
+
+/// `feasible campaign merge DIRS... [extra] -o OUT`.
+fn merge(dir: &Path, shards: &[&Path], extra: &[&str], out: &Path) -> Outcome {
+    let dirs: Vec<String> = shards
+        .iter()
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect();
+    let mut args: Vec<&str> = vec!["merge"];
+    args.extend(dirs.iter().map(String::as_str));
+    args.extend_from_slice(extra);
+    campaign(dir, None, &args, out)
+}
+
+fn bytes(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Asserts that two campaign folders hold byte-identical CSV, JSON and figure.
+fn assert_same_results(want: &Path, got: &Path) {
+    for name in ["campaign.csv", "campaign.json", "campaign.png"] {
+        assert!(
+            bytes(&want.join(name)) == bytes(&got.join(name)),
+            "{name} of {} differs from {}",
+            got.display(),
+            want.display()
+        );
+    }
+}
+
+fn run_column(path: &Path) -> Vec<u64> {
+    let (header, rows) = read_csv(path);
+    rows.iter()
+        .map(|r| {
+            cell(&header, r, "run")
+                .parse()
+                .unwrap_or_else(|e| panic!("run: {e}"))
+        })
+        .collect()
 }
