@@ -235,9 +235,11 @@ pub struct CleanupReport {
     pub failed: u64,
 }
 
-/// Passes over the dead nodes that [`cleanup_stale_resources`] makes while another thread of
-/// this process holds iceoryx2's cleanup section.
-const CLEANUP_PASSES: u32 = 50;
+/// How long [`cleanup_stale_resources`] keeps making passes over the dead nodes while another
+/// thread of this process holds iceoryx2's cleanup section. A time, not a count of passes:
+/// on a loaded machine the holder can be off its CPU for a tenth of a second and more (50
+/// passes, ~0.1 s, left a dead node behind in test runs at a load of 5-9 on 2 cores).
+const CLEANUP_RETRY_FOR: Duration = Duration::from_secs(2);
 
 /// Pause between two such passes.
 const CLEANUP_RETRY_PAUSE: Duration = Duration::from_millis(2);
@@ -250,14 +252,14 @@ const CLEANUP_RETRY_PAUSE: Duration = Duration::from_millis(2);
 /// node): a second thread's attempt fails at once with `AnotherInstanceIsCleaningUpTheNode`,
 /// and the first thread may have listed the nodes before this one's dead node appeared, so
 /// nobody would clean it. Such failures are retried, every [`CLEANUP_RETRY_PAUSE`], for at
-/// most [`CLEANUP_PASSES`] passes (~0.1 s). iceoryx2 reports the same failure when another
+/// most [`CLEANUP_RETRY_FOR`]. iceoryx2 reports the same failure when another
 /// process holds the node's cleaner lock (it finishes the node itself) or when a cleaner
 /// crashed during the cleanup (then no one can clean it); the bound keeps those from
 /// holding up an endpoint's creation for longer. Other failures are not retried. Seen in a
 /// test binary whose tests create endpoints in parallel: a dead node left behind after 10 s.
 pub fn cleanup_stale_resources(config: &Config) -> Result<CleanupReport, IpcError> {
     let mut cleaned = 0;
-    let mut pass = 1;
+    let give_up = std::time::Instant::now() + CLEANUP_RETRY_FOR;
     loop {
         let mut failed = 0;
         let mut contended = 0;
@@ -275,10 +277,9 @@ pub fn cleanup_stale_resources(config: &Config) -> Result<CleanupReport, IpcErro
             CallbackProgression::Continue
         })
         .map_err(iox("list nodes", "(all)"))?;
-        if contended == 0 || pass >= CLEANUP_PASSES {
+        if contended == 0 || std::time::Instant::now() >= give_up {
             return Ok(CleanupReport { cleaned, failed });
         }
-        pass += 1;
         std::thread::sleep(CLEANUP_RETRY_PAUSE);
     }
 }
