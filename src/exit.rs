@@ -1,4 +1,4 @@
-//! Exit codes shared by both binaries (see DESIGN.md, "Interfaces").
+//! Exit codes shared by both binaries (README, "Guarantees").
 
 use std::process::ExitCode;
 

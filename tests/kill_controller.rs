@@ -1,4 +1,4 @@
-//! Killing the controller process during a run (issue 4, "What must show"): `sim-loop`
+//! Killing the controller process during a run: `sim-loop`
 //! ends with exit 3 and a clear error naming the controller, the loss is detected within
 //! the protocol's declared bound (the lost-period count times the period, at most 1 s),
 //! no role process of the run survives, and no iceoryx2 node or service of the run is

@@ -1,5 +1,4 @@
-//! Faults of a real run, through the real `sim-loop` binary and its three role processes
-//! (issue 6 item 1):
+//! Faults of a real run, through the real `sim-loop` binary and its three role processes:
 //!
 //! * the controller SIGKILLed mid-run in real-time mode: the plant applies its safe
 //!   fallback within `max_stale_periods + 1` control periods of the last control it

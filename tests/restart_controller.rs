@@ -1,4 +1,4 @@
-//! The controller restarted (issue 6 item 1), through the real `sim-loop` binary and its
+//! The controller restarted, through the real `sim-loop` binary and its
 //! role processes in real-time mode:
 //!
 //! * the controller SIGKILLed mid-run and a new controller process started for the run

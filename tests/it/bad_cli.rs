@@ -1,4 +1,4 @@
-//! Bad command lines for every binary and subcommand (issue 6, "bad input everywhere"):
+//! Bad command lines for every binary and subcommand (bad input everywhere):
 //! each exits 2 with exactly one line on stderr that names the fault (the flag, the
 //! value or the file), and nothing panics. Table-driven: one row per case.
 

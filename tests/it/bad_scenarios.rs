@@ -1,6 +1,6 @@
 //! The bad-scenario corpus (`crates/scenario/tests/bad/*.toml`) through the real binaries:
 //! `sim-loop FILE` and `feasible check FILE` each exit 2 with one line on stderr that
-//! names the file, and nothing ever panics (issue 4, "What must show").
+//! names the file, and nothing ever panics.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -11,7 +11,7 @@ const CAP: Duration = Duration::from_secs(60);
 
 fn corpus() -> Vec<PathBuf> {
     let files = tomls_under(&repo().join("crates/scenario/tests/bad"));
-    // Issue 4 asks for a corpus of at least 15.
+    // A corpus of at least 15 files, so that every kind of fault is covered.
     assert!(files.len() >= 15, "only {} bad scenarios", files.len());
     files
 }

@@ -1,6 +1,6 @@
 //! Example 1, optimal classical MPC (Fig. 1), through the real `sim-loop`: at every step
 //! the applied input and the whole plan equal an independent solution of the same QP to
-//! 1e-6 (issue 4, "What must show").
+//! 1e-6.
 //!
 //! The QP (Scokaert, Mayne & Rawlings, Section V, Example 1; eqs. 8, 9, 12): from the
 //! controller's state `x`, minimise `phi = sum_{j<N} x_j'x_j + u_j^2` over `u_0..u_{N-1}`

@@ -1,4 +1,4 @@
-//! `feasible inspect` end to end (issue 2, CLI item 7): the real binary's JSON against the
+//! `feasible inspect` end to end: the real binary's JSON against the
 //! textbook closed form of the two-link arm, the zero-order-hold `A`, `B` against our own
 //! matrix exponential, `--lock` on arm7, and bad inputs (exit 2, one line naming the fault).
 

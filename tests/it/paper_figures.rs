@@ -1,5 +1,5 @@
 //! The paper's six figures (Scokaert, Mayne, Rawlings, Section V, Figs. 1-6:
-//! `scenarios/paper/*.toml`) regenerated as PNGs (issue 6, item 4): each scenario is run
+//! `scenarios/paper/*.toml`) regenerated as PNGs: each scenario is run
 //! closed loop in process (`feasible_runner::run_in_process`, the code `sim-loop` runs) to
 //! a trace, which the real `feasible plot` binary draws at a declared size into this
 //! test's scratch folder. Each PNG is decoded here with the `png` crate (independently of

@@ -1,6 +1,6 @@
 //! Every scenario file under `scenarios/` (found at test time, recursively) through the
 //! real `sim-loop` binary — plant, controller and recorder as separate processes over
-//! iceoryx2 — into a scratch directory (issue 4, "What must show"):
+//! iceoryx2 — into a scratch directory:
 //!
 //! * exit 0 and the summary's `expectations.passed == true`;
 //! * the summary has every contracted key, its `steps` equal the trace's lines and
@@ -368,7 +368,7 @@ fn check_recording(
 #[test]
 fn every_scenario_runs_end_to_end_and_meets_its_expectations() {
     let scenarios = tomls_under(&repo().join("scenarios"));
-    // The six paper figures and at least two robot scenarios (issue 4).
+    // The six paper figures and at least two robot scenarios.
     assert!(scenarios.len() >= 8, "found {scenarios:?}");
     for name in [
         "example1-classical-optimal",

@@ -1,5 +1,5 @@
 //! The suboptimal paper runs, checked from their traces with our own code, independently
-//! of the controller's report (issue 4, "What must show"): every plan, rolled out on the
+//! of the controller's report: every plan, rolled out on the
 //! prediction model from the state it was made at, reproduces its predicted states, meets
 //! the constraints (7) and the stability constraint (12) or (13), and on every
 //! `warm-start` / `recomputed` step the cost fell by at least `mu L`:

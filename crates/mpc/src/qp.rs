@@ -18,7 +18,7 @@
 //! cost meets the bound also meets it with the dual-mode cost (15); the true `phi` is
 //! evaluated afterwards by the controller. This is conservative, never unsafe.
 //!
-//! Why the decrease cone is kept (issue 7): with the *cost* objective the cone would be
+//! Why the decrease cone is kept: with the *cost* objective the cone would be
 //! redundant (the minimiser of the full cost `J` over the feasible plans meets `J <= c` iff
 //! some feasible plan does, and `phi <= J`), but the suboptimal recompute minimises the
 //! distance to the warm start, which the paper's examples rely on (Example 1: the

@@ -1,4 +1,4 @@
-//! criterion benchmarks of one plant period (issue 7): the analytic plant (our RNEA /
+//! criterion benchmarks of one plant period: the analytic plant (our RNEA /
 //! forward dynamics, semi-implicit Euler) and the rapier multibody plant, for planar2 and
 //! arm7, holding a constant input over one 1 ms period integrated with one 1 ms step (the
 //! plant rate of `scenarios/arm7-reach-push.toml`).

@@ -78,7 +78,7 @@ pub struct PlotMeta {
 
 impl PlotMeta {
     /// The layout for a robot of `dof` joints, whose state is `x = (q - q*, qd)` and input
-    /// `u = tau - g(q*)` (DESIGN.md): a panel of joint position errors, one of joint
+    /// `u = tau - g(q*)` (ARCHITECTURE.md, "The control step"): a panel of joint position errors, one of joint
     /// velocities, the torques below, every series named by its joint (`joint_names`, or
     /// `j1`, `j2`, ... when empty).
     pub fn robot(dof: usize, joint_names: &[String]) -> Self {

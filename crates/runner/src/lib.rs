@@ -26,7 +26,7 @@
 //! step `k` is the one the plant applied over the period that led to `x_k`. Solve times
 //! are the wall-clock time of the controller's step (data only, never asserted).
 //!
-//! Real-time mode (issue 6, `sim-loop --realtime`): [`run_plant_role_realtime`] paces the
+//! Real-time mode (`sim-loop --realtime`): [`run_plant_role_realtime`] paces the
 //! plant by the wall clock at its integration step, waits for each control until its
 //! deadline, holds a stale control for at most `[realtime] max_stale_periods` periods and
 //! then applies the declared safe fallback (gravity compensation plus damping, or brake),

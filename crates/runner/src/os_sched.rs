@@ -1,4 +1,4 @@
-//! OS scheduling of the roles of a real-time run (`[realtime] scheduling`, issue 7).
+//! OS scheduling of the roles of a real-time run (`[realtime] scheduling`).
 //!
 //! Each role process calls [`apply_role_scheduling`] at start-up, before it starts any
 //! thread (threads inherit the policy, the priority, the nice value and the CPU mask):

@@ -1,4 +1,4 @@
-//! What the OS and the hypervisor took from the real-time plant (issue 7): read at the
+//! What the OS and the hypervisor took from the real-time plant: read at the
 //! start and the end of the run, so that a stall can be told apart from our own code.
 //!
 //! * **Steal** (`/proc/stat`, the `steal` column of the plant's CPUs): time the

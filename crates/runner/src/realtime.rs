@@ -1,4 +1,4 @@
-//! The plant role in real-time mode (`sim-loop --realtime`, issue 6 item 1).
+//! The plant role in real-time mode (`sim-loop --realtime`).
 //!
 //! The plant is paced by the wall clock at its integration step `h = plant.step_s`:
 //! plant step `i` starts at the absolute instant `T0 + i h` (sleep until shortly before

@@ -81,7 +81,7 @@ fn mass_matrix(robot: &Robot, params: &Parameters, q: &[f64]) -> DMatrix<f64> {
 
 #[test]
 fn rapier_and_analytic_agree_on_arm7() {
-    // Criterion (issue 5): state error below 1e-3 over 2 s at 1 kHz.
+    // The agreement required of the two plants: state error below 1e-3 over 2 s at 1 kHz.
     //
     // The torque sequence is recorded from a PD + gravity-compensation loop
     // closed around the analytic plant, tracking q0 + A (1 - cos w t), then

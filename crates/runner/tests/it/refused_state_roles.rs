@@ -1,4 +1,4 @@
-//! A NaN state through the real roles over iceoryx2 (issue 6 item 1): the controller role
+//! A NaN state through the real roles over iceoryx2: the controller role
 //! refuses it and reports it (control flagged `STATE_REFUSED`, finite input, mode
 //! `failed`), never passes it to the controller (the next valid state is controlled as
 //! usual), and the recorder role records the refusal. The plant here is a stand-in built
