@@ -71,6 +71,8 @@ fn a_long_lockstep_run_records_every_step() {
             Duration::from_secs(600),
         );
         assert_eq!(out.code, Some(0), "round {round}: {}", out.describe());
+        // stderr is a pipe here, not a terminal: no progress line (`\r` redraws) in it.
+        assert!(!out.stderr.contains('\r'), "{}", out.describe());
         let s = read_json(&summary);
         // 60 s at dt = 10 ms.
         assert_eq!(u64_of(&s, "steps"), 6000, "round {round}: {s}");
@@ -259,7 +261,7 @@ fn bad_output_paths_are_refused_before_the_run() {
 }
 
 /// Two runs writing the same `--record` at the same time: the second is refused at once,
-/// and the first's recording stays valid.
+/// and so is one with the same `--run-id`; the first's recording stays valid.
 #[test]
 fn a_recording_in_use_is_refused() {
     let dir = scratch("record-in-use");
@@ -294,6 +296,25 @@ fn a_recording_in_use_is_refused() {
         second.stderr.contains("is being written by another run"),
         "{}",
         second.describe()
+    );
+    // A second run under the first's run id would share its shared memory: refused.
+    let same_id = run_capped(
+        SIM_LOOP,
+        &[
+            utf8(&paper_scenario("example1-dual-suboptimal")),
+            "--run-id",
+            &run_id,
+            "--record",
+            utf8(&dir.join("other.rrd")),
+        ],
+        &repo(),
+        Duration::from_secs(60),
+    );
+    assert_eq!(same_id.code, Some(2), "{}", same_id.describe());
+    assert!(
+        same_id.stderr.contains("going on"),
+        "{}",
+        same_id.describe()
     );
     let out = first.wait_capped(Duration::from_secs(300));
     assert_eq!(out.code, Some(0), "{}", out.describe());
