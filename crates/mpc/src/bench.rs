@@ -44,9 +44,9 @@ use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
 use crate::controller::SuboptimalOptions;
 use crate::controller::{Controller, DualModeCost, Mode, MpcProblem, OptimalMpc, SuboptimalMpc};
 use crate::cost::{QuadraticCost, quad_form};
+use crate::design::{TerminalKind, design_terminal};
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
-use crate::report::{TerminalKind, design_terminal};
 use crate::robot_model::robot_linear_model;
 
 /// Errors of the benchmark set-up.

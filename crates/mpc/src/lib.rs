@@ -20,7 +20,7 @@
 //! Modules: [`model`] (prediction models), [`cost`], [`constraint`], [`lqr`] (DARE and
 //! Lyapunov), [`terminal_set`] (Appendix ellipsoid, boxes, disturbance margins), [`moas`]
 //! (Gilbert–Tan), [`qp`] (clarabel formulation), [`controller`] (Algorithms 1–2, optimal
-//! baselines, LQR), [`report`] (CLI reports and controller builders), [`examples`],
+//! baselines, LQR), [`design`] (terminal-set design, CLI reports and controller builders), [`examples`],
 //! [`robot_model`] (adapters for `feasible-model`'s linearisation and nonlinear map),
 //! [`bench`] (the in-process suboptimal-vs-optimal comparison of `feasible bench`).
 //! No I/O.
@@ -41,13 +41,13 @@ pub mod bnb;
 pub mod constraint;
 pub mod controller;
 pub mod cost;
+pub mod design;
 pub mod error;
 pub mod examples;
 pub mod lqr;
 pub mod moas;
 pub mod model;
 pub mod qp;
-pub mod report;
 pub mod robot_certify;
 pub mod robot_model;
 pub mod terminal_set;
@@ -58,9 +58,9 @@ pub use controller::{
     StepReport, SuboptimalMpc, SuboptimalOptions,
 };
 pub use cost::QuadraticCost;
-pub use error::MpcError;
-pub use model::{LinearModel, PredictionModel, ScalarPowerModel};
-pub use report::{
+pub use design::{
     ControllerKind, PaperExample, PlantMargin, TerminalDesign, TerminalKind, TerminalSetReport,
     build_linear_controller, design_terminal, terminal_set_report, terminal_set_report_linear,
 };
+pub use error::MpcError;
+pub use model::{LinearModel, PredictionModel, ScalarPowerModel};

@@ -43,10 +43,10 @@ use nalgebra::DMatrix;
 
 use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
 use crate::cost::QuadraticCost;
+use crate::design::{TerminalDesign, TerminalSetReport};
 use crate::error::MpcError;
 use crate::lqr::{dlqr, dlyap, norm_2, sym_eig_range};
 use crate::model::LinearModel;
-use crate::report::{TerminalDesign, TerminalSetReport};
 use crate::terminal_set::{DecreaseCertifier, appendix_ellipsoid_with};
 
 /// Work limits of the certificate.
