@@ -5,16 +5,20 @@
 //! for the robot's NONLINEAR RK4 map (interval mean-value enclosure,
 //! `feasible_mpc::robot_certify`), for `K`, `P` designed on that map's own Jacobians at 0,
 //! and says whether the controller's level is within it.
+//!
+//! For a URDF scenario with an ellipsoid `W` it also maps the state-disturbance margin to
+//! joint torques through the input matrix `B` ([`TorqueMargin`]).
 
 use std::path::PathBuf;
 
-use feasible_model::DiscreteMap;
+use feasible_model::{DiscreteMap, Linearization};
 use feasible_mpc::robot_certify::{CertifyOptions, RobotCertifier, robot_terminal_design};
 use feasible_mpc::{
     BoxConstraints, LinearModel, PaperExample, QuadraticCost, TerminalSetReport,
     terminal_set_report,
 };
 use feasible_scenario::{LocalLaw, ModelSpec, Scenario, TerminalSet};
+use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::exit::{Failure, OK};
 
@@ -52,9 +56,106 @@ struct NonlinearReport {
     verified: String,
 }
 
+/// The largest joint-torque disturbances under which the local law `h_L(x) = -Kx` keeps the
+/// ellipsoid `W = {x : x'Px <= alpha}` invariant for the controller's linear model.
+///
+/// Derivation. A torque disturbance `d` adds to the applied torque, i.e. to `u = tau - g(q*)`;
+/// held over a control period (a `random` disturbance whose `sample_period_s` is `dt` and that
+/// has no `bandwidth_hz`), the ZOH model gives `x+ = (A - BK) x + B d = F x + B d`. Write
+/// `||y||_P = sqrt(y'Py)`, a norm since `P` is positive definite, so `W = {||x||_P <=
+/// sqrt(alpha)}`. With the Cholesky factor `P = LL'` and `x = L^{-T} z`, `||x||_P = ||z||` and
+/// `||Fx||_P^2 = z' L^{-1} F'PF L^{-T} z`, so `||Fx||_P <= rho ||x||_P` with
+/// `rho^2 = lambda_max(L^{-1} F'PF L^{-T})` (the eigenvalues of `P^{-1/2} F'PF P^{-1/2}`).
+/// By the triangle inequality, for `x` in `W`:
+/// `||Fx + Bd||_P <= rho sqrt(alpha) + ||Bd||_P`, which is at most `sqrt(alpha)` whenever
+/// `||Bd||_P <= gamma = (1 - rho) sqrt(alpha)` (needs `rho < 1`). Hence:
+/// * one joint `j` disturbed: `|d_j| <= gamma / sqrt((B'PB)_jj)` (`per_joint`);
+/// * any `d` with `||d||_2 <= gamma / sqrt(lambda_max(B'PB))` (`norm_bound`);
+/// * several joints at once, `|d_j| <= b_j`: sufficient that `sum_j b_j / per_joint_j <= 1`
+///   (triangle inequality again).
+///
+/// The bound is sufficient, not tight (the triangle inequality ignores the direction of `Fx`),
+/// and it is for the model: the rapier and analytic plants differ from `F` by their
+/// nonlinearity and, for rapier, by their contact solver.
+#[derive(Debug, serde::Serialize)]
+pub struct TorqueMargin {
+    /// Joint names, in the order of `per_joint` (the controller's inputs).
+    pub joints: Vec<String>,
+    /// Largest `|d_j|` (N m) on joint `j` alone that keeps `W` invariant.
+    pub per_joint: Vec<f64>,
+    /// Largest Euclidean norm of `d` (N m) that keeps `W` invariant, whatever its direction.
+    pub norm_bound: f64,
+    /// `rho`: the contraction of `F = A - BK` in the `P`-norm.
+    pub rho: f64,
+    /// `gamma = (1 - rho) sqrt(alpha)`: the `P`-norm a disturbance `Bd` may have.
+    pub gamma: f64,
+}
+
+impl TorqueMargin {
+    /// The margin of `W = {x'Px <= alpha}` under `h_L = -Kx` for the model `(lin.a, lin.b)`;
+    /// `None` when `P` is not positive definite or `F` does not contract (`rho >= 1`).
+    pub fn of(
+        lin: &Linearization,
+        k: &[Vec<f64>],
+        p: &[Vec<f64>],
+        alpha: f64,
+        joints: Vec<String>,
+    ) -> Option<TorqueMargin> {
+        let n = lin.a.nrows();
+        let m = lin.b.ncols();
+        let rows = |v: &[Vec<f64>], r: usize, c: usize| -> Option<DMatrix<f64>> {
+            (v.len() == r && v.iter().all(|row| row.len() == c))
+                .then(|| DMatrix::from_fn(r, c, |i, j| v[i][j]))
+        };
+        let k = rows(k, m, n)?;
+        let p = rows(p, n, n)?;
+        let f = &lin.a - &lin.b * k;
+        let l = p.clone().cholesky()?.l();
+        let l_inv = l.clone().try_inverse()?;
+        let g = &l_inv * f.transpose() * &p * &f * l_inv.transpose();
+        let g = (&g + g.transpose()) * 0.5;
+        let lambda = SymmetricEigen::new(g).eigenvalues.max();
+        let rho = lambda.max(0.0).sqrt();
+        if !(rho < 1.0 && alpha > 0.0) {
+            return None;
+        }
+        let gamma = (1.0 - rho) * alpha.sqrt();
+        let bpb = lin.b.transpose() * &p * &lin.b;
+        let bpb = (&bpb + bpb.transpose()) * 0.5;
+        let per_joint = (0..m).map(|j| gamma / bpb[(j, j)].sqrt()).collect();
+        let norm_bound = gamma / SymmetricEigen::new(bpb).eigenvalues.max().sqrt();
+        Some(TorqueMargin {
+            joints,
+            per_joint,
+            norm_bound,
+            rho,
+            gamma,
+        })
+    }
+}
+
+/// The torque margin of a robot scenario's ellipsoid `W` (`None` for other scenarios).
+fn robot_torque_margin(
+    s: &Scenario,
+    report: &TerminalSetReport,
+) -> Result<Option<TorqueMargin>, Failure> {
+    let (ModelSpec::Urdf(u), TerminalSet::Ellipsoid, Some(alpha)) =
+        (&s.model, &s.controller.terminal.set, report.alpha)
+    else {
+        return Ok(None);
+    };
+    let frame = feasible_runner::Frame::of(s).map_err(Failure::bad_input)?;
+    let Some(lin) = &frame.linearization else {
+        return Ok(None);
+    };
+    let joints = u.robot.joint_names().to_vec();
+    Ok(TorqueMargin::of(lin, &report.k, &report.p, alpha, joints))
+}
+
 /// Runs `feasible terminal-set`.
 pub fn run(a: &TerminalSetArgs) -> Result<u8, Failure> {
     let mut nonlinear = None;
+    let mut torque = None;
     let report = match (&a.paper, &a.scenario) {
         (Some(name), _) => {
             let example = PaperExample::from_name(name)
@@ -66,6 +167,7 @@ pub fn run(a: &TerminalSetArgs) -> Result<u8, Failure> {
             let report = feasible_runner::build_controller(&scenario)
                 .map(|setup| setup.report)
                 .map_err(Failure::bad_input)?;
+            torque = robot_torque_margin(&scenario, &report)?;
             if a.certify_boxes > 0 {
                 nonlinear = robot_nonlinear(&scenario, &report, a.certify_boxes)?;
             }
@@ -85,10 +187,19 @@ pub fn run(a: &TerminalSetArgs) -> Result<u8, Failure> {
                 serde_json::to_value(nl).map_err(Failure::aborted)?,
             );
         }
+        if let (Some(tm), Some(obj)) = (&torque, value.as_object_mut()) {
+            obj.insert(
+                "torque_margin".into(),
+                serde_json::to_value(tm).map_err(Failure::aborted)?,
+            );
+        }
         let text = serde_json::to_string_pretty(&value).map_err(Failure::aborted)?;
         println!("{text}");
     } else {
         print_report(&report);
+        if let Some(tm) = &torque {
+            print_torque(tm);
+        }
         if let Some(nl) = &nonlinear {
             print_nonlinear(nl);
         }
@@ -185,6 +296,20 @@ fn print_nonlinear(nl: &NonlinearReport) {
         ),
     }
     println!("nonlinear certificate: {}", nl.verified);
+}
+
+fn print_torque(tm: &TorqueMargin) {
+    println!(
+        "torque margin (N m, one joint at a time; W invariant under h_L for the linear model):"
+    );
+    for (name, m) in tm.joints.iter().zip(&tm.per_joint) {
+        println!("  {name:>12}  {m:.5}");
+    }
+    println!(
+        "  ||d||_2 <= {:.5} N m keeps W invariant in any direction (rho = {:.6}, \
+         gamma = (1 - rho) sqrt(alpha) = {:.6})",
+        tm.norm_bound, tm.rho, tm.gamma
+    );
 }
 
 fn print_report(r: &TerminalSetReport) {

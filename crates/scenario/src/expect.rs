@@ -10,7 +10,11 @@
 //!   the time from the first failure of an episode to that step;
 //! * `max_state_violation` is over the states the loop produced, `x_1 .. x_K`
 //!   (the initial state is the scenario's, not the controller's); inputs are
-//!   checked at every step.
+//!   checked at every step;
+//! * the steps *after entry* are the steps `k` after the first step whose state is in `W`
+//!   (the final state `x_K` counts as one more step for leaving `W`); a *certificate loss
+//!   after entry* is a failure among them, and the *certificate-loss fraction after entry*
+//!   is their number over the number of steps after entry (0 when there are none).
 
 use std::path::PathBuf;
 
@@ -166,6 +170,12 @@ pub struct Expectations {
     pub max_counts: ModeLimits,
     /// At most this many certificate violations.
     pub certificate_violations: Option<u64>,
+    /// `true`: `W` is entered and the state is in `W` at every later step (the invariance
+    /// `h_L` gives under a disturbance within the margin). `false`: `W` is entered and left
+    /// again at some later step.
+    pub stays_in_terminal_set_after_entry: Option<bool>,
+    /// `W` is entered, and at most this share of the steps after entry lose the certificate.
+    pub max_certificate_loss_fraction_after_entry: Option<f64>,
 }
 
 /// Percentiles of the controller's solve time, microseconds.
@@ -244,12 +254,30 @@ pub struct RunSummary {
     pub plant: String,
     /// The URDF's robot name (`null` for non-robot models).
     pub robot: Option<String>,
+    /// Steps after the first entry into `W` (see the module docs; 0 if never entered).
+    #[serde(default)]
+    pub steps_after_entry: u64,
+    /// Steps after entry whose state is outside `W` (`x_K` included).
+    #[serde(default)]
+    pub steps_outside_terminal_set_after_entry: u64,
+    /// Failures (`restarted`/`failed`) among the steps after entry.
+    #[serde(default)]
+    pub certificate_losses_after_entry: u64,
 }
 
 impl RunSummary {
     /// Number of failures (`restarted` + `failed` steps after step 0).
     pub fn failures(&self) -> u64 {
         self.failure_times_s.len() as u64
+    }
+
+    /// Certificate losses after entry over steps after entry (0 with no such step).
+    pub fn certificate_loss_fraction_after_entry(&self) -> f64 {
+        if self.steps_after_entry == 0 {
+            0.0
+        } else {
+            self.certificate_losses_after_entry as f64 / self.steps_after_entry as f64
+        }
     }
 }
 
@@ -367,9 +395,50 @@ impl Expectations {
                 run.certificate_violations
             ));
         }
+        self.evaluate_after_entry(run, &mut failed);
         ExpectOutcome {
             passed: failed.is_empty(),
             failed,
+        }
+    }
+}
+
+impl Expectations {
+    /// The claims about the steps after the first entry into `W`.
+    fn evaluate_after_entry(&self, run: &RunSummary, failed: &mut Vec<String>) {
+        let entered = run.entered_terminal_set_at_s.is_some();
+        if let Some(stays) = self.stays_in_terminal_set_after_entry {
+            let outside = run.steps_outside_terminal_set_after_entry;
+            match (entered, stays, outside) {
+                (false, _, _) => {
+                    failed.push("stays_in_terminal_set_after_entry: W was never entered".to_owned())
+                }
+                (true, true, n) if n > 0 => failed.push(format!(
+                    "stays_in_terminal_set_after_entry: expected to stay in W, \
+                     {n} of {} steps after entry were outside",
+                    run.steps_after_entry
+                )),
+                (true, false, 0) => failed.push(
+                    "stays_in_terminal_set_after_entry = false: expected to leave W after \
+                     entry, never left"
+                        .to_owned(),
+                ),
+                _ => {}
+            }
+        }
+        if let Some(max) = self.max_certificate_loss_fraction_after_entry {
+            let got = run.certificate_loss_fraction_after_entry();
+            if !entered {
+                failed.push(
+                    "max_certificate_loss_fraction_after_entry: W was never entered".to_owned(),
+                );
+            } else if got > max {
+                failed.push(format!(
+                    "max_certificate_loss_fraction_after_entry: expected <= {max}, got {got} \
+                     ({} of {} steps after entry)",
+                    run.certificate_losses_after_entry, run.steps_after_entry
+                ));
+            }
         }
     }
 }
@@ -450,7 +519,15 @@ impl SummaryBuilder {
         let first = s_.steps == 0;
         s_.steps += 1;
         s_.counts.bump(s.mode);
-        if s.in_terminal_set && s_.entered_terminal_set_at_s.is_none() {
+        if s_.entered_terminal_set_at_s.is_some() {
+            s_.steps_after_entry += 1;
+            if !s.in_terminal_set {
+                s_.steps_outside_terminal_set_after_entry += 1;
+            }
+            if s.mode.is_failure() {
+                s_.certificate_losses_after_entry += 1;
+            }
+        } else if s.in_terminal_set {
             s_.entered_terminal_set_at_s = Some(s.t_s);
         }
         if !first {
@@ -485,7 +562,11 @@ impl SummaryBuilder {
         if s.steps > 0 {
             s.max_state_violation = s.max_state_violation.max(last.state_violation);
         }
-        if last.in_terminal_set && s.entered_terminal_set_at_s.is_none() {
+        if s.entered_terminal_set_at_s.is_some() {
+            if !last.in_terminal_set {
+                s.steps_outside_terminal_set_after_entry += 1;
+            }
+        } else if last.in_terminal_set {
             s.entered_terminal_set_at_s = Some(last.t_s);
         }
         s.unrecovered_failure = self.open_failure_at.is_some();
@@ -630,6 +711,55 @@ mod tests {
                 .iter()
                 .any(|f| f.starts_with("min_counts.recomputed"))
         );
+    }
+
+    #[test]
+    fn after_entry_counts_follow_the_narrated_run() {
+        let run = example2_mismatch_run();
+        // Entry at k = 3; steps after it k = 4..=19 (16); outside W at k = 10, 11, 12; the
+        // one certificate loss after entry is k = 10: fraction 1/16 = 0.0625.
+        assert_eq!(run.steps_after_entry, 16);
+        assert_eq!(run.steps_outside_terminal_set_after_entry, 3);
+        assert_eq!(run.certificate_losses_after_entry, 1);
+        assert_eq!(run.certificate_loss_fraction_after_entry(), 0.0625);
+        let leaves = Expectations {
+            stays_in_terminal_set_after_entry: Some(false),
+            max_certificate_loss_fraction_after_entry: Some(0.0625),
+            ..Expectations::default()
+        };
+        assert!(leaves.evaluate(&run).passed, "{:?}", leaves.evaluate(&run));
+        let stays = Expectations {
+            stays_in_terminal_set_after_entry: Some(true),
+            max_certificate_loss_fraction_after_entry: Some(0.06),
+            ..Expectations::default()
+        };
+        let out = stays.evaluate(&run);
+        assert_eq!(out.failed.len(), 2, "{:?}", out.failed);
+        assert!(out.failed[0].contains("3 of 16 steps after entry"));
+        assert!(out.failed[1].contains("1 of 16 steps after entry"));
+    }
+
+    #[test]
+    fn after_entry_claims_fail_when_w_is_never_entered() {
+        let mut b = SummaryBuilder::with_names("s", "linear", None, 2);
+        b.push(&sample(0, StepMode::Recomputed, false));
+        b.push(&sample(1, StepMode::Restarted, false));
+        let run = b.finish(
+            &FinalState {
+                t_s: 2.0,
+                norm: 1.0,
+                state_violation: 0.0,
+                in_terminal_set: false,
+            },
+            None,
+        );
+        assert_eq!(run.steps_after_entry, 0);
+        let e = Expectations {
+            stays_in_terminal_set_after_entry: Some(true),
+            max_certificate_loss_fraction_after_entry: Some(1.0),
+            ..Expectations::default()
+        };
+        assert_eq!(e.evaluate(&run).failed.len(), 2);
     }
 
     #[test]

@@ -171,4 +171,6 @@ pub(crate) struct RawExpect {
     pub min_counts: Option<Spanned<RawModeCounts>>,
     pub max_counts: Option<Spanned<RawModeCounts>>,
     pub certificate_violations: Option<Spanned<i64>>,
+    pub stays_in_terminal_set_after_entry: Option<Spanned<bool>>,
+    pub max_certificate_loss_fraction_after_entry: Option<Spanned<f64>>,
 }

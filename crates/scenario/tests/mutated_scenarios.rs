@@ -75,6 +75,8 @@ const KEYS: &[&str] = &[
     "certificate_violations",
     "final_state_norm_below",
     "max_input_violation",
+    "stays_in_terminal_set_after_entry",
+    "max_certificate_loss_fraction_after_entry",
 ];
 
 /// Values for those insertions.

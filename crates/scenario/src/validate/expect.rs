@@ -87,6 +87,25 @@ pub(super) fn validate_expect(
             }
         },
     };
+    let loss_fraction = match &e.max_certificate_loss_fraction_after_entry {
+        None => None,
+        Some(v) => {
+            let f = *v.get_ref();
+            // A share of steps: outside [0, 1] it is no claim at all (or an impossible one).
+            if (0.0..=1.0).contains(&f) {
+                Some(f)
+            } else {
+                cx.err(
+                    Kind::Range,
+                    &v.span(),
+                    "expect.max_certificate_loss_fraction_after_entry",
+                    format!("a fraction of steps must lie in [0, 1], got {f}"),
+                );
+                ok = false;
+                None
+            }
+        }
+    };
     let min_counts = match min_counts {
         Some(None) => return None,
         Some(Some(l)) => l,
@@ -108,6 +127,11 @@ pub(super) fn validate_expect(
         min_counts,
         max_counts,
         certificate_violations,
+        stays_in_terminal_set_after_entry: e
+            .stays_in_terminal_set_after_entry
+            .as_ref()
+            .map(|b| *b.get_ref()),
+        max_certificate_loss_fraction_after_entry: loss_fraction,
     })
 }
 
