@@ -216,6 +216,13 @@ const CASES: &[(&str, &str, &str, usize, usize)] = &[
         33,
         12,
     ),
+    (
+        "loss_fraction_above_one",
+        "OutOfRange",
+        "expect.max_certificate_loss_fraction_after_entry",
+        33,
+        45,
+    ),
 ];
 
 #[test]
