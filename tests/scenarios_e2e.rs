@@ -88,6 +88,9 @@ const SUMMARY_KEYS: &[&str] = &[
     "recording",
     "plant",
     "robot",
+    "steps_after_entry",
+    "steps_outside_terminal_set_after_entry",
+    "certificate_losses_after_entry",
 ];
 const MODES: &[&str] = &["local", "warm-start", "recomputed", "restarted", "failed"];
 
