@@ -9,6 +9,7 @@ mod common;
 mod bad_cli;
 mod bad_scenarios;
 mod campaign;
+mod disturbance_claims;
 mod example1_qp;
 mod guarantees;
 mod inspect_cli;
