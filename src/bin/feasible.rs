@@ -1,10 +1,10 @@
 //! `feasible`: inspect robots, compute terminal sets, check scenarios, plot runs, run
-//! campaigns, benchmark.
+//! campaigns, benchmark, solve one MPC QP.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use feasible::commands::{bench, campaign, check, inspect, plot, terminal_set};
+use feasible::commands::{bench, campaign, check, inspect, plot, qp, terminal_set};
 use feasible::exit::{self, Failure};
 
 /// Suboptimal dual-mode MPC for robot manipulators: tools around a run.
@@ -29,6 +29,8 @@ enum Command {
     Campaign(campaign::CampaignArgs),
     /// Time suboptimal against optimal MPC steps on the project's robots.
     Bench(bench::BenchArgs),
+    /// Solve one linear MPC problem given as JSON (fast solver or clarabel).
+    Qp(qp::QpArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Command::Plot(a) => plot::run(a),
         Command::Campaign(a) => campaign::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Qp(a) => qp::run(a),
     };
     exit::report("feasible", result)
 }

@@ -5,4 +5,5 @@ pub mod campaign;
 pub mod check;
 pub mod inspect;
 pub mod plot;
+pub mod qp;
 pub mod terminal_set;

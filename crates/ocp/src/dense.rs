@@ -12,6 +12,7 @@ use nalgebra::DMatrix;
 /// Overwrites the lower triangle of `a` with its Cholesky factor `L` (`a = L L'`), reading
 /// only the lower triangle; the strict upper triangle is zeroed so that `a` is `L`.
 /// Returns `false` (leaving `a` partly overwritten) when a pivot is not positive.
+#[inline(always)]
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
@@ -42,6 +43,7 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 }
 
 /// Solves `L y = b` in place (`L` lower triangular, as left by [`cholesky_in_place`]).
+#[inline(always)]
 pub fn forward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     for i in 0..n {
@@ -54,6 +56,7 @@ pub fn forward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
 }
 
 /// Solves `L' y = b` in place.
+#[inline(always)]
 pub fn backward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     for i in (0..n).rev() {
@@ -66,6 +69,7 @@ pub fn backward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
 }
 
 /// Solves `L X = B` in place for every column of `b` (`L` lower triangular).
+#[inline(always)]
 pub fn forward_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = l.nrows();
     for c in 0..b.ncols() {
@@ -127,6 +131,7 @@ pub fn lu_solve_in_place(a: &mut DMatrix<f64>, n: usize, b: &mut [f64]) -> bool 
 }
 
 /// `y = M x` for a dense `M` (column-major) into a slice, without allocating.
+#[inline(always)]
 pub fn mat_vec(m: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
     let (r, c) = m.shape();
     debug_assert!(x.len() >= c && y.len() >= r);
@@ -143,6 +148,7 @@ pub fn mat_vec(m: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
 }
 
 /// `y += alpha M x`.
+#[inline(always)]
 pub fn mat_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
     let (r, c) = m.shape();
     for j in 0..c {
@@ -157,15 +163,12 @@ pub fn mat_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
 }
 
 /// `y += alpha M' x`.
+#[inline(always)]
 pub fn mat_tr_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
     let (r, c) = m.shape();
     for j in 0..c {
         let col = &m.as_slice()[j * r..(j + 1) * r];
-        let mut s = 0.0;
-        for (xi, mij) in x[..r].iter().zip(col) {
-            s += mij * xi;
-        }
-        y[j] += alpha * s;
+        y[j] += alpha * dot(&x[..r], col);
     }
 }
 
@@ -187,6 +190,7 @@ pub fn quad_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
 /// `C = A B` for column-major dense blocks, as column axpys that vectorise over the
 /// rows. nalgebra's `gemm` on dynamic matrices calls `matrixmultiply`, which allocates
 /// its packing buffers on every call; at these sizes (14 x 21) packing does not pay.
+#[inline(always)]
 pub fn gemm_nn(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
     let (r, inner) = a.shape();
     let cols = b.ncols();
@@ -231,38 +235,69 @@ pub fn gemm_nn(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
     }
 }
 
-/// `C += alpha A' B` where the result is known to be symmetric (`A' B = B' A`, as for
-/// `[B A]' (P [B A])` and `W' W`): the lower triangle is computed by column dot
-/// products and mirrored, half the multiply-adds of the full product.
-pub fn gemm_tn_symmetric(
+/// `C = beta C + alpha At B` where the result is known to be symmetric (`A'B = B'A`, as
+/// for `[B A]' (P [B A])` and `W' W`), given `At` = `A'` stored explicitly: the lower
+/// triangle is computed by column axpys, which vectorise over the rows (a column dot
+/// product is one dependent chain of additions), and mirrored; half the multiply-adds of
+/// the full product.
+#[inline(always)]
+pub fn gemm_symmetric(
     c: &mut DMatrix<f64>,
     alpha: f64,
-    a: &DMatrix<f64>,
+    at: &DMatrix<f64>,
     b: &DMatrix<f64>,
     beta: f64,
 ) {
-    let inner = a.nrows();
-    let dim = a.ncols();
+    let (dim, inner) = at.shape();
     debug_assert_eq!(
         (c.nrows(), c.ncols(), b.nrows(), b.ncols()),
         (dim, dim, inner, dim)
     );
-    let sa = a.as_slice();
+    let sa = at.as_slice();
     let sb = b.as_slice();
+    let sc = c.as_mut_slice();
     for j in 0..dim {
-        let bj = &sb[j * inner..(j + 1) * inner];
-        for i in j..dim {
-            let ai = &sa[i * inner..(i + 1) * inner];
-            let v = beta * c[(i, j)] + alpha * dot(ai, bj);
-            c[(i, j)] = v;
-            c[(j, i)] = v;
+        let cj = &mut sc[j * dim + j..(j + 1) * dim];
+        if beta == 0.0 {
+            cj.fill(0.0);
+        } else if beta != 1.0 {
+            cj.iter_mut().for_each(|v| *v *= beta);
+        }
+        for k in 0..inner {
+            let f = alpha * sb[j * inner + k];
+            let col = &sa[k * dim + j..(k + 1) * dim];
+            for (ci, ai) in cj.iter_mut().zip(col) {
+                *ci += ai * f;
+            }
+        }
+    }
+    for j in 0..dim {
+        for i in j + 1..dim {
+            sc[i * dim + j] = sc[j * dim + i];
         }
     }
 }
 
-/// Dot product of two equally long slices.
+/// Dot product of two equally long slices, with four partial sums: one running sum is a
+/// chain of dependent additions, four let the additions overlap and vectorise (and give
+/// the same result with SSE2 and AVX2, since the order of the additions is fixed here).
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[cfg(test)]
@@ -299,7 +334,7 @@ mod tests {
         gemm_nn(&mut c, &a, &b);
         assert_eq!(c, &a * &b);
         let mut s = DMatrix::from_element(3, 3, 1.0);
-        gemm_tn_symmetric(&mut s, -2.0, &a, &a, 1.0);
+        gemm_symmetric(&mut s, -2.0, &a.transpose(), &a, 1.0);
         let want = DMatrix::from_element(3, 3, 1.0) - 2.0 * a.transpose() * &a;
         assert_eq!(s, want);
     }

@@ -115,6 +115,8 @@
 pub mod dense;
 mod error;
 mod instance;
+mod kernel_dispatch;
+pub mod oracle;
 mod problem;
 pub mod riccati;
 mod solver;

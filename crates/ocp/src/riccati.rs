@@ -32,8 +32,9 @@ use nalgebra::DMatrix;
 
 use crate::dense::{
     backward_solve, cholesky_in_place, forward_solve, forward_solve_columns, gemm_nn,
-    gemm_tn_symmetric, mat_tr_vec_add, mat_vec, mat_vec_add,
+    gemm_symmetric, mat_vec, mat_vec_add,
 };
+use crate::kernel_dispatch;
 
 /// Workspace of the Riccati recursion for fixed `(n, m, N)`.
 #[derive(Debug, Clone)]
@@ -45,12 +46,20 @@ pub struct Riccati {
     b: DMatrix<f64>,
     /// `[B A]`.
     ab: DMatrix<f64>,
+    // The transposes of the time-invariant `A`, `B`, `[B A]`, formed once: products with
+    // a transpose then run as column axpys, which vectorise, instead of column dot
+    // products, which are chains of dependent additions.
+    at: DMatrix<f64>,
+    bt: DMatrix<f64>,
+    abt: DMatrix<f64>,
     /// `P_k`, `k = 0..=N` (`P_0` is not formed: `dx_0 = 0`).
     p: Vec<DMatrix<f64>>,
     /// Cholesky factors `L_k` of `Hu_k + B'P_{k+1}B`.
     l: Vec<DMatrix<f64>>,
     /// `W_k = L_k^{-1} B'P_{k+1}A`.
     w: Vec<DMatrix<f64>>,
+    /// `W_k'`, for `W_k'W_k` and `W_k' f_k` as column axpys.
+    wt: Vec<DMatrix<f64>>,
     p_ab: DMatrix<f64>,
     m_full: DMatrix<f64>,
     /// Linear terms `p_k` of the value function, `(N + 1) n`.
@@ -83,10 +92,14 @@ impl Riccati {
             horizon,
             a: a.clone(),
             b: b.clone(),
+            at: a.transpose(),
+            bt: b.transpose(),
+            abt: ab.transpose(),
             ab,
             p: vec![DMatrix::zeros(n, n); horizon + 1],
             l: vec![DMatrix::zeros(m, m); horizon],
             w: vec![DMatrix::zeros(m, n); horizon],
+            wt: vec![DMatrix::zeros(n, m); horizon],
             p_ab: DMatrix::zeros(n, n + m),
             m_full: DMatrix::zeros(n + m, n + m),
             pv: vec![0.0; (horizon + 1) * n],
@@ -119,6 +132,17 @@ impl Riccati {
     /// # Errors
     /// The stage `k` whose `Hu_k + B'P_{k+1}B` is not numerically positive definite.
     pub fn factor(&mut self, hx: &[DMatrix<f64>], hu: &[DMatrix<f64>]) -> Result<(), usize> {
+        kernel_dispatch::factor(self, hx, hu)
+    }
+
+    /// [`Riccati::factor`] compiled for the baseline instruction set; inlined into each
+    /// instruction-set variant of `kernel_dispatch`.
+    #[inline(always)]
+    pub(crate) fn factor_kernel(
+        &mut self,
+        hx: &[DMatrix<f64>],
+        hu: &[DMatrix<f64>],
+    ) -> Result<(), usize> {
         let (n, m, nn) = (self.n, self.m, self.horizon);
         debug_assert!(hx.len() > nn && hu.len() >= nn);
         self.p[nn].copy_from(&hx[nn]);
@@ -126,7 +150,7 @@ impl Riccati {
             let (head, tail) = self.p.split_at_mut(k + 1);
             let p_next = &tail[0];
             gemm_nn(&mut self.p_ab, p_next, &self.ab);
-            gemm_tn_symmetric(&mut self.m_full, 1.0, &self.ab, &self.p_ab, 0.0);
+            gemm_symmetric(&mut self.m_full, 1.0, &self.abt, &self.p_ab, 0.0);
             let l = &mut self.l[k];
             l.copy_from(&hu[k]);
             l.zip_apply(&self.m_full.view((0, 0), (m, m)), |a, b| *a += b);
@@ -136,11 +160,13 @@ impl Riccati {
             let w = &mut self.w[k];
             w.copy_from(&self.m_full.view((0, m), (m, n)));
             forward_solve_columns(l, w);
+            let wt = &mut self.wt[k];
+            wt.tr_copy_from(w);
             if k > 0 {
                 let pk = &mut head[k];
                 pk.copy_from(&hx[k]);
                 pk.zip_apply(&self.m_full.view((m, m), (n, n)), |a, b| *a += b);
-                gemm_tn_symmetric(pk, -1.0, w, w, 1.0);
+                gemm_symmetric(pk, -1.0, wt, w, 1.0);
             }
         }
         Ok(())
@@ -150,6 +176,20 @@ impl Riccati {
     /// unused), `gu` (`N m`) and the dynamics offsets `c` (`N n`), writing `dx`
     /// (`(N+1) n`, `dx_0 = 0`), `du` (`N m`) and the dynamics multipliers `dy` (`N n`).
     pub fn solve(
+        &mut self,
+        gx: &[f64],
+        gu: &[f64],
+        c: &[f64],
+        dx: &mut [f64],
+        du: &mut [f64],
+        dy: &mut [f64],
+    ) {
+        kernel_dispatch::solve(self, [gx, gu, c], [dx, du, dy]);
+    }
+
+    /// [`Riccati::solve`] for inlining into the variants of `kernel_dispatch`.
+    #[inline(always)]
+    pub(crate) fn solve_kernel(
         &mut self,
         gx: &[f64],
         gu: &[f64],
@@ -172,14 +212,14 @@ impl Riccati {
             }
             let fk = &mut self.f[k * m..(k + 1) * m];
             fk.copy_from_slice(&gu[k * m..(k + 1) * m]);
-            mat_tr_vec_add(&self.b, 1.0, &self.tmp_n, fk);
+            mat_vec_add(&self.bt, 1.0, &self.tmp_n, fk);
             forward_solve(&self.l[k], fk);
             if k > 0 {
                 let (lo, _) = self.pv.split_at_mut((k + 1) * n);
                 let pk = &mut lo[k * n..];
                 pk.copy_from_slice(&gx[k * n..(k + 1) * n]);
-                mat_tr_vec_add(&self.a, 1.0, &self.tmp_n, pk);
-                mat_tr_vec_add(&self.w[k], -1.0, fk, pk);
+                mat_vec_add(&self.at, 1.0, &self.tmp_n, pk);
+                mat_vec_add(&self.wt[k], -1.0, fk, pk);
             }
         }
         dx[..n].fill(0.0);
@@ -222,6 +262,23 @@ impl Riccati {
         du: &mut [f64],
         dy: &mut [f64],
     ) {
+        kernel_dispatch::refine(self, [hx, hu], [gx, gu, c], [dx, du, dy]);
+    }
+
+    /// [`Riccati::refine`] for inlining into the variants of `kernel_dispatch`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(crate) fn refine_kernel(
+        &mut self,
+        hx: &[DMatrix<f64>],
+        hu: &[DMatrix<f64>],
+        gx: &[f64],
+        gu: &[f64],
+        c: &[f64],
+        dx: &mut [f64],
+        du: &mut [f64],
+        dy: &mut [f64],
+    ) {
         let (n, m, nn) = (self.n, self.m, self.horizon);
         self.res_x[..n].fill(0.0);
         for k in 1..=nn {
@@ -234,7 +291,7 @@ impl Riccati {
                 *ri += y;
             }
             if k < nn {
-                mat_tr_vec_add(&self.a, -1.0, &dy[k * n..(k + 1) * n], r);
+                mat_vec_add(&self.at, -1.0, &dy[k * n..(k + 1) * n], r);
             }
         }
         for k in 0..nn {
@@ -243,7 +300,7 @@ impl Riccati {
             for (ri, g) in r.iter_mut().zip(&gu[k * m..(k + 1) * m]) {
                 *ri += g;
             }
-            mat_tr_vec_add(&self.b, -1.0, &dy[k * n..(k + 1) * n], r);
+            mat_vec_add(&self.bt, -1.0, &dy[k * n..(k + 1) * n], r);
             // The correction's offset is minus the dynamics residual.
             let rc = &mut self.res_c[k * n..(k + 1) * n];
             for ((ri, xn), ck) in rc
@@ -266,7 +323,7 @@ impl Riccati {
             std::mem::take(&mut self.cor_u),
             std::mem::take(&mut self.cor_y),
         );
-        self.solve(&rx, &ru, &rc, &mut cx, &mut cu, &mut cy);
+        self.solve_kernel(&rx, &ru, &rc, &mut cx, &mut cu, &mut cy);
         for (d, e) in dx.iter_mut().zip(&cx) {
             *d += e;
         }
