@@ -187,59 +187,28 @@ pub fn quad_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
     s
 }
 
-/// `C = A B` for column-major dense blocks, as column axpys that vectorise over the
-/// rows. nalgebra's `gemm` on dynamic matrices calls `matrixmultiply`, which allocates
-/// its packing buffers on every call; at these sizes (14 x 21) packing does not pay.
+/// `C = A B` for column-major dense blocks. nalgebra's `gemm` on dynamic matrices calls
+/// `matrixmultiply`, which allocates its packing buffers on every call; at these sizes
+/// (14 x 21) packing does not pay.
 #[inline(always)]
 pub fn gemm_nn(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    let (r, inner) = a.shape();
+    let (rows, inner) = a.shape();
     let cols = b.ncols();
-    debug_assert_eq!((c.nrows(), c.ncols(), b.nrows()), (r, cols, inner));
-    let a = a.as_slice();
-    let b = b.as_slice();
-    let c = c.as_mut_slice();
-    c.fill(0.0);
-    // Four columns of C at a time: each column of A is loaded once per four updates.
-    let mut j = 0;
-    while j + 4 <= cols {
-        let (c0, rest) = c[j * r..(j + 4) * r].split_at_mut(r);
-        let (c1, rest) = rest.split_at_mut(r);
-        let (c2, c3) = rest.split_at_mut(r);
-        for k in 0..inner {
-            let ak = &a[k * r..(k + 1) * r];
-            let (b0, b1, b2, b3) = (
-                b[j * inner + k],
-                b[(j + 1) * inner + k],
-                b[(j + 2) * inner + k],
-                b[(j + 3) * inner + k],
-            );
-            for i in 0..r {
-                let x = ak[i];
-                c0[i] += x * b0;
-                c1[i] += x * b1;
-                c2[i] += x * b2;
-                c3[i] += x * b3;
-            }
-        }
-        j += 4;
-    }
-    for j in j..cols {
-        let cj = &mut c[j * r..(j + 1) * r];
-        for k in 0..inner {
-            let bkj = b[j * inner + k];
-            let ak = &a[k * r..(k + 1) * r];
-            for (ci, ai) in cj.iter_mut().zip(ak) {
-                *ci += ai * bkj;
-            }
-        }
-    }
+    debug_assert_eq!((c.nrows(), c.ncols(), b.nrows()), (rows, cols, inner));
+    let blocks = Blocks {
+        rows,
+        cols,
+        inner,
+        a: a.as_slice(),
+        b: b.as_slice(),
+    };
+    blocks.product(c.as_mut_slice(), 1.0, 0.0, false);
 }
 
 /// `C = beta C + alpha At B` where the result is known to be symmetric (`A'B = B'A`, as
 /// for `[B A]' (P [B A])` and `W' W`), given `At` = `A'` stored explicitly: the lower
-/// triangle is computed by column axpys, which vectorise over the rows (a column dot
-/// product is one dependent chain of additions), and mirrored; half the multiply-adds of
-/// the full product.
+/// triangle (in tiles of four columns) is computed and mirrored, about half the
+/// multiply-adds of the full product.
 #[inline(always)]
 pub fn gemm_symmetric(
     c: &mut DMatrix<f64>,
@@ -253,29 +222,111 @@ pub fn gemm_symmetric(
         (c.nrows(), c.ncols(), b.nrows(), b.ncols()),
         (dim, dim, inner, dim)
     );
-    let sa = at.as_slice();
-    let sb = b.as_slice();
+    let blocks = Blocks {
+        rows: dim,
+        cols: dim,
+        inner,
+        a: at.as_slice(),
+        b: b.as_slice(),
+    };
     let sc = c.as_mut_slice();
-    for j in 0..dim {
-        let cj = &mut sc[j * dim + j..(j + 1) * dim];
-        if beta == 0.0 {
-            cj.fill(0.0);
-        } else if beta != 1.0 {
-            cj.iter_mut().for_each(|v| *v *= beta);
-        }
-        for k in 0..inner {
-            let f = alpha * sb[j * inner + k];
-            let col = &sa[k * dim + j..(k + 1) * dim];
-            for (ci, ai) in cj.iter_mut().zip(col) {
-                *ci += ai * f;
-            }
-        }
-    }
+    blocks.product(sc, alpha, beta, true);
     for j in 0..dim {
         for i in j + 1..dim {
             sc[i * dim + j] = sc[j * dim + i];
         }
     }
+}
+
+/// The operands of `C = beta C + alpha A B`, column-major, `A` is `rows x inner`.
+struct Blocks<'a> {
+    rows: usize,
+    cols: usize,
+    inner: usize,
+    a: &'a [f64],
+    b: &'a [f64],
+}
+
+impl Blocks<'_> {
+    /// All of `C`, or (`lower`) the tiles on and below the diagonal. The product is
+    /// formed in tiles of 4 (or 2, 1) rows x up to 4 columns held in registers over the
+    /// whole inner dimension (an axpy per inner index loads and stores the column of `C`
+    /// each time); each entry still sums its products in the order of the inner index,
+    /// so the result does not depend on the tiling or the vector width.
+    #[inline(always)]
+    fn product(&self, c: &mut [f64], alpha: f64, beta: f64, lower: bool) {
+        let mut j0 = 0;
+        while j0 < self.cols {
+            let w = (self.cols - j0).min(4);
+            let mut i0 = if lower { j0 } else { 0 };
+            while i0 + 4 <= self.rows {
+                self.tiles::<4>(c, i0, j0, w, alpha, beta);
+                i0 += 4;
+            }
+            if i0 + 2 <= self.rows {
+                self.tiles::<2>(c, i0, j0, w, alpha, beta);
+                i0 += 2;
+            }
+            if i0 < self.rows {
+                self.tiles::<1>(c, i0, j0, w, alpha, beta);
+            }
+            j0 += w;
+        }
+    }
+
+    #[inline(always)]
+    fn tiles<const R: usize>(
+        &self,
+        c: &mut [f64],
+        i0: usize,
+        j0: usize,
+        w: usize,
+        alpha: f64,
+        beta: f64,
+    ) {
+        match w {
+            4 => self.tile::<R, 4>(c, i0, j0, alpha, beta),
+            3 => self.tile::<R, 3>(c, i0, j0, alpha, beta),
+            2 => self.tile::<R, 2>(c, i0, j0, alpha, beta),
+            _ => self.tile::<R, 1>(c, i0, j0, alpha, beta),
+        }
+    }
+
+    /// The `R x W` tile of `C` at `(i0, j0)`.
+    #[inline(always)]
+    fn tile<const R: usize, const W: usize>(
+        &self,
+        c: &mut [f64],
+        i0: usize,
+        j0: usize,
+        alpha: f64,
+        beta: f64,
+    ) {
+        let mut acc = [[0.0f64; R]; W];
+        let bcols: [&[f64]; W] =
+            std::array::from_fn(|jj| &self.b[(j0 + jj) * self.inner..(j0 + jj + 1) * self.inner]);
+        for k in 0..self.inner {
+            let ak = &self.a[k * self.rows + i0..k * self.rows + i0 + R];
+            for jj in 0..W {
+                let bk = bcols[jj][k];
+                for ii in 0..R {
+                    acc[jj][ii] += ak[ii] * bk;
+                }
+            }
+        }
+        for jj in 0..W {
+            let cj = &mut c[(j0 + jj) * self.rows + i0..(j0 + jj) * self.rows + i0 + R];
+            for ii in 0..R {
+                cj[ii] = scaled(cj[ii], beta) + alpha * acc[jj][ii];
+            }
+        }
+    }
+}
+
+/// `beta v`, with `beta = 0` meaning overwrite (whatever `v` holds).
+#[inline(always)]
+fn scaled(v: f64, beta: f64) -> f64 {
+    if beta == 0.0 { 0.0 } else { beta * v }
 }
 
 /// Dot product of two equally long slices, with four partial sums: one running sum is a

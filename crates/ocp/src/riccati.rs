@@ -36,6 +36,15 @@ use crate::dense::{
 };
 use crate::kernel_dispatch;
 
+/// A refinement residual below this multiple of the right-hand side's size is rounding
+/// (about 450 units in the last place, for sums of a few dozen products).
+const REFINE_NOISE: f64 = 1e-13;
+
+#[inline(always)]
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, x| a.max(x.abs()))
+}
+
 /// Workspace of the Riccati recursion for fixed `(n, m, N)`.
 #[derive(Debug, Clone)]
 pub struct Riccati {
@@ -312,6 +321,20 @@ impl Riccati {
             }
             mat_vec_add(&self.a, 1.0, &dx[k * n..(k + 1) * n], rc);
             mat_vec_add(&self.b, 1.0, &du[k * m..(k + 1) * m], rc);
+        }
+        // A residual at the rounding level of the terms it sums carries no information: the
+        // correction it yields is noise, so the second back-substitution is skipped. Where
+        // the recursion has lost accuracy (barrier weights orders of magnitude apart) the
+        // residual is far above that level and the pass runs.
+        let scale = inf_norm(gx)
+            .max(inf_norm(gu))
+            .max(inf_norm(c))
+            .max(inf_norm(dy));
+        let residual = inf_norm(&self.res_x)
+            .max(inf_norm(&self.res_u))
+            .max(inf_norm(&self.res_c));
+        if residual <= REFINE_NOISE * scale {
+            return;
         }
         let (rx, ru, rc) = (
             std::mem::take(&mut self.res_x),
