@@ -133,33 +133,29 @@ pub fn lu_solve_in_place(a: &mut DMatrix<f64>, n: usize, b: &mut [f64]) -> bool 
 /// `y = M x` for a dense `M` (column-major) into a slice, without allocating.
 #[inline(always)]
 pub fn mat_vec(m: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
-    let (r, c) = m.shape();
-    debug_assert!(x.len() >= c && y.len() >= r);
-    y[..r].fill(0.0);
-    for j in 0..c {
-        let xj = x[j];
-        if xj != 0.0 {
-            let col = &m.as_slice()[j * r..(j + 1) * r];
-            for (yi, mij) in y[..r].iter_mut().zip(col) {
-                *yi += mij * xj;
-            }
-        }
-    }
+    mat_vec_scaled(m, 1.0, x, 0.0, y);
 }
 
 /// `y += alpha M x`.
 #[inline(always)]
 pub fn mat_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
-    let (r, c) = m.shape();
-    for j in 0..c {
-        let xj = alpha * x[j];
-        if xj != 0.0 {
-            let col = &m.as_slice()[j * r..(j + 1) * r];
-            for (yi, mij) in y[..r].iter_mut().zip(col) {
-                *yi += mij * xj;
-            }
-        }
-    }
+    mat_vec_scaled(m, alpha, x, 1.0, y);
+}
+
+/// `y = beta y + alpha M x`, as a product with one column: four rows of `y` stay in
+/// registers over all columns of `M`.
+#[inline(always)]
+fn mat_vec_scaled(m: &DMatrix<f64>, alpha: f64, x: &[f64], beta: f64, y: &mut [f64]) {
+    let (rows, inner) = m.shape();
+    debug_assert!(x.len() >= inner && y.len() >= rows);
+    let blocks = Blocks {
+        rows,
+        cols: 1,
+        inner,
+        a: m.as_slice(),
+        b: &x[..inner],
+    };
+    blocks.product(&mut y[..rows], alpha, beta, false);
 }
 
 /// `y += alpha M' x`.
@@ -173,6 +169,7 @@ pub fn mat_tr_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
 }
 
 /// `x' M x` for a square `M`.
+#[inline(always)]
 pub fn quad_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
     let n = m.nrows();
     let mut s = 0.0;

@@ -1,4 +1,4 @@
-//! Runtime choice of the instruction set for the Riccati recursion.
+//! Runtime choice of the instruction set for the Riccati recursion and the residuals.
 //!
 //! The default target is x86-64 baseline (SSE2, two doubles per instruction). On a CPU
 //! with AVX2 the same recursion, compiled for AVX2 (four doubles per instruction), is
@@ -14,6 +14,7 @@
 use nalgebra::DMatrix;
 
 use crate::riccati::Riccati;
+use crate::solver::Solver;
 
 /// Whether the AVX2 variants can run here (the detection result is cached by std).
 #[cfg(target_arch = "x86_64")]
@@ -62,6 +63,15 @@ pub(crate) fn refine(
     ric.refine_kernel(hx, hu, gx, gu, c, dx, du, dy);
 }
 
+pub(crate) fn residuals(solver: &mut Solver) -> (f64, f64, f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::residuals(solver) };
+    }
+    solver.residuals_kernel()
+}
+
 /// The baseline variants, callable on any CPU (for the equivalence test).
 #[cfg(test)]
 mod portable {
@@ -98,6 +108,11 @@ mod avx2 {
     pub fn solve(ric: &mut Riccati, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
         let ([gx, gu, c], [dx, du, dy]) = (rhs, out);
         ric.solve_kernel(gx, gu, c, dx, du, dy);
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub fn residuals(solver: &mut Solver) -> (f64, f64, f64, f64) {
+        solver.residuals_kernel()
     }
 
     #[target_feature(enable = "avx2")]

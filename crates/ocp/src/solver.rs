@@ -482,10 +482,12 @@ fn inside(lo: f64, hi: f64) -> f64 {
     }
 }
 
+#[inline(always)]
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, x| a.max(x.abs()))
 }
 
+#[inline(always)]
 fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += a * xi;

@@ -9,6 +9,12 @@ impl Solver {
     /// Residuals of the KKT conditions at the iterate; returns the primal and dual
     /// residual (max norms), `mu` and the dual residual's scale `1 + |grad f|_inf`.
     pub(super) fn residuals(&mut self) -> (f64, f64, f64, f64) {
+        crate::kernel_dispatch::residuals(self)
+    }
+
+    /// [`Solver::residuals`] for inlining into the variants of `kernel_dispatch`.
+    #[inline(always)]
+    pub(crate) fn residuals_kernel(&mut self) -> (f64, f64, f64, f64) {
         let (n, m, nn) = (self.n, self.m, self.nn);
         let p = &self.prob;
         self.rdx[..n].fill(0.0);

@@ -50,12 +50,15 @@ impl Solver {
         // the solution; a diagonal shift at the rounding level of the largest block entry
         // restores it, and refinement against the shifted blocks keeps the step consistent.
         let mut shift = 0.0;
-        let scale = self
-            .hx
-            .iter()
-            .chain(&self.hu)
-            .fold(1.0f64, |a, h| a.max(h.amax()));
+        // The scale is a pass over every block, only needed when a factorisation fails.
+        let mut scale = None;
         while self.ric.factor(&self.hx, &self.hu).is_err() {
+            let scale = *scale.get_or_insert_with(|| {
+                self.hx
+                    .iter()
+                    .chain(&self.hu)
+                    .fold(1.0f64, |a, h| a.max(h.amax()))
+            });
             let next = if shift == 0.0 {
                 1e-14 * scale
             } else {
