@@ -82,7 +82,15 @@
 //! make the iteration cycle). Every back-substitution but the affine predictor's is
 //! followed by one pass of iterative refinement against the unfactored blocks
 //! (`Riccati::refine`), which keeps the step accurate with barrier weights 16 orders of
-//! magnitude apart.
+//! magnitude apart; the pass computes the step's residual and skips the correction when
+//! the residual is at rounding level.
+//!
+//! # Kernels
+//!
+//! The dense products run in register tiles of 4 rows x 4 columns, with stored transposes
+//! of the time-invariant `A`, `B`, `[B A]`; on a CPU with AVX2 the recursion and the
+//! residuals run compiled for AVX2, chosen at run time, with results identical to the
+//! baseline (SSE2) build.
 //! It starts from zero inputs and states moved into their boxes (or the given inputs
 //! rolled out), slacks `max(-c_i(z), 1)` and multipliers 1 (a warm start sets the primal
 //! point only), and stops when the primal and dual

@@ -258,7 +258,8 @@ impl Riccati {
     /// residual, computed from the unfactored blocks, is solved with the same factors and
     /// the correction added. The recursion is backward stable, but with barrier weights
     /// far apart (1e-8 next to 1e8) its forward error can reach ~1e-9 relative; one pass
-    /// brings it to the level of a refined dense solve.
+    /// brings it to the level of a refined dense solve. A residual at rounding level
+    /// (below `1e-13` of the right-hand side and multipliers) is left uncorrected.
     #[allow(clippy::too_many_arguments)]
     pub fn refine(
         &mut self,

@@ -23,7 +23,8 @@ pub struct Settings {
     /// Optional time budget per solve, measured from the call.
     pub budget: Option<Duration>,
     /// One pass of iterative refinement per back-substitution except the affine
-    /// predictor's (see `Riccati::refine`).
+    /// predictor's, skipped where the step's residual is at rounding level (see
+    /// `Riccati::refine`).
     pub refinement: bool,
 }
 
