@@ -124,6 +124,14 @@ const CASES: &[(&str, &[&str], &str)] = &[
         &["check", "--bogus", "scenarios/planar2-reach.toml"],
         "--bogus",
     ),
+    // feasible qp (bad instances: tests/qp_cli.rs)
+    ("feasible", &["qp"], "INSTANCE"),
+    ("feasible", &["qp", "no-such.json"], "no-such.json"),
+    (
+        "feasible",
+        &["qp", "no-such.json", "--solver", "bogus"],
+        "bogus",
+    ),
     // feasible terminal-set
     ("feasible", &["terminal-set"], "--paper"),
     (
