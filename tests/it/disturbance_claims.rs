@@ -15,7 +15,6 @@
 //!   `feasible-mpc` computes independently, `margin_j = gamma / sqrt(P_jj)`, gives the same
 //!   `gamma` back.
 
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

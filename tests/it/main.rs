@@ -14,5 +14,6 @@ mod example1_qp;
 mod guarantees;
 mod inspect_cli;
 mod paper_figures;
+mod qp_cli;
 mod scenarios_e2e;
 mod trace_certificate;

@@ -12,6 +12,7 @@ use nalgebra::DMatrix;
 /// Overwrites the lower triangle of `a` with its Cholesky factor `L` (`a = L L'`), reading
 /// only the lower triangle; the strict upper triangle is zeroed so that `a` is `L`.
 /// Returns `false` (leaving `a` partly overwritten) when a pivot is not positive.
+#[inline(always)]
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
@@ -42,6 +43,7 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 }
 
 /// Solves `L y = b` in place (`L` lower triangular, as left by [`cholesky_in_place`]).
+#[inline(always)]
 pub fn forward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     for i in 0..n {
@@ -54,6 +56,7 @@ pub fn forward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
 }
 
 /// Solves `L' y = b` in place.
+#[inline(always)]
 pub fn backward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     for i in (0..n).rev() {
@@ -66,6 +69,7 @@ pub fn backward_solve(l: &DMatrix<f64>, b: &mut [f64]) {
 }
 
 /// Solves `L X = B` in place for every column of `b` (`L` lower triangular).
+#[inline(always)]
 pub fn forward_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = l.nrows();
     for c in 0..b.ncols() {
@@ -127,49 +131,45 @@ pub fn lu_solve_in_place(a: &mut DMatrix<f64>, n: usize, b: &mut [f64]) -> bool 
 }
 
 /// `y = M x` for a dense `M` (column-major) into a slice, without allocating.
+#[inline(always)]
 pub fn mat_vec(m: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
-    let (r, c) = m.shape();
-    debug_assert!(x.len() >= c && y.len() >= r);
-    y[..r].fill(0.0);
-    for j in 0..c {
-        let xj = x[j];
-        if xj != 0.0 {
-            let col = &m.as_slice()[j * r..(j + 1) * r];
-            for (yi, mij) in y[..r].iter_mut().zip(col) {
-                *yi += mij * xj;
-            }
-        }
-    }
+    mat_vec_scaled(m, 1.0, x, 0.0, y);
 }
 
 /// `y += alpha M x`.
+#[inline(always)]
 pub fn mat_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
-    let (r, c) = m.shape();
-    for j in 0..c {
-        let xj = alpha * x[j];
-        if xj != 0.0 {
-            let col = &m.as_slice()[j * r..(j + 1) * r];
-            for (yi, mij) in y[..r].iter_mut().zip(col) {
-                *yi += mij * xj;
-            }
-        }
-    }
+    mat_vec_scaled(m, alpha, x, 1.0, y);
+}
+
+/// `y = beta y + alpha M x`, as a product with one column: four rows of `y` stay in
+/// registers over all columns of `M`.
+#[inline(always)]
+fn mat_vec_scaled(m: &DMatrix<f64>, alpha: f64, x: &[f64], beta: f64, y: &mut [f64]) {
+    let (rows, inner) = m.shape();
+    debug_assert!(x.len() >= inner && y.len() >= rows);
+    let blocks = Blocks {
+        rows,
+        cols: 1,
+        inner,
+        a: m.as_slice(),
+        b: &x[..inner],
+    };
+    blocks.product(&mut y[..rows], alpha, beta, false);
 }
 
 /// `y += alpha M' x`.
+#[inline(always)]
 pub fn mat_tr_vec_add(m: &DMatrix<f64>, alpha: f64, x: &[f64], y: &mut [f64]) {
     let (r, c) = m.shape();
     for j in 0..c {
         let col = &m.as_slice()[j * r..(j + 1) * r];
-        let mut s = 0.0;
-        for (xi, mij) in x[..r].iter().zip(col) {
-            s += mij * xi;
-        }
-        y[j] += alpha * s;
+        y[j] += alpha * dot(&x[..r], col);
     }
 }
 
 /// `x' M x` for a square `M`.
+#[inline(always)]
 pub fn quad_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
     let n = m.nrows();
     let mut s = 0.0;
@@ -184,85 +184,168 @@ pub fn quad_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
     s
 }
 
-/// `C = A B` for column-major dense blocks, as column axpys that vectorise over the
-/// rows. nalgebra's `gemm` on dynamic matrices calls `matrixmultiply`, which allocates
-/// its packing buffers on every call; at these sizes (14 x 21) packing does not pay.
+/// `C = A B` for column-major dense blocks. nalgebra's `gemm` on dynamic matrices calls
+/// `matrixmultiply`, which allocates its packing buffers on every call; at these sizes
+/// (14 x 21) packing does not pay.
+#[inline(always)]
 pub fn gemm_nn(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    let (r, inner) = a.shape();
+    let (rows, inner) = a.shape();
     let cols = b.ncols();
-    debug_assert_eq!((c.nrows(), c.ncols(), b.nrows()), (r, cols, inner));
-    let a = a.as_slice();
-    let b = b.as_slice();
-    let c = c.as_mut_slice();
-    c.fill(0.0);
-    // Four columns of C at a time: each column of A is loaded once per four updates.
-    let mut j = 0;
-    while j + 4 <= cols {
-        let (c0, rest) = c[j * r..(j + 4) * r].split_at_mut(r);
-        let (c1, rest) = rest.split_at_mut(r);
-        let (c2, c3) = rest.split_at_mut(r);
-        for k in 0..inner {
-            let ak = &a[k * r..(k + 1) * r];
-            let (b0, b1, b2, b3) = (
-                b[j * inner + k],
-                b[(j + 1) * inner + k],
-                b[(j + 2) * inner + k],
-                b[(j + 3) * inner + k],
-            );
-            for i in 0..r {
-                let x = ak[i];
-                c0[i] += x * b0;
-                c1[i] += x * b1;
-                c2[i] += x * b2;
-                c3[i] += x * b3;
-            }
-        }
-        j += 4;
-    }
-    for j in j..cols {
-        let cj = &mut c[j * r..(j + 1) * r];
-        for k in 0..inner {
-            let bkj = b[j * inner + k];
-            let ak = &a[k * r..(k + 1) * r];
-            for (ci, ai) in cj.iter_mut().zip(ak) {
-                *ci += ai * bkj;
-            }
-        }
-    }
+    debug_assert_eq!((c.nrows(), c.ncols(), b.nrows()), (rows, cols, inner));
+    let blocks = Blocks {
+        rows,
+        cols,
+        inner,
+        a: a.as_slice(),
+        b: b.as_slice(),
+    };
+    blocks.product(c.as_mut_slice(), 1.0, 0.0, false);
 }
 
-/// `C += alpha A' B` where the result is known to be symmetric (`A' B = B' A`, as for
-/// `[B A]' (P [B A])` and `W' W`): the lower triangle is computed by column dot
-/// products and mirrored, half the multiply-adds of the full product.
-pub fn gemm_tn_symmetric(
+/// `C = beta C + alpha At B` where the result is known to be symmetric (`A'B = B'A`, as
+/// for `[B A]' (P [B A])` and `W' W`), given `At` = `A'` stored explicitly: the lower
+/// triangle (in tiles of four columns) is computed and mirrored, about half the
+/// multiply-adds of the full product.
+#[inline(always)]
+pub fn gemm_symmetric(
     c: &mut DMatrix<f64>,
     alpha: f64,
-    a: &DMatrix<f64>,
+    at: &DMatrix<f64>,
     b: &DMatrix<f64>,
     beta: f64,
 ) {
-    let inner = a.nrows();
-    let dim = a.ncols();
+    let (dim, inner) = at.shape();
     debug_assert_eq!(
         (c.nrows(), c.ncols(), b.nrows(), b.ncols()),
         (dim, dim, inner, dim)
     );
-    let sa = a.as_slice();
-    let sb = b.as_slice();
+    let blocks = Blocks {
+        rows: dim,
+        cols: dim,
+        inner,
+        a: at.as_slice(),
+        b: b.as_slice(),
+    };
+    let sc = c.as_mut_slice();
+    blocks.product(sc, alpha, beta, true);
     for j in 0..dim {
-        let bj = &sb[j * inner..(j + 1) * inner];
-        for i in j..dim {
-            let ai = &sa[i * inner..(i + 1) * inner];
-            let v = beta * c[(i, j)] + alpha * dot(ai, bj);
-            c[(i, j)] = v;
-            c[(j, i)] = v;
+        for i in j + 1..dim {
+            sc[i * dim + j] = sc[j * dim + i];
         }
     }
 }
 
-/// Dot product of two equally long slices.
+/// The operands of `C = beta C + alpha A B`, column-major, `A` is `rows x inner`.
+struct Blocks<'a> {
+    rows: usize,
+    cols: usize,
+    inner: usize,
+    a: &'a [f64],
+    b: &'a [f64],
+}
+
+impl Blocks<'_> {
+    /// All of `C`, or (`lower`) the tiles on and below the diagonal. The product is
+    /// formed in tiles of 4 (or 2, 1) rows x up to 4 columns held in registers over the
+    /// whole inner dimension (an axpy per inner index loads and stores the column of `C`
+    /// each time); each entry still sums its products in the order of the inner index,
+    /// so the result does not depend on the tiling or the vector width.
+    #[inline(always)]
+    fn product(&self, c: &mut [f64], alpha: f64, beta: f64, lower: bool) {
+        let mut j0 = 0;
+        while j0 < self.cols {
+            let w = (self.cols - j0).min(4);
+            let mut i0 = if lower { j0 } else { 0 };
+            while i0 + 4 <= self.rows {
+                self.tiles::<4>(c, i0, j0, w, alpha, beta);
+                i0 += 4;
+            }
+            if i0 + 2 <= self.rows {
+                self.tiles::<2>(c, i0, j0, w, alpha, beta);
+                i0 += 2;
+            }
+            if i0 < self.rows {
+                self.tiles::<1>(c, i0, j0, w, alpha, beta);
+            }
+            j0 += w;
+        }
+    }
+
+    #[inline(always)]
+    fn tiles<const R: usize>(
+        &self,
+        c: &mut [f64],
+        i0: usize,
+        j0: usize,
+        w: usize,
+        alpha: f64,
+        beta: f64,
+    ) {
+        match w {
+            4 => self.tile::<R, 4>(c, i0, j0, alpha, beta),
+            3 => self.tile::<R, 3>(c, i0, j0, alpha, beta),
+            2 => self.tile::<R, 2>(c, i0, j0, alpha, beta),
+            _ => self.tile::<R, 1>(c, i0, j0, alpha, beta),
+        }
+    }
+
+    /// The `R x W` tile of `C` at `(i0, j0)`.
+    #[inline(always)]
+    fn tile<const R: usize, const W: usize>(
+        &self,
+        c: &mut [f64],
+        i0: usize,
+        j0: usize,
+        alpha: f64,
+        beta: f64,
+    ) {
+        let mut acc = [[0.0f64; R]; W];
+        let bcols: [&[f64]; W] =
+            std::array::from_fn(|jj| &self.b[(j0 + jj) * self.inner..(j0 + jj + 1) * self.inner]);
+        for k in 0..self.inner {
+            let ak = &self.a[k * self.rows + i0..k * self.rows + i0 + R];
+            for jj in 0..W {
+                let bk = bcols[jj][k];
+                for ii in 0..R {
+                    acc[jj][ii] += ak[ii] * bk;
+                }
+            }
+        }
+        for jj in 0..W {
+            let cj = &mut c[(j0 + jj) * self.rows + i0..(j0 + jj) * self.rows + i0 + R];
+            for ii in 0..R {
+                cj[ii] = scaled(cj[ii], beta) + alpha * acc[jj][ii];
+            }
+        }
+    }
+}
+
+/// `beta v`, with `beta = 0` meaning overwrite (whatever `v` holds).
+#[inline(always)]
+fn scaled(v: f64, beta: f64) -> f64 {
+    if beta == 0.0 { 0.0 } else { beta * v }
+}
+
+/// Dot product of two equally long slices, with four partial sums: one running sum is a
+/// chain of dependent additions, four let the additions overlap and vectorise (and give
+/// the same result with SSE2 and AVX2, since the order of the additions is fixed here).
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[cfg(test)]
@@ -299,7 +382,7 @@ mod tests {
         gemm_nn(&mut c, &a, &b);
         assert_eq!(c, &a * &b);
         let mut s = DMatrix::from_element(3, 3, 1.0);
-        gemm_tn_symmetric(&mut s, -2.0, &a, &a, 1.0);
+        gemm_symmetric(&mut s, -2.0, &a.transpose(), &a, 1.0);
         let want = DMatrix::from_element(3, 3, 1.0) - 2.0 * a.transpose() * &a;
         assert_eq!(s, want);
     }

@@ -23,7 +23,8 @@ pub struct Settings {
     /// Optional time budget per solve, measured from the call.
     pub budget: Option<Duration>,
     /// One pass of iterative refinement per back-substitution except the affine
-    /// predictor's (see `Riccati::refine`).
+    /// predictor's, skipped where the step's residual is at rounding level (see
+    /// `Riccati::refine`).
     pub refinement: bool,
 }
 
@@ -482,10 +483,12 @@ fn inside(lo: f64, hi: f64) -> f64 {
     }
 }
 
+#[inline(always)]
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, x| a.max(x.abs()))
 }
 
+#[inline(always)]
 fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += a * xi;
