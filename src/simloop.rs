@@ -236,6 +236,53 @@ fn check_outputs(recording: &Path, a: &SimLoopArgs) -> Result<std::fs::File, Fai
     Ok(lock)
 }
 
+/// Creates the run's private folder for the roles' hand-over files,
+/// `$TMPDIR/feasible-run-<id>/`, holding the supervisor's pid. A folder left by a run whose
+/// supervisor is gone (it was SIGKILLed) is taken over; one whose supervisor is alive means
+/// a run with this id is going on: bad input, since the two would share its shared memory.
+fn claim_private_folder(run_id: &str) -> Result<TempDir, Failure> {
+    let dir = std::env::temp_dir().join(format!("feasible-run-{run_id}"));
+    let pid_file = dir.join("supervisor.pid");
+    for _ in 0..2 {
+        match std::fs::create_dir(&dir) {
+            Ok(()) => {
+                let guard = TempDir(dir.clone());
+                std::fs::write(&pid_file, std::process::id().to_string())
+                    .with_context(|| format!("cannot write {}", pid_file.display()))
+                    .map_err(Failure::aborted)?;
+                return Ok(guard);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let owner = std::fs::read_to_string(&pid_file)
+                    .ok()
+                    .and_then(|t| t.trim().parse::<i32>().ok());
+                let alive = owner.is_some_and(|pid| {
+                    nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), None).is_ok()
+                });
+                if alive {
+                    return Err(Failure::bad_input(anyhow!(
+                        "--run-id {run_id}: a run with this id is going on (supervisor pid {}); \
+                         give this run another id",
+                        owner.unwrap_or_default()
+                    )));
+                }
+                // Left by a killed run: its roles are gone too (they die with their parent).
+                let _ = std::fs::remove_dir_all(&dir);
+            }
+            Err(e) => {
+                return Err(Failure::aborted(anyhow!(
+                    "cannot create the run's private folder {}: {e}",
+                    dir.display()
+                )));
+            }
+        }
+    }
+    Err(Failure::aborted(anyhow!(
+        "cannot take over the run's private folder {}",
+        dir.display()
+    )))
+}
+
 /// What a run produced: the recorder's summary and the plant's report.
 struct Outcome {
     summary: RunSummary,
@@ -273,17 +320,7 @@ fn run_processes(
         .context("cannot find the sim-loop executable to start the roles")
         .map_err(Failure::aborted)?;
     // The roles' hand-over files live in a folder of this run's own, removed with it.
-    let private = std::env::temp_dir().join(format!("feasible-run-{run_id}"));
-    std::fs::create_dir(&private)
-        .with_context(|| {
-            format!(
-                "cannot create the run's private folder {} (is a run with --run-id {run_id} \
-                 going on?)",
-                private.display()
-            )
-        })
-        .map_err(Failure::bad_input)?;
-    let private = TempDir(private);
+    let private = claim_private_folder(&run_id)?;
     let summary_path = private.0.join("summary.json");
     let report_path = private.0.join("plant.json");
     let role = |name: &str| {
@@ -636,6 +673,7 @@ fn run_role(a: &SimLoopArgs, role: RoleArg) -> Result<u8, Failure> {
             });
             if let Some(d) = private {
                 let _ = std::fs::remove_file(p);
+                let _ = std::fs::remove_file(d.join("supervisor.pid"));
                 let _ = std::fs::remove_dir(d);
             }
         }
