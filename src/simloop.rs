@@ -156,7 +156,12 @@ pub fn run(a: &SimLoopArgs) -> Result<u8, Failure> {
         .unwrap_or_else(|| feasible_record::default_path(&scenario.name));
     // Held (and locked) for the whole run: a second run writing the same recording is
     // refused at once instead of corrupting it.
-    let _outputs = check_outputs(&recording, a)?;
+    let _outputs = check_outputs(&recording, a).inspect_err(|_| {
+        // The default name was claimed by creating an empty file: a refused run leaves none.
+        if a.record.is_none() {
+            let _ = std::fs::remove_file(&recording);
+        }
+    })?;
     let started = Instant::now();
     let summary = if a.single_process {
         // (clap rejects --single-process with --realtime)

@@ -255,6 +255,26 @@ fn bad_output_paths_are_refused_before_the_run() {
         &["--summary-json", "/nonexistent-feasible/s.json"],
         "does not exist",
     );
+    // Run from a folder of its own, the default recording name the refused run claimed (an
+    // empty file under ./recordings) is given back.
+    let cwd = dir.join("cwd");
+    std::fs::create_dir_all(&cwd).expect("mkdir");
+    let scenario = paper_scenario("example1-dual-suboptimal");
+    let out = run_capped(
+        SIM_LOOP,
+        &[
+            utf8(&scenario),
+            "--summary-json",
+            "/nonexistent-feasible/s.json",
+        ],
+        &cwd,
+        Duration::from_secs(60),
+    );
+    assert_eq!(out.code, Some(2), "{}", out.describe());
+    let left: Vec<_> = std::fs::read_dir(cwd.join("recordings"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "a refused run left {left:?}");
     let trace_dir = dir.join("sub");
     std::fs::create_dir_all(&trace_dir).expect("mkdir");
     expect_bad_output(&["--trace", utf8(&trace_dir)], "is a folder");
