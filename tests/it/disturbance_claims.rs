@@ -117,6 +117,46 @@ fn example2_above_the_margin_loses_and_regains_the_certificate_for_every_seed() 
     }
 }
 
+/// Far above the torque margin (sum_j b_j / margin_j = 28.4): the file claims that every lost
+/// certificate is reported and regained within 0.1 s, that no accepted plan misses its
+/// decrease (no certificate violation) and that no step is `failed`, for every seed; and the
+/// claim is not vacuous: certificates are lost.
+#[test]
+fn arm7_above_the_torque_margin_reports_and_regains_every_lost_certificate() {
+    let file = scenario("theory/arm7-torque-above-margin.toml");
+    let ts = terminal_set_json(&[&file.to_string_lossy()]);
+    let tm = &ts["torque_margin"];
+    let names: Vec<&str> = tm["joints"]
+        .as_array()
+        .unwrap_or_else(|| panic!("joints"))
+        .iter()
+        .map(|v| v.as_str().unwrap_or_default())
+        .collect();
+    let per_joint = vec_f64(&tm["per_joint"], "per_joint");
+    let at = |name: &str| -> f64 {
+        let i = names
+            .iter()
+            .position(|n| *n == name)
+            .unwrap_or_else(|| panic!("no joint {name} in {names:?}"));
+        per_joint[i]
+    };
+    // The scenario's torques, 12 N m on joint2 and 3 N m on joint4, are above the margin.
+    let used = 12.0 / at("joint2") + 3.0 / at("joint4");
+    assert!(used > 1.0, "sum b_j / margin_j = {used}");
+
+    let runs = campaign(&file, 200, &[], "claims-arm7-above");
+    assert_all_pass(&runs, "arm7 above the torque margin");
+    // Certificates are lost (restarted steps besides step 0's plan) in some runs.
+    let lossy = runs
+        .iter()
+        .filter(|r| num(&r["counts"]["restarted"], "restarted") >= 2.0)
+        .count();
+    assert!(
+        lossy > 0,
+        "no run lost its certificate: the claim would be vacuous"
+    );
+}
+
 #[test]
 fn arm7_torque_margin_is_the_state_margin_through_b_and_holds_w_for_every_seed() {
     let file = scenario("theory/arm7-torque-margin.toml");
