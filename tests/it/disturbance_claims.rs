@@ -96,9 +96,10 @@ fn example2_within_the_margin_never_leaves_w_for_any_seed() {
 
 #[test]
 fn example2_above_the_margin_loses_and_regains_the_certificate_for_every_seed() {
-    // |p| <= 1 = 4 x the margin: the file claims that W is left after entry, that the loss is
-    // reported (at least one restarted step), that no step is `failed` (a feasible plan is
-    // always found, the paper's "give up on cost reduction") and that the state stays in X.
+    // |p| <= 1 = 4 x the margin, for 20 s of the 30: the file claims that W is left after
+    // entry, that the loss is reported (at least one restarted step), that every loss episode
+    // is regained within 6 s, that no step is `failed` (a feasible plan is always found, the
+    // paper's "give up on cost reduction") and that the state stays in X.
     let runs = campaign(
         &scenario("theory/example2-random-above-margin.toml"),
         200,

@@ -44,6 +44,8 @@ struct RandomState {
     /// Index of the sample held in `value` (-1: none drawn yet).
     index: i64,
     value: f64,
+    /// Sample cells that start at or after this time are 0 (infinite: no end).
+    end_s: f64,
 }
 
 impl RandomState {
@@ -55,7 +57,7 @@ impl RandomState {
 
     /// Value held on sample cell `j` (`t in [j T, (j+1) T)`).
     fn cell(&mut self, j: i64) -> f64 {
-        if j < 0 {
+        if j < 0 || j as f64 * self.sample_period_s >= self.end_s {
             return 0.0;
         }
         if j < self.index {
@@ -142,6 +144,7 @@ impl Signal {
                     rng: SplitMix64(s.seed),
                     index: -1,
                     value: 0.0,
+                    end_s: s.end_s.unwrap_or(f64::INFINITY),
                 })
             }
             DisturbanceSpec::Decaying(s) => SignalKind::Decaying { scale: s.scale },
@@ -373,6 +376,39 @@ mod tests {
     }
 
     #[test]
+    fn random_with_an_end_is_the_same_signal_up_to_it_and_zero_after() {
+        let spec = |end_s: Option<f64>| {
+            DisturbanceSpec::Random(RandomDisturbance {
+                joint: joint(),
+                link: None,
+                force: None,
+                torque: None,
+                point: None,
+                bound: 1.0,
+                amplitude: 1.0,
+                seed: 3,
+                sample_period_s: 0.1,
+                bandwidth_hz: None,
+                end_s,
+            })
+        };
+        let mut open = Signal::from_spec(&spec(None), Path::new(".")).expect("signal");
+        let mut ended = Signal::from_spec(&spec(Some(1.0)), Path::new(".")).expect("signal");
+        for i in 0..20 {
+            let t = i as f64 * 0.1 + 0.05;
+            let (a, b) = (open.at(0, t), ended.at(0, t));
+            if t < 1.0 {
+                assert_eq!(a, b, "t = {t}");
+            } else {
+                assert_eq!(b, 0.0, "t = {t}");
+            }
+        }
+        // The mean over a step that straddles the end counts only the cell before it.
+        let cell = open.at(0, 0.95);
+        assert!((ended.mean(0, 0.9, 1.1) - cell / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn random_stays_within_its_bound_and_repeats_with_its_seed() {
         let spec = |bw: Option<f64>| {
             DisturbanceSpec::Random(RandomDisturbance {
@@ -386,6 +422,7 @@ mod tests {
                 seed: 7,
                 sample_period_s: 1e-3,
                 bandwidth_hz: bw,
+                end_s: None,
             })
         };
         for bw in [None, Some(5.0)] {

@@ -35,6 +35,7 @@ fn config() -> PlantConfig {
                 seed: 3,
                 sample_period_s: 1e-3,
                 bandwidth_hz: Some(10.0),
+                end_s: None,
             }),
             DisturbanceSpec::Pulse(PulseDisturbance {
                 joint: None,

@@ -167,6 +167,10 @@ disturbance_struct!(
         /// Optional corner frequency of the first-order filter (Hz), > 0.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         bandwidth_hz: Option<f64>,
+        /// Optional end (s), > 0: the samples that start at or after it are 0, so that a
+        /// run can show what follows a disturbance (every lost certificate regained).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        end_s: Option<f64>,
     }
 );
 
@@ -349,6 +353,9 @@ impl DisturbanceSpec {
                 check("sample_period_s", s.sample_period_s, true)?;
                 if let Some(b) = s.bandwidth_hz {
                     check("bandwidth_hz", b, true)?;
+                }
+                if let Some(e) = s.end_s {
+                    check("end_s", e, true)?;
                 }
             }
             DisturbanceSpec::Decaying(s) => check("scale", s.scale, false)?,

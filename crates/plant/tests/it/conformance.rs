@@ -411,6 +411,7 @@ fn busy_config() -> PlantConfig {
                 seed: 42,
                 sample_period_s: 0.002,
                 bandwidth_hz: Some(20.0),
+                end_s: None,
             }),
             pulse_on(None, Some("hand"), 0.2, 0.05, 0.01),
         ],
