@@ -118,6 +118,23 @@ fn example2_above_the_margin_loses_and_regains_the_certificate_for_every_seed() 
     }
 }
 
+/// The torque margin of one joint alone, from `feasible terminal-set --json`'s
+/// `torque_margin` (N m).
+fn joint_margin(tm: &Value, name: &str) -> f64 {
+    let names: Vec<&str> = tm["joints"]
+        .as_array()
+        .unwrap_or_else(|| panic!("joints"))
+        .iter()
+        .map(|v| v.as_str().unwrap_or_default())
+        .collect();
+    let per_joint = vec_f64(&tm["per_joint"], "per_joint");
+    let i = names
+        .iter()
+        .position(|n| *n == name)
+        .unwrap_or_else(|| panic!("no joint {name} in {names:?}"));
+    per_joint[i]
+}
+
 /// Far above the torque margin (sum_j b_j / margin_j = 28.4): the file claims that every lost
 /// certificate is reported and regained within 0.1 s, that no accepted plan misses its
 /// decrease (no certificate violation) and that no step is `failed`, for every seed; and the
@@ -127,20 +144,7 @@ fn arm7_above_the_torque_margin_reports_and_regains_every_lost_certificate() {
     let file = scenario("theory/arm7-torque-above-margin.toml");
     let ts = terminal_set_json(&[&file.to_string_lossy()]);
     let tm = &ts["torque_margin"];
-    let names: Vec<&str> = tm["joints"]
-        .as_array()
-        .unwrap_or_else(|| panic!("joints"))
-        .iter()
-        .map(|v| v.as_str().unwrap_or_default())
-        .collect();
-    let per_joint = vec_f64(&tm["per_joint"], "per_joint");
-    let at = |name: &str| -> f64 {
-        let i = names
-            .iter()
-            .position(|n| *n == name)
-            .unwrap_or_else(|| panic!("no joint {name} in {names:?}"));
-        per_joint[i]
-    };
+    let at = |name: &str| joint_margin(tm, name);
     // The scenario's torques, 12 N m on joint2 and 3 N m on joint4, are above the margin.
     let used = 12.0 / at("joint2") + 3.0 / at("joint4");
     assert!(used > 1.0, "sum b_j / margin_j = {used}");
@@ -180,24 +184,12 @@ fn arm7_torque_margin_is_the_state_margin_through_b_and_holds_w_for_every_seed()
     }
     // The scenario's torques (0.4 N m on joint2, 0.1 N m on joint4) satisfy the joint-box
     // condition sum_j b_j / margin_j <= 1.
-    let names: Vec<&str> = tm["joints"]
-        .as_array()
-        .unwrap_or_else(|| panic!("joints"))
-        .iter()
-        .map(|v| v.as_str().unwrap_or_default())
-        .collect();
-    let per_joint = vec_f64(&tm["per_joint"], "per_joint");
-    let at = |name: &str| -> f64 {
-        let i = names
-            .iter()
-            .position(|n| *n == name)
-            .unwrap_or_else(|| panic!("no joint {name} in {names:?}"));
-        per_joint[i]
-    };
+    let at = |name: &str| joint_margin(tm, name);
     let used = 0.4 / at("joint2") + 0.1 / at("joint4");
     assert!(used <= 1.0, "sum b_j / margin_j = {used}");
     // The norm bound is the worst direction: no joint's own margin is below it.
     let norm = num(&tm["norm_bound"], "norm_bound");
+    let per_joint = vec_f64(&tm["per_joint"], "per_joint");
     assert!(per_joint.iter().all(|&m| m >= norm - 1e-12));
 
     let runs = campaign(&file, 200, &[], "claims-arm7-margin");
