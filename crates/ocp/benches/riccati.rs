@@ -92,7 +92,7 @@ fn solves(_c: &mut Criterion) {
             Status::Infeasible => 1,
             Status::MaxIterations => 2,
             Status::OverBudget => 3,
-            Status::NumericalFailure => 4,
+            Status::NumericalFailure | Status::Accepted => 4,
         }] += 1;
         let ans = clarabel_solve(&plain_case(prob.clone(), x0));
         theirs.push(ans.solve_time_s * 1e6);

@@ -172,9 +172,10 @@ pub fn solve_instance(instance: &Instance) -> Result<Report, OcpError> {
     let status = match out.status {
         Status::Solved => ReportStatus::Solved,
         Status::Infeasible => ReportStatus::Infeasible,
-        Status::MaxIterations | Status::OverBudget | Status::NumericalFailure => {
-            ReportStatus::MaxIterations
-        }
+        Status::MaxIterations
+        | Status::OverBudget
+        | Status::NumericalFailure
+        | Status::Accepted => ReportStatus::MaxIterations,
     };
     Ok(Report {
         status,

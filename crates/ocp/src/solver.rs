@@ -53,6 +53,9 @@ pub enum Status {
     OverBudget,
     /// A Newton matrix lost definiteness in rounding; the best iterate is returned.
     NumericalFailure,
+    /// The caller's test of [`Solver::solve_until`] accepted the current iterate's inputs
+    /// (which are returned as they are, not the best iterate).
+    Accepted,
 }
 
 /// Summary of a solve.
@@ -328,6 +331,21 @@ impl Solver {
     /// # Errors
     /// [`OcpError::Field`] if `x0` or the start has the wrong length or a non-finite entry.
     pub fn solve(&mut self, x0: &[f64], start: Start<'_>) -> Result<Outcome, OcpError> {
+        self.solve_until(x0, start, |_| false)
+    }
+
+    /// [`Self::solve`], offering the inputs `u_0..u_{N-1}` of every iterate after the
+    /// first Newton step to `accept`; the solve stops with [`Status::Accepted`] at the
+    /// first one it takes. A suboptimal controller needs a plan that passes its own checks
+    /// (rolled out on its model), not the optimum, so it stops as soon as one does; the
+    /// solver cannot decide that itself, since its iterates satisfy the dynamics only in
+    /// the limit.
+    pub fn solve_until(
+        &mut self,
+        x0: &[f64],
+        start: Start<'_>,
+        mut accept: impl FnMut(&[f64]) -> bool,
+    ) -> Result<Outcome, OcpError> {
         let t0 = Instant::now();
         let deadline = self.settings.budget.map(|b| t0 + b);
         let (n, m, nn) = (self.n, self.m, self.nn);
@@ -371,6 +389,10 @@ impl Solver {
                 status = Status::Solved;
                 break;
             }
+            if iterations > 0 && accept(&self.u) {
+                status = Status::Accepted;
+                break;
+            }
             if iterations > 0
                 && (self.certifies_infeasibility()
                     || self.duals_diverge(res_p, scale_p, grad_scale))
@@ -392,7 +414,10 @@ impl Solver {
             iterations += 1;
             self.mehrotra_step(mu);
         }
-        if status != Status::Solved && status != Status::Infeasible {
+        if !matches!(
+            status,
+            Status::Solved | Status::Infeasible | Status::Accepted
+        ) {
             self.x.copy_from_slice(&self.best_x);
             self.u.copy_from_slice(&self.best_u);
         }
