@@ -293,6 +293,8 @@ pub mod step_status {
     pub const FALLBACK: u32 = 1 << 3;
     /// The state is outside the declared state constraints.
     pub const STATE_VIOLATION: u32 = 1 << 4;
+    /// The fast (Riccati) solver failed or its plan failed the check, and clarabel ran.
+    pub const SOLVER_FALLBACK: u32 = 1 << 5;
 }
 
 /// Typed view of one [`step_status`] bit, for printing.
@@ -308,16 +310,19 @@ pub enum StepStatus {
     Fallback,
     /// See [`step_status::STATE_VIOLATION`].
     StateViolation,
+    /// See [`step_status::SOLVER_FALLBACK`].
+    SolverFallback,
 }
 
 impl StepStatus {
     /// Every status, in bit order.
-    pub const ALL: [StepStatus; 5] = [
+    pub const ALL: [StepStatus; 6] = [
         StepStatus::DecreaseNotMet,
         StepStatus::SolverLimit,
         StepStatus::StateRefused,
         StepStatus::Fallback,
         StepStatus::StateViolation,
+        StepStatus::SolverFallback,
     ];
 
     /// The bit of this status in [`Diagnostics::status`].
@@ -328,6 +333,7 @@ impl StepStatus {
             StepStatus::StateRefused => step_status::STATE_REFUSED,
             StepStatus::Fallback => step_status::FALLBACK,
             StepStatus::StateViolation => step_status::STATE_VIOLATION,
+            StepStatus::SolverFallback => step_status::SOLVER_FALLBACK,
         }
     }
 
@@ -339,6 +345,7 @@ impl StepStatus {
             StepStatus::StateRefused => "state-refused",
             StepStatus::Fallback => "fallback",
             StepStatus::StateViolation => "state-violation",
+            StepStatus::SolverFallback => "solver-fallback",
         }
     }
 }

@@ -56,8 +56,8 @@ pub mod tracking;
 
 pub use constraint::{BoxConstraints, Terminal, TerminalSet};
 pub use controller::{
-    Controller, DualModeCost, Fallback, LqrController, Mode, MpcProblem, OptimalMpc, SqpOptions,
-    StepReport, SuboptimalMpc, SuboptimalOptions,
+    Controller, DualModeCost, Fallback, LqrController, Mode, MpcProblem, OptimalMpc,
+    RecomputeSolver, SqpOptions, StepReport, SuboptimalMpc, SuboptimalOptions,
 };
 pub use cost::QuadraticCost;
 pub use design::{

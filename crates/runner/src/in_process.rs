@@ -48,6 +48,12 @@ pub fn status_bits(report: &StepReport, bounds: &BoxBounds, x: &[f64]) -> u32 {
     if bounds.state_violation(x) > 0.0 {
         s |= step_status::STATE_VIOLATION;
     }
+    if report.over_budget {
+        s |= step_status::SOLVER_LIMIT;
+    }
+    if report.fallback_solve {
+        s |= step_status::SOLVER_FALLBACK;
+    }
     s
 }
 

@@ -12,7 +12,8 @@ use feasible_mpc::{
 };
 use feasible_scenario::{
     Algorithm, BoxBounds, ComputeDelay, Constraints, Fallback, LocalLaw, ModelSpec, PaperModel,
-    PlantKind, ReferenceSpec, Scenario, SolveMode, StepMode, TerminalSet, UrdfModel,
+    PlantKind, RecomputeSolver, ReferenceSpec, Scenario, SolveMode, StepMode, TerminalSet,
+    UrdfModel,
 };
 use nalgebra::DMatrix;
 
@@ -446,6 +447,13 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         candidates: c.candidates,
         fast_solve: c.solve != SolveMode::Exact,
         early_stop: c.solve == SolveMode::Early,
+        solver: match c.solver {
+            RecomputeSolver::Riccati => feasible_mpc::RecomputeSolver::Riccati,
+            RecomputeSolver::Clarabel => feasible_mpc::RecomputeSolver::Clarabel,
+        },
+        budget: c
+            .budget_us
+            .map(|us| std::time::Duration::from_secs_f64(us * 1e-6)),
         ..SuboptimalOptions::default()
     };
     let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;

@@ -428,6 +428,8 @@ impl RunSink {
             input_violation: bounds.input_violation(st.u),
             certificate_ok: st.status & feasible_ipc::step_status::DECREASE_NOT_MET == 0,
             solve_time_us: st.solve_time_us,
+            over_budget: st.status & step_status::SOLVER_LIMIT != 0,
+            fallback_solve: st.status & step_status::SOLVER_FALLBACK != 0,
         });
         if self.robot.is_some() && !st.target.is_empty() {
             self.builder.push_tracking(st.t, st.q, st.qd, st.target);

@@ -306,6 +306,13 @@ pub struct RunSummary {
     /// Percentiles of the one-step model error (`null` when none was pushed).
     #[serde(default)]
     pub model_error: Option<SolveTimes>,
+    /// Steps whose recompute ran out of its time budget (`[controller] budget_us`).
+    #[serde(default)]
+    pub over_budget: u64,
+    /// Steps where the Riccati solver failed or its plan failed the check and clarabel was
+    /// asked instead.
+    #[serde(default)]
+    pub fallback_solves: u64,
 }
 
 impl RunSummary {
@@ -532,6 +539,10 @@ pub struct StepSample {
     pub certificate_ok: bool,
     /// Controller time for the step, microseconds.
     pub solve_time_us: f64,
+    /// The step's recompute ran out of its time budget (`[controller] budget_us`).
+    pub over_budget: bool,
+    /// The fast (Riccati) solver failed or its plan failed the check, and clarabel ran.
+    pub fallback_solve: bool,
 }
 
 /// The state after the last step.
@@ -655,6 +666,8 @@ impl SummaryBuilder {
         let first = s_.steps == 0;
         s_.steps += 1;
         s_.counts.bump(s.mode);
+        s_.over_budget += u64::from(s.over_budget);
+        s_.fallback_solves += u64::from(s.fallback_solve);
         if s_.entered_terminal_set_at_s.is_some() {
             s_.steps_after_entry += 1;
             if !s.in_terminal_set {
@@ -765,6 +778,8 @@ mod tests {
             input_violation: 0.0,
             certificate_ok: true,
             solve_time_us: f64::from(k + 1),
+            over_budget: false,
+            fallback_solve: false,
         }
     }
 

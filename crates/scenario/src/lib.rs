@@ -66,8 +66,9 @@ pub use expect::{
 pub use spec::{
     Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, DisturbanceSpec, Fallback,
     JointLimits, LinearModel, LocalLaw, ModelSpec, OutsideLimits, PaperModel, PaperModelSpec,
-    PlantKind, PlantSpec, RealtimeSpec, ReferenceSpec, SafeFallback, Scenario, SchedPolicy,
-    ScheduleSpec, SolveMode, TerminalSet, TerminalSpec, Trajectory, UrdfModel, Waypoint,
+    PlantKind, PlantSpec, RealtimeSpec, RecomputeSolver, ReferenceSpec, SafeFallback, Scenario,
+    SchedPolicy, ScheduleSpec, SolveMode, TerminalSet, TerminalSpec, Trajectory, UrdfModel,
+    Waypoint,
 };
 pub use spec::{
     DEFAULT_CONTROLLER_PRIORITY, DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING,

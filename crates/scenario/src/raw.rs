@@ -11,7 +11,7 @@ use toml::Spanned;
 
 use crate::spec::{
     Algorithm, ComputeDelay, Fallback, LocalLaw, OutsideLimits, PaperModel, PlantKind,
-    SafeFallback, SchedPolicy, SolveMode,
+    RecomputeSolver, SafeFallback, SchedPolicy, SolveMode,
 };
 use crate::values::{CountRange, FlexVec, Weight};
 
@@ -136,6 +136,8 @@ pub(crate) struct RawController {
     pub fallback: Option<Spanned<Fallback>>,
     pub candidates: Option<Spanned<bool>>,
     pub solve: Option<Spanned<SolveMode>>,
+    pub solver: Option<Spanned<RecomputeSolver>>,
+    pub budget_us: Option<Spanned<f64>>,
     pub compute_delay: Option<Spanned<ComputeDelay>>,
 }
 

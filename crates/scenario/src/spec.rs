@@ -573,6 +573,23 @@ pub enum SolveMode {
     Early,
 }
 
+/// Which solver runs the suboptimal controller's recompute, `[controller] solver`
+/// (`feasible_mpc::RecomputeSolver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RecomputeSolver {
+    /// The Riccati interior-point method of `feasible-ocp`, clarabel as its fallback (the
+    /// default; a polytope `W` uses clarabel alone).
+    #[default]
+    Riccati,
+    /// clarabel only.
+    Clarabel,
+}
+
+/// Largest `[controller] budget_us` (one second: beyond it a budget caps nothing a
+/// controller period could use).
+pub const MAX_BUDGET_US: f64 = 1e6;
+
 /// When the control computed from state `k` is applied, `[controller] compute_delay`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -736,6 +753,10 @@ pub struct ControllerSpec {
     pub candidates: bool,
     /// How the recompute is solved (`exact` by default).
     pub solve: SolveMode,
+    /// Which solver runs the recompute (`riccati` by default).
+    pub solver: RecomputeSolver,
+    /// Time the recompute of one step may take, microseconds (`None`: no limit).
+    pub budget_us: Option<f64>,
     /// Whether the controller computes one period ahead (`none` by default).
     pub compute_delay: ComputeDelay,
 }

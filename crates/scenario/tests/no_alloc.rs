@@ -72,6 +72,8 @@ fn the_summary_pushes_do_not_allocate_within_the_reserved_steps() {
                 input_violation: 0.0,
                 certificate_ok: true,
                 solve_time_us: 10.0,
+                over_budget: false,
+                fallback_solve: false,
             });
             b.push_tracking(t_s, &q, &qd, &target);
             b.push_model_error(1e-3);

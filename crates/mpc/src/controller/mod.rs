@@ -9,16 +9,18 @@
 mod lqr_law;
 mod optimal;
 mod plan;
+mod riccati;
 mod sqp;
 mod suboptimal;
 
 pub use lqr_law::LqrController;
 pub use optimal::{DualModeCost, OptimalMpc};
 pub use plan::{LOCAL_INVARIANCE_MARGIN, MpcProblem, PlanEval};
+pub use riccati::{RICCATI_FAST_TOLERANCE, RICCATI_TOLERANCE};
 pub use sqp::SqpOptions;
 pub use suboptimal::{
     EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL, EARLY_TOL_DECREASE, EARLY_TOL_FLOOR,
-    EARLY_TOL_RESTART, Fallback, SuboptimalMpc, SuboptimalOptions,
+    EARLY_TOL_RESTART, Fallback, RecomputeSolver, SuboptimalMpc, SuboptimalOptions,
 };
 
 use crate::error::MpcError;
@@ -86,6 +88,10 @@ pub struct StepReport {
     pub solver_time_s: f64,
     /// An improvement step replaced the plan by a cheaper one that passed every check.
     pub improved: bool,
+    /// The step's recompute ran out of its time budget (`SuboptimalOptions::budget`).
+    pub over_budget: bool,
+    /// The Riccati solver failed or its plan failed the check, and clarabel was asked.
+    pub fallback_solve: bool,
     /// Level of the current state in the terminal set of the (admissible) target, `<= 1`
     /// inside (tracking controllers; NaN for the regulators, whose loop computes it from
     /// the fixed `W`).
@@ -125,6 +131,8 @@ impl StepReport {
         self.solver_iterations = other.solver_iterations;
         self.solver_time_s = other.solver_time_s;
         self.improved = other.improved;
+        self.over_budget = other.over_budget;
+        self.fallback_solve = other.fallback_solve;
         self.state_level = other.state_level;
         copy(&mut self.target, &other.target);
         copy(&mut self.steady_state, &other.steady_state);
@@ -148,6 +156,8 @@ impl StepReport {
             solver_iterations: 0,
             solver_time_s: 0.0,
             improved: false,
+            over_budget: false,
+            fallback_solve: false,
             state_level: f64::NAN,
             target: Vec::new(),
             steady_state: Vec::new(),

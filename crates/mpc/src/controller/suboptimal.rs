@@ -44,9 +44,12 @@
 //! warm start this is done only when `||x_N||_inf <= 1e-9` (rounding), never to absorb a
 //! disturbance.
 
+use std::time::{Duration, Instant};
+
 use nalgebra::DMatrix;
 
 use super::plan::{MpcProblem, PlanEval};
+use super::riccati::{RICCATI_FAST_TOLERANCE, RICCATI_TOLERANCE, RiccatiPlanner};
 use super::sqp::{SqpOptions, SqpPlanner};
 use super::{Controller, Mode, StepReport, check_state};
 use crate::constraint::{Terminal, TerminalSet};
@@ -54,6 +57,7 @@ use crate::cost::quad_form;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
+use feasible_ocp::Status;
 
 /// Register block of the local law's `u = -K x` in the closed-loop rollout.
 const LOCAL_LANES: usize = 8;
@@ -68,6 +72,18 @@ pub enum Fallback {
     SaturatedGuess,
     /// The local law `h_L(x)` saturated into `U` (0 for classical MPC).
     SaturatedLocalLaw,
+}
+
+/// Which solver runs the recompute of a linear model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum RecomputeSolver {
+    /// The structure-exploiting interior-point method of `feasible-ocp` (a Riccati
+    /// recursion per Newton step), with clarabel as the fallback when it fails or its plan
+    /// fails the check; a polytope `W`, which it cannot express, uses clarabel alone.
+    #[default]
+    Riccati,
+    /// clarabel only (the conic form of [`crate::qp`]).
+    Clarabel,
 }
 
 /// Tuning of the suboptimal controllers.
@@ -124,6 +140,23 @@ pub struct SuboptimalOptions {
     /// by default, 16 of the 17 scenarios pass. The exception is `arm7/mass-error`, whose
     /// restarts move from 0.35 s to 0.34 s and 0.36 s, so `fails_at_s = 0.35` fails.
     pub early_stop: bool,
+    /// The recompute's solver (linear models; nonlinear models use the SQP search).
+    /// [`RecomputeSolver::Riccati`] solves to [`RICCATI_TOLERANCE`]
+    /// ([`RICCATI_FAST_TOLERANCE`] with [`Self::fast_solve`]); with [`Self::early_stop`] it
+    /// offers every iterate to the plan check and stops at the first that passes. When it
+    /// fails, or its plan fails the check, the clarabel stages above run
+    /// ([`StepReport::fallback_solve`]); when it declares the problem infeasible, they do
+    /// not (its verdicts agree with clarabel's on the seeded instances of `feasible-ocp`'s
+    /// tests).
+    pub solver: RecomputeSolver,
+    /// Time the recompute of one step may take, from the start of the step (`None`: no
+    /// limit). The Riccati solve stops when it runs out and its best iterate is checked like
+    /// any plan; no clarabel solve starts after it. A step whose search ends after the
+    /// budget is flagged ([`StepReport::over_budget`]); the step then takes what the
+    /// algorithm allows without a solve: a feasible plan already checked (`restarted`), or
+    /// the declared [`Fallback`] (`failed`). A clarabel solve is not interrupted, so a step
+    /// that falls back to it can end past its budget; it is flagged the same way.
+    pub budget: Option<Duration>,
 }
 
 /// Early-stop tolerance (clarabel's relative primal residual) of the decrease problem.
@@ -159,6 +192,8 @@ impl Default for SuboptimalOptions {
             candidates: true,
             fast_solve: false,
             early_stop: false,
+            solver: RecomputeSolver::Riccati,
+            budget: None,
         }
     }
 }
@@ -170,6 +205,9 @@ enum Planner {
         /// Reduced-accuracy versions of `decrease` and `restart`, tried first.
         fast: Option<(Box<ConicMpc>, Box<ConicMpc>)>,
         improve: Option<Box<ConicMpc>>,
+        /// The Riccati solver, tried before every clarabel solve
+        /// ([`RecomputeSolver::Riccati`]).
+        riccati: Option<Box<RiccatiPlanner>>,
     },
     Sqp(Box<SqpPlanner>),
 }
@@ -212,6 +250,8 @@ pub struct SuboptimalMpc<M> {
     /// Current early-stop tolerances `[decrease, restart]`: start at the constants, and
     /// each early plan that fails the check divides its problem's tolerance by 10.
     early_tol: [f64; 2],
+    /// End of the current step's recompute budget ([`SuboptimalOptions::budget`]).
+    deadline: Option<Instant>,
 }
 
 impl<M> std::fmt::Debug for SuboptimalMpc<M> {
@@ -237,6 +277,49 @@ enum Stage {
 /// The plan passes (7), the stability constraint and, when there is a bound, the decrease.
 fn meets(e: &PlanEval, bound: Option<f64>, tol: f64) -> bool {
     e.feasible && bound.is_none_or(|b| e.phi <= b + tol)
+}
+
+/// [`SuboptimalMpc::polish`] on borrowed parts (usable while the planner is borrowed).
+fn polish_plan<M: PredictionModel>(
+    g: Option<&DMatrix<f64>>,
+    problem: &MpcProblem<M>,
+    x0: &[f64],
+    plan: &mut [f64],
+    states: &mut [f64],
+    limit: f64,
+) {
+    let Some(g) = g else { return };
+    let (n, nh) = (problem.nx(), problem.horizon);
+    if !crate::model::rollout(&problem.model, x0, plan, states) {
+        return;
+    }
+    let x_n = &states[nh * n..(nh + 1) * n];
+    if x_n.iter().any(|v| v.abs() > limit) {
+        return;
+    }
+    let rows = g.nrows();
+    let gs = g.as_slice();
+    for (r, v) in plan.iter_mut().enumerate().take(rows) {
+        let mut s = 0.0;
+        for (c, xc) in x_n.iter().enumerate() {
+            s += gs[r + c * rows] * xc;
+        }
+        *v -= s;
+    }
+}
+
+/// What the Riccati solve of one recompute came to.
+enum RiccatiVerdict {
+    /// A plan in `work` that passed the check.
+    Accepted(PlanEval),
+    /// The bound is out of reach before any solve (below `x_0'Qx_0` once tightened).
+    Unreachable,
+    /// The solver declared the problem infeasible. clarabel is still asked: on a decrease
+    /// bound at the edge of feasibility (arm7 `mass-error`, `random-noise`) the solver's
+    /// diverging-duals test fired where clarabel found plans that passed the check.
+    Infeasible,
+    /// No plan that passes the check: clarabel is asked (the fallback).
+    Failed,
 }
 
 fn validate_opts(opts: &SuboptimalOptions) -> Result<(), MpcError> {
@@ -333,11 +416,23 @@ impl SuboptimalMpc<LinearModel> {
             Terminal::Origin => origin_projection(&problem.model, nh),
             Terminal::Set { .. } => None,
         };
+        let riccati = match opts.solver {
+            RecomputeSolver::Riccati => {
+                let tol = if opts.fast_solve {
+                    RICCATI_FAST_TOLERANCE
+                } else {
+                    RICCATI_TOLERANCE
+                };
+                RiccatiPlanner::new(&problem, tol, opts.max_solver_iterations)?.map(Box::new)
+            }
+            RecomputeSolver::Clarabel => None,
+        };
         let planner = Planner::Conic {
             decrease: Box::new(decrease),
             restart: Box::new(restart),
             fast,
             improve,
+            riccati,
         };
         // The minimum-norm terminal correction: early plans (with the early stop) and the
         // solver-free candidates (with candidates) whose x_N ends outside the ellipsoid.
@@ -425,6 +520,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             early_tried: 0,
             early_passed: 0,
             early_tol: [EARLY_TOL_DECREASE, EARLY_TOL_RESTART],
+            deadline: None,
         }
     }
 
@@ -450,24 +546,78 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
     /// if `||x_N||_inf <= limit` (the warm start uses a rounding-level limit so that a
     /// disturbance is never silently absorbed into a "warm start").
     fn polish(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64], limit: f64) {
-        let Some(g) = &self.polish else { return };
-        let (n, nh) = (self.problem.nx(), self.problem.horizon);
-        if !crate::model::rollout(&self.problem.model, x0, plan, states) {
-            return;
-        }
-        let x_n = &states[nh * n..(nh + 1) * n];
-        if x_n.iter().any(|v| v.abs() > limit) {
-            return;
-        }
-        let rows = g.nrows();
-        let gs = g.as_slice();
-        for (r, v) in plan.iter_mut().enumerate().take(rows) {
-            let mut s = 0.0;
-            for (c, xc) in x_n.iter().enumerate() {
-                s += gs[r + c * rows] * xc;
+        polish_plan(self.polish.as_ref(), &self.problem, x0, plan, states, limit);
+    }
+
+    /// The Riccati solve of the recompute into `work`, each iterate offered to the plan
+    /// check when [`SuboptimalOptions::early_stop`] is on. Returns the verdict, the Newton
+    /// steps, the time, and whether the budget ran out.
+    fn riccati_search(
+        &mut self,
+        x: &[f64],
+        bound: Option<f64>,
+        tol: f64,
+    ) -> (RiccatiVerdict, u32, f64, bool) {
+        let early = self.opts.early_stop;
+        let budget = self
+            .deadline
+            .map(|d| d.saturating_duration_since(Instant::now()));
+        let Self {
+            planner,
+            problem,
+            polish,
+            work,
+            work_states,
+            guess,
+            ..
+        } = self;
+        let Planner::Conic {
+            riccati: Some(rp), ..
+        } = planner
+        else {
+            return (RiccatiVerdict::Failed, 0, 0.0, false);
+        };
+        let mut accepted: Option<PlanEval> = None;
+        let out = rp.solve(x, guess, bound, budget, |u| {
+            if !early || u.len() != work.len() {
+                return false;
             }
-            *v -= s;
-        }
+            work.copy_from_slice(u);
+            polish_plan(
+                polish.as_ref(),
+                problem,
+                x,
+                work,
+                work_states,
+                f64::INFINITY,
+            );
+            let e = problem.evaluate(x, work, work_states);
+            let ok = meets(&e, bound, tol);
+            if ok {
+                accepted = Some(e);
+            }
+            ok
+        });
+        let out_of_time = out.status == Some(Status::OverBudget);
+        let verdict = match (out.status, accepted) {
+            (Some(Status::Accepted), Some(e)) => RiccatiVerdict::Accepted(e),
+            (None, _) if out.unreachable => RiccatiVerdict::Unreachable,
+            (None, _) => RiccatiVerdict::Failed,
+            (Some(Status::Infeasible), _) => RiccatiVerdict::Infeasible,
+            (Some(_), _) => {
+                let u = rp.inputs(bound.is_some());
+                if u.len() == self.work.len() {
+                    self.work.copy_from_slice(u);
+                    match self.accept_work(x, bound, tol, f64::INFINITY) {
+                        Some(e) => RiccatiVerdict::Accepted(e),
+                        None => RiccatiVerdict::Failed,
+                    }
+                } else {
+                    RiccatiVerdict::Failed
+                }
+            }
+        };
+        (verdict, out.iterations, out.time_s, out_of_time)
     }
 
     /// Run the configured planner from `guess` into `work`; returns (found, early, iters,
@@ -519,6 +669,29 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         let has_fast = matches!(self.planner, Planner::Conic { fast: Some(_), .. });
         let early_on = has_fast && self.opts.early_stop;
         let (mut iters, mut time) = (0, 0.0);
+        if matches!(
+            self.planner,
+            Planner::Conic {
+                riccati: Some(_),
+                ..
+            }
+        ) {
+            let (verdict, it, t, out_of_time) = self.riccati_search(x, bound, tol);
+            iters += it;
+            time += t;
+            let past = self.deadline.is_some_and(|d| Instant::now() >= d);
+            if out_of_time || past {
+                self.report.over_budget = true;
+            }
+            match verdict {
+                RiccatiVerdict::Accepted(e) => return (Some(e), iters, time),
+                RiccatiVerdict::Unreachable => return (None, iters, time),
+                _ if out_of_time || past => return (None, iters, time),
+                RiccatiVerdict::Infeasible | RiccatiVerdict::Failed => {
+                    self.report.fallback_solve = true
+                }
+            }
+        }
         // An early-stop solve that ran to clarabel's own termination (converged, infeasible
         // or failed) is exactly the fast solve: that is then not run again.
         let mut skip_fast = !has_fast;
@@ -547,8 +720,14 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
                     *t = (*t * 0.1).max(EARLY_TOL_FLOOR);
                 }
             }
+            if self.deadline.is_some_and(|d| Instant::now() >= d) {
+                self.report.over_budget = true;
+            }
             if let Some(e) = accepted {
                 return (Some(e), iters, time);
+            }
+            if self.report.over_budget {
+                break;
             }
             if stage == Stage::Early && !early {
                 skip_fast = true;
@@ -730,6 +909,9 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         self.report.improved = false;
         self.report.solver_iterations = 0;
         self.report.solver_time_s = 0.0;
+        self.report.over_budget = false;
+        self.report.fallback_solve = false;
+        self.deadline = self.opts.budget.map(|b| Instant::now() + b);
         // Algorithm 2, inside W: the local law.
         if self.problem.terminal.set().is_some_and(|w| w.contains(x)) {
             // The plan is still rolled out for the report (plan, predicted states); its
@@ -835,7 +1017,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             self.work_states.copy_from_slice(&self.spare_states);
             outcome = Some((Mode::Restarted, e));
         }
-        if outcome.is_none() {
+        if outcome.is_none() && !self.report.over_budget {
             let (found, it, t) = self.search_checked(x, None, tol);
             iters += it;
             time += t;
@@ -864,6 +1046,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         };
         // Optional improvement under an iteration budget; never accepts a failing plan.
         if mode != Mode::Failed
+            && !self.report.over_budget
             && let Planner::Conic {
                 improve: Some(imp), ..
             } = &mut self.planner

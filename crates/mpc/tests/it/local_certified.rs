@@ -185,6 +185,7 @@ fn early_stop_plans_are_checked_before_acceptance() {
         candidates: false,
         fast_solve: true,
         early_stop: true,
+        solver: feasible_mpc::RecomputeSolver::Clarabel,
         ..SuboptimalOptions::default()
     };
     let mut c = SuboptimalMpc::new_linear(p.clone(), opts).unwrap();

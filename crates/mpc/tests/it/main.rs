@@ -10,6 +10,7 @@ mod example2;
 mod local_certified;
 mod nominal_prop;
 mod optimal_qp;
+mod riccati_recompute;
 mod robot;
 mod robot_certify;
 mod terminal_sets;

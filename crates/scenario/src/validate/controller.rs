@@ -152,6 +152,46 @@ pub(super) fn validate_controller(
         Some(sm) => *sm.get_ref(),
         None => SolveMode::default(),
     };
+    let solver = match &c.solver {
+        Some(sv) if !algorithm.is_suboptimal() && *sv.get_ref() != RecomputeSolver::default() => {
+            cx.err(
+                Kind::Conflict,
+                &sv.span(),
+                "controller.solver",
+                "only the suboptimal algorithms have a recompute (the optimal baselines \
+                 solve with clarabel)",
+            );
+            RecomputeSolver::default()
+        }
+        Some(sv) => *sv.get_ref(),
+        None => RecomputeSolver::default(),
+    };
+    let budget_us = match &c.budget_us {
+        Some(b) if !algorithm.is_suboptimal() => {
+            cx.err(
+                Kind::Conflict,
+                &b.span(),
+                "controller.budget_us",
+                "only the suboptimal algorithms have a recompute to budget",
+            );
+            None
+        }
+        Some(b) => {
+            let v = *b.get_ref();
+            if v.is_finite() && v > 0.0 && v <= MAX_BUDGET_US {
+                Some(v)
+            } else {
+                cx.err(
+                    Kind::Range,
+                    &b.span(),
+                    "controller.budget_us",
+                    &format!("must be a time in (0, {MAX_BUDGET_US}] microseconds, got {v}"),
+                );
+                None
+            }
+        }
+        None => None,
+    };
     let compute_delay = c
         .compute_delay
         .as_ref()
@@ -169,6 +209,8 @@ pub(super) fn validate_controller(
         fallback,
         candidates,
         solve,
+        solver,
+        budget_us,
         compute_delay,
     })
 }

@@ -35,8 +35,9 @@ use crate::raw::{
 use crate::robot::{RobotFault, RobotInfo, load_robot};
 use crate::spec::{
     Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, Fallback, JointLimits,
-    LinearModel, LocalLaw, ModelSpec, OutsideLimits, PaperModelSpec, PlantKind, PlantSpec,
-    ReferenceSpec, Scenario, SolveMode, TerminalSet, TerminalSpec, UrdfModel,
+    LinearModel, LocalLaw, MAX_BUDGET_US, ModelSpec, OutsideLimits, PaperModelSpec, PlantKind,
+    PlantSpec, RecomputeSolver, ReferenceSpec, Scenario, SolveMode, TerminalSet, TerminalSpec,
+    UrdfModel,
 };
 use crate::values::{FlexVec, Weight};
 
