@@ -312,6 +312,9 @@ pub struct BenchSettings {
     /// ratios (each run's ratio as defined in [`BenchReport::ratio_optimal_over_suboptimal`]);
     /// the first run gives the rows. 1: a single run.
     pub ratio_repeats: usize,
+    /// States of the recompute comparison per (robot, horizon) (see
+    /// [`run_recompute_case`]; 0: none).
+    pub recompute_states: usize,
 }
 
 impl BenchSettings {
@@ -327,6 +330,7 @@ impl BenchSettings {
             fast_solve: true,
             early_stop: true,
             ratio_repeats: 5,
+            recompute_states: 1000,
         }
     }
 
@@ -336,6 +340,7 @@ impl BenchSettings {
             steps: 60,
             pulse_every: 30,
             ratio_repeats: 1,
+            recompute_states: 12,
             ..Self::full()
         }
     }
@@ -349,7 +354,8 @@ pub struct Row {
     /// Horizon `N`.
     pub horizon: usize,
     /// `suboptimal-warm-start`, `suboptimal-local`, `suboptimal-candidate`,
-    /// `suboptimal-recompute`, `optimal-classical`, `optimal-dual-mode`.
+    /// `suboptimal-recompute`, `optimal-classical`, `optimal-dual-mode`, `recompute-fast`,
+    /// `recompute-clarabel` ([`run_recompute_case`]), `tracking-*`.
     pub path: &'static str,
     /// Number of timed steps.
     pub samples: usize,
@@ -443,6 +449,8 @@ pub struct BenchReport {
     pub terminal_sets: Vec<TerminalRow>,
     /// The tracking controller's step times beside the regulator's (one per robot).
     pub tracking: Vec<TrackingRow>,
+    /// The recompute on the Riccati solver against clarabel, per (robot, horizon).
+    pub recompute: Vec<RecomputeRow>,
     /// How the runs were made (plant, disturbance, build).
     pub method: String,
 }
@@ -620,6 +628,28 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// `iterations:count` pairs of the non-empty bins (the last bin is "or more").
+fn histogram_text(h: &[usize]) -> String {
+    let last = h.len().saturating_sub(1);
+    let parts: Vec<String> = h
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c > 0)
+        .map(|(i, c)| {
+            if i == last {
+                format!("{i}+:{c}")
+            } else {
+                format!("{i}:{c}")
+            }
+        })
+        .collect();
+    if parts.is_empty() {
+        "-".into()
+    } else {
+        parts.join(" ")
+    }
+}
+
 /// Per-path statistics of a list of durations in seconds (`None` when empty).
 fn stats(robot: &str, horizon: usize, path: &'static str, times: &mut [f64]) -> Row {
     times.sort_by(f64::total_cmp);
@@ -676,6 +706,9 @@ pub struct RunResult {
     pub rows: Vec<Row>,
     /// The mean-time comparison.
     pub ratio: RatioRow,
+    /// The run's states `x_0..x_{K-1}`, stage-major (the recompute comparison starts
+    /// from them).
+    pub states: Vec<f64>,
 }
 
 /// Run one (robot, horizon) comparison.
@@ -873,7 +906,151 @@ pub fn run_case(
         classical_failed,
         early_stop_checked_passed: [early_counts.0, early_counts.1],
     };
-    Ok(RunResult { rows, ratio })
+    Ok(RunResult {
+        rows,
+        ratio,
+        states: xs,
+    })
+}
+
+/// The recompute of one (robot, horizon) on the Riccati solver against clarabel.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RecomputeRow {
+    /// Robot name.
+    pub robot: String,
+    /// Horizon `N`.
+    pub horizon: usize,
+    /// States offered (each a kick away from a state of the disturbed run).
+    pub states: usize,
+    /// Steps both controllers settled with a solve (the timed samples of the two rows).
+    pub samples: usize,
+    /// Median step of the Riccati controller over clarabel's median (the speed-up).
+    pub speedup_median: f64,
+    /// Riccati steps that asked clarabel (its plan failed the check or it failed).
+    pub fallback_solves: usize,
+    /// Newton steps of the Riccati steps that did not fall back: `histogram[i]` steps took
+    /// `i` (the last bin: that many or more).
+    pub iteration_histogram: Vec<usize>,
+    /// Steps whose mode differed between the two controllers.
+    pub mode_mismatches: usize,
+}
+
+/// Largest bin of [`RecomputeRow::iteration_histogram`].
+const MAX_ITER_BIN: usize = 30;
+
+/// Time the recompute on the same states with the Riccati solver (`recompute-fast`) and
+/// with clarabel alone (`recompute-clarabel`): for state `i` (cycling through `run_states`,
+/// the states of the disturbed run) each controller is reset, steps once there (its time-0
+/// plan) and is then stepped, timed, at the model's successor under that plan plus a kick
+/// `w = s B r` with `w'Pw = pulse_level alpha` (`r` seeded), so that the shifted plan
+/// misses the decrease and the step recomputes. Candidates are off so that every such step
+/// reaches a solver; both follow the settings' `fast_solve` and `early_stop`. A step is a
+/// sample when both controllers ran a solver on it (the successor state comes from the
+/// Riccati controller's plan, and both see it).
+pub fn run_recompute_case(
+    problem: &RobotProblem,
+    horizon: usize,
+    settings: &BenchSettings,
+    run_states: &[f64],
+) -> Result<(RecomputeRow, [Row; 2]), BenchError> {
+    let name = problem.name.as_str();
+    let mpc_err = |source| BenchError::Mpc {
+        robot: name.into(),
+        horizon,
+        source,
+    };
+    let opts = |solver| SuboptimalOptions {
+        mu: settings.mu,
+        fast_solve: settings.fast_solve,
+        early_stop: settings.fast_solve && settings.early_stop,
+        candidates: false,
+        solver,
+        ..SuboptimalOptions::default()
+    };
+    let mut fast = SuboptimalMpc::new_linear(
+        problem.dual_mode(horizon),
+        opts(crate::controller::RecomputeSolver::Riccati),
+    )
+    .map_err(mpc_err)?;
+    let mut reference = SuboptimalMpc::new_linear(
+        problem.dual_mode(horizon),
+        opts(crate::controller::RecomputeSolver::Clarabel),
+    )
+    .map_err(mpc_err)?;
+    let (n, m) = (problem.model.nx(), problem.model.nu());
+    let (a, b) = (problem.model.a(), problem.model.b());
+    let (p_mat, alpha) = match problem.terminal.set() {
+        Some(TerminalSet::Ellipsoid { p, alpha }) => (Some(p), *alpha),
+        _ => (None, 1.0),
+    };
+    let mut rng = Rng(settings.seed ^ 0x5eed);
+    let (mut t_fast, mut t_ref) = (Vec::new(), Vec::new());
+    let mut hist = vec![0usize; MAX_ITER_BIN + 1];
+    let (mut fallbacks, mut mismatches) = (0, 0);
+    let mut next = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    let count = run_states.len() / n.max(1);
+    for i in 0..settings.recompute_states {
+        if count == 0 {
+            break;
+        }
+        let x = &run_states[(i % count) * n..(i % count + 1) * n];
+        fast.reset();
+        reference.reset();
+        let u0 = fast.step(x).map_err(mpc_err)?.control.clone();
+        reference.step(x).map_err(mpc_err)?;
+        for (j, wj) in w.iter_mut().enumerate() {
+            *wj = 0.0;
+            for l in 0..m {
+                *wj += b[(j, l)] * rng.sym();
+            }
+        }
+        if let Some(p) = p_mat {
+            let level = quad_form(p, &w);
+            if level > 0.0 {
+                let s = (settings.pulse_level * alpha / level).sqrt();
+                w.iter_mut().for_each(|v| *v *= s);
+            }
+        }
+        for (j, xn) in next.iter_mut().enumerate() {
+            *xn = (0..n).map(|l| a[(j, l)] * x[l]).sum::<f64>()
+                + (0..m).map(|l| b[(j, l)] * u0[l]).sum::<f64>()
+                + w[j];
+        }
+        let (rf, tf) = time(|| {
+            fast.step(&next)
+                .map(|r| (r.mode, r.solver_iterations, r.fallback_solve))
+        });
+        let (mode_f, iters_f, fell_back) = rf.map_err(mpc_err)?;
+        let (rr, tr) = time(|| reference.step(&next).map(|r| (r.mode, r.solver_iterations)));
+        let (mode_r, iters_r) = rr.map_err(mpc_err)?;
+        if iters_f == 0 || iters_r == 0 {
+            continue;
+        }
+        t_fast.push(tf);
+        t_ref.push(tr);
+        mismatches += usize::from(mode_f != mode_r);
+        if fell_back {
+            fallbacks += 1;
+        } else {
+            hist[(iters_f as usize).min(MAX_ITER_BIN)] += 1;
+        }
+    }
+    let rows = [
+        stats(name, horizon, "recompute-fast", &mut t_fast),
+        stats(name, horizon, "recompute-clarabel", &mut t_ref),
+    ];
+    let row = RecomputeRow {
+        robot: name.into(),
+        horizon,
+        states: settings.recompute_states,
+        samples: rows[0].samples,
+        speedup_median: rows[1].median_us / rows[0].median_us,
+        fallback_solves: fallbacks,
+        iteration_histogram: hist,
+        mode_mismatches: mismatches,
+    };
+    Ok((row, rows))
 }
 
 /// Run every (robot, horizon) pair and assemble the report. `robots` are the loaded URDFs
@@ -887,6 +1064,7 @@ pub fn run(
     let mut ratios = Vec::new();
     let mut terminal_sets = Vec::new();
     let mut problems = Vec::new();
+    let mut recompute = Vec::new();
     for (case, robot) in robots {
         let problem = RobotProblem::new(case, robot)?;
         terminal_sets.push(TerminalRow {
@@ -899,6 +1077,11 @@ pub fn run(
             let r = run_case(&problem, h, settings)?;
             rows.extend(r.rows);
             ratios.push(r.ratio);
+            if settings.recompute_states > 0 {
+                let (rec, rec_rows) = run_recompute_case(&problem, h, settings, &r.states)?;
+                rows.extend(rec_rows);
+                recompute.push(rec);
+            }
         }
         problems.push(problem);
     }
@@ -977,6 +1160,7 @@ pub fn run(
         ratios,
         terminal_sets,
         tracking,
+        recompute,
         method,
     })
 }
@@ -1080,6 +1264,20 @@ impl BenchReport {
                 t.tracking_recompute_median_us,
                 t.regulator_recompute_median_us,
                 t.modes
+            );
+        }
+        for r in &self.recompute {
+            let _ = writeln!(
+                s,
+                "recompute {:<8} N={}: Riccati x{:.1} faster than clarabel (median, {} of {} states recomputed by both), {} clarabel fallbacks, {} mode mismatches, Newton steps {}",
+                r.robot,
+                r.horizon,
+                r.speedup_median,
+                r.samples,
+                r.states,
+                r.fallback_solves,
+                r.mode_mismatches,
+                histogram_text(&r.iteration_histogram)
             );
         }
         let _ = writeln!(s, "method: {}", self.method);

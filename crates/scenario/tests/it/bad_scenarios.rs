@@ -41,6 +41,14 @@ const CASES: &[(&str, &str, &str, usize, usize)] = &[
     ("missing_field", "MissingField", "controller.dt", 12, 1),
     ("mu_zero", "OutOfRange", "controller.mu", 16, 6),
     ("mu_above_one", "OutOfRange", "controller.mu", 16, 6),
+    ("budget_zero", "OutOfRange", "controller.budget_us", 17, 13),
+    (
+        "solver_on_optimal",
+        "Inconsistent",
+        "controller.solver",
+        16,
+        10,
+    ),
     ("horizon_zero", "OutOfRange", "controller.horizon", 15, 11),
     ("dimension_mismatch_ab", "Dimension", "model.B", 9, 5),
     (
