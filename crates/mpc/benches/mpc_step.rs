@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use feasible_model::Robot;
-use feasible_mpc::bench::{RobotProblem, robot_cases};
+use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{
     Controller, DualModeCost, LinearModel, Mode, OptimalMpc, PredictionModel, SuboptimalMpc,
     SuboptimalOptions, TerminalKind, design_terminal,

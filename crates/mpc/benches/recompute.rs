@@ -13,7 +13,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use feasible_model::Robot;
-use feasible_mpc::bench::{RobotProblem, robot_cases};
+use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{
     Controller, LinearModel, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions,
 };

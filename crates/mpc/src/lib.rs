@@ -36,7 +36,6 @@
 //! # Ok::<(), feasible_mpc::MpcError>(())
 //! ```
 
-pub mod bench;
 pub mod bnb;
 pub mod constraint;
 pub mod controller;
@@ -48,9 +47,10 @@ pub mod lqr;
 pub mod moas;
 pub mod model;
 pub mod qp;
-mod rng;
+pub mod rng;
 pub mod robot_certify;
 pub mod robot_model;
+pub mod robot_problem;
 pub mod terminal_set;
 pub mod tracking;
 

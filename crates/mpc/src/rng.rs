@@ -5,11 +5,18 @@
 
 /// The generator's state.
 #[derive(Debug, Clone)]
-pub(crate) struct SplitMix64(pub(crate) u64);
+pub struct SplitMix64(pub(crate) u64);
+
+impl SplitMix64 {
+    /// A generator seeded with `seed` (the same seed gives the same sequence).
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+}
 
 impl SplitMix64 {
     /// The next 64 random bits.
-    pub(crate) fn next_u64(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -18,12 +25,12 @@ impl SplitMix64 {
     }
 
     /// Uniform in `[0, 1)`.
-    pub(crate) fn unit(&mut self) -> f64 {
+    pub fn unit(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// Uniform in `[-1, 1)`.
-    pub(crate) fn sym(&mut self) -> f64 {
+    pub fn sym(&mut self) -> f64 {
         self.unit() * 2.0 - 1.0
     }
 }

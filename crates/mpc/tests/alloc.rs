@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use feasible_model::Robot;
-use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::examples::{example1_problem, example2_problem};
+use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{Controller, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions};
 use feasible_testkit::{CountingAllocator, count};
 

@@ -119,7 +119,7 @@ pub struct SuboptimalOptions {
     /// entered at 0.33 s either way. Under a persistent disturbance (arm3 `payload-drop`)
     /// the decrease sits at its limit, the tightened problem is infeasible and most fast
     /// solves fall back to the exact one.
-    /// `feasible bench` turns it on ([`crate::bench::BenchSettings::fast_solve`]).
+    /// `feasible bench` turns it on (`feasible_bench::BenchSettings::fast_solve`).
     pub fast_solve: bool,
     /// With [`Self::fast_solve`]: stop the fast solve early, as soon as clarabel's iterate
     /// is primal feasible to [`EARLY_TOL_DECREASE`] (decrease problem) or
@@ -1090,7 +1090,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::bench::{RobotProblem, robot_cases};
+    use crate::robot_problem::{RobotProblem, robot_cases};
 
     #[test]
     fn terminal_repair_puts_x_n_on_the_repair_level() {

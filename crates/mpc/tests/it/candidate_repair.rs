@@ -5,8 +5,8 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use feasible_model::Robot;
-use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::controller::{EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL};
+use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{Controller, Mode, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
 use nalgebra::{DMatrix, DVector};
 

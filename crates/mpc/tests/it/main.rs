@@ -2,7 +2,6 @@
 //! binary is another link on a 2-core machine. Tests that install a counting global
 //! allocator stay binaries of their own.
 
-mod bench_quick;
 mod candidate_repair;
 mod disturbed;
 mod example1;

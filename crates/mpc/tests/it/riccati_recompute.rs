@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use feasible_model::Robot;
-use feasible_mpc::bench::{RobotProblem, robot_cases};
+use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{
     Controller, Mode, PredictionModel, RecomputeSolver, StepReport, SuboptimalMpc,
     SuboptimalOptions,

@@ -185,7 +185,7 @@ pub(super) fn validate_controller(
                     Kind::Range,
                     &b.span(),
                     "controller.budget_us",
-                    &format!("must be a time in (0, {MAX_BUDGET_US}] microseconds, got {v}"),
+                    format!("must be a time in (0, {MAX_BUDGET_US}] microseconds, got {v}"),
                 );
                 None
             }

@@ -32,261 +32,23 @@
 //! `x_0 = s0 (q_init - q*, 0)` with the largest `s0 in {1, 1/2, 1/4, ..}` from which the
 //! suboptimal controller finds a feasible plan (reported).
 //!
-//! The module does no I/O: robots are handed in already loaded (`feasible bench` reads
+//! The crate does no I/O: robots are handed in already loaded (`feasible bench` reads
 //! them from `robots/`).
 
 use std::time::Instant;
 
 use feasible_model::Robot;
+use feasible_mpc::constraint::TerminalSet;
+use feasible_mpc::controller::{
+    Controller, DualModeCost, Mode, OptimalMpc, RecomputeSolver, SuboptimalMpc, SuboptimalOptions,
+};
+use feasible_mpc::cost::quad_form;
+use feasible_mpc::model::PredictionModel;
+use feasible_mpc::rng::SplitMix64 as Rng;
+pub use feasible_mpc::robot_problem::{
+    ProblemError as BenchError, RobotCase, RobotProblem, robot_cases,
+};
 use nalgebra::DMatrix;
-
-use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
-use crate::controller::SuboptimalOptions;
-use crate::controller::{Controller, DualModeCost, Mode, MpcProblem, OptimalMpc, SuboptimalMpc};
-use crate::cost::{QuadraticCost, quad_form};
-use crate::design::{TerminalKind, design_terminal};
-use crate::error::MpcError;
-use crate::model::{LinearModel, PredictionModel};
-use crate::robot_model::robot_linear_model;
-
-/// Errors of the benchmark set-up.
-#[derive(Debug, thiserror::Error)]
-pub enum BenchError {
-    /// The robot model could not be locked or linearised.
-    #[error("bench robot `{robot}`: {what}: {why}")]
-    Model {
-        /// Robot name.
-        robot: String,
-        /// What was being done.
-        what: &'static str,
-        /// The model's error.
-        why: String,
-    },
-    /// The MPC problem could not be built.
-    #[error("bench robot `{robot}`, horizon {horizon}: {source}")]
-    Mpc {
-        /// Robot name.
-        robot: String,
-        /// Horizon (0 for the terminal set).
-        horizon: usize,
-        /// The error.
-        #[source]
-        source: MpcError,
-    },
-    /// No initial state with a feasible plan was found.
-    #[error(
-        "bench robot `{robot}`, horizon {horizon}: no feasible initial state (x_N in W unreachable)"
-    )]
-    Infeasible {
-        /// Robot name.
-        robot: String,
-        /// Horizon.
-        horizon: usize,
-    },
-}
-
-/// One benchmarked robot: URDF file name, locks, target, weights, sample time.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotCase {
-    /// Short name (`planar2`, `arm3`, `arm7`).
-    pub name: &'static str,
-    /// File name inside `robots/`.
-    pub urdf: &'static str,
-    /// Joints locked before linearising.
-    pub lock: &'static [(&'static str, f64)],
-    /// Target configuration `q*`.
-    pub q_target: &'static [f64],
-    /// Initial configuration (the run starts at a fraction of `q_init - q*`).
-    pub q_init: &'static [f64],
-    /// Weight on `q - q*` in `Q`.
-    pub q_weight: f64,
-    /// Weight on `qd` in `Q`.
-    pub qd_weight: f64,
-    /// `R = r_weight I`.
-    pub r_weight: f64,
-    /// Controller sample time (s).
-    pub dt: f64,
-    /// Velocity limits overriding the URDF's (`None`: URDF).
-    pub qd_max: Option<&'static [f64]>,
-}
-
-impl RobotCase {
-    /// The case's robot with its joints locked.
-    pub fn locked(&self, robot: &Robot) -> Result<Robot, BenchError> {
-        if self.lock.is_empty() {
-            return Ok(robot.clone());
-        }
-        robot.lock(self.lock).map_err(|e| BenchError::Model {
-            robot: self.name.into(),
-            what: "lock",
-            why: e.to_string(),
-        })
-    }
-
-    /// `Q = diag(q_weight I, qd_weight I)` for `dof` joints.
-    pub fn state_weight(&self, dof: usize) -> DMatrix<f64> {
-        DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
-            2 * dof,
-            (0..2 * dof).map(|i| {
-                if i < dof {
-                    self.q_weight
-                } else {
-                    self.qd_weight
-                }
-            }),
-        ))
-    }
-}
-
-/// The three robots: planar2 and arm7 as in `scenarios/` (planar2-reach, arm7-reach-push),
-/// arm3 with the arm7 weights and sample time.
-pub fn robot_cases() -> [RobotCase; 3] {
-    [
-        RobotCase {
-            name: "planar2",
-            urdf: "planar2.urdf",
-            lock: &[],
-            q_target: &[0.6, -0.8],
-            q_init: &[0.0, 0.0],
-            q_weight: 100.0,
-            qd_weight: 1.0,
-            r_weight: 0.01,
-            dt: 0.02,
-            qd_max: Some(&[2.0, 2.5]),
-        },
-        RobotCase {
-            name: "arm3",
-            urdf: "arm3.urdf",
-            lock: &[],
-            q_target: &[0.3, 0.5, -0.9],
-            q_init: &[0.0, 0.2, -0.4],
-            q_weight: 100.0,
-            qd_weight: 1.0,
-            r_weight: 0.01,
-            dt: 0.01,
-            qd_max: None,
-        },
-        RobotCase {
-            name: "arm7",
-            urdf: "arm7.urdf",
-            lock: &[("finger_left", 0.02)],
-            q_target: &[0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0],
-            q_init: &[0.0, 0.2, 0.0, -0.6, 0.0, 0.6, 0.0],
-            q_weight: 100.0,
-            qd_weight: 1.0,
-            r_weight: 0.01,
-            dt: 0.01,
-            qd_max: None,
-        },
-    ]
-}
-
-/// A robot's linear MPC data (horizon-independent): model, cost, boxes, terminal set.
-#[derive(Debug, Clone)]
-pub struct RobotProblem {
-    /// Robot name.
-    pub name: String,
-    /// ZOH model `(A, B)` at the target.
-    pub model: LinearModel,
-    /// Stage cost.
-    pub cost: QuadraticCost,
-    /// Boxes in controller coordinates.
-    pub bounds: BoxConstraints,
-    /// Appendix ellipsoid with the LQR law.
-    pub terminal: Terminal,
-    /// `q_init - q*` stacked with zero velocities.
-    pub x_init: Vec<f64>,
-    /// Time of the terminal-set computation (LQR, Lyapunov, Appendix level), microseconds.
-    pub terminal_set_us: f64,
-}
-
-impl RobotProblem {
-    /// Lock, linearise at the target and design the terminal set (timed).
-    pub fn new(case: &RobotCase, robot: &Robot) -> Result<Self, BenchError> {
-        let model_err = |what, e: &dyn std::fmt::Display| BenchError::Model {
-            robot: case.name.into(),
-            what,
-            why: e.to_string(),
-        };
-        let robot = case.locked(robot)?;
-        let params = robot.nominal_parameters();
-        let lin = robot
-            .linearize(&params, case.q_target, case.dt)
-            .map_err(|e| model_err("linearize", &e))?;
-        let mpc_err = |source| BenchError::Mpc {
-            robot: case.name.into(),
-            horizon: 0,
-            source,
-        };
-        let dof = robot.dof();
-        if case.q_init.len() != dof {
-            return Err(model_err(
-                "q_init",
-                &format!("has {} entries for {dof} joints", case.q_init.len()),
-            ));
-        }
-        let model = robot_linear_model(&lin).map_err(mpc_err)?;
-        let (lo, hi) = (robot.position_lower(), robot.position_upper());
-        let vel = case
-            .qd_max
-            .map(<[f64]>::to_vec)
-            .unwrap_or_else(|| robot.velocity_limits());
-        let effort = robot.effort_limits();
-        let g = &lin.tau_gravity;
-        let t = case.q_target;
-        let bounds = BoxConstraints {
-            u_min: (0..dof).map(|i| -effort[i] - g[i]).collect(),
-            u_max: (0..dof).map(|i| effort[i] - g[i]).collect(),
-            x_min: (0..dof)
-                .map(|i| lo[i] - t[i])
-                .chain(vel.iter().map(|v| -v))
-                .collect(),
-            x_max: (0..dof)
-                .map(|i| hi[i] - t[i])
-                .chain(vel.iter().copied())
-                .collect(),
-        };
-        let q = case.state_weight(dof);
-        let cost =
-            QuadraticCost::new(q, DMatrix::identity(dof, dof) * case.r_weight).map_err(mpc_err)?;
-        let t0 = Instant::now();
-        let design = design_terminal(&model, &cost, &bounds, &TerminalKind::Ellipsoid, None, None)
-            .map_err(mpc_err)?;
-        let terminal_set_us = t0.elapsed().as_secs_f64() * 1e6;
-        let x_init = (0..dof)
-            .map(|i| case.q_init[i] - t[i])
-            .chain(std::iter::repeat_n(0.0, dof))
-            .collect();
-        Ok(Self {
-            name: case.name.into(),
-            model,
-            cost,
-            bounds,
-            terminal: design.terminal,
-            x_init,
-            terminal_set_us,
-        })
-    }
-
-    /// The dual-mode problem (`x_N in W`) at horizon `horizon`.
-    pub fn dual_mode(&self, horizon: usize) -> MpcProblem<LinearModel> {
-        MpcProblem {
-            model: self.model.clone(),
-            cost: self.cost.clone(),
-            bounds: self.bounds.clone(),
-            terminal: self.terminal.clone(),
-            horizon,
-        }
-    }
-
-    /// The classical problem (`x_N = 0`) at horizon `horizon`.
-    pub fn classical(&self, horizon: usize) -> MpcProblem<LinearModel> {
-        MpcProblem {
-            terminal: Terminal::Origin,
-            ..self.dual_mode(horizon)
-        }
-    }
-}
 
 /// Run-length and disturbance settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -527,7 +289,7 @@ pub fn run_tracking_case(
     horizon: usize,
     settings: &BenchSettings,
 ) -> Result<(Vec<Row>, [usize; 5]), BenchError> {
-    use crate::tracking::{JointBox, RobotTracking, RobotTrackingOptions};
+    use feasible_mpc::tracking::{JointBox, RobotTracking, RobotTrackingOptions};
     let model_err = |what, e: &dyn std::fmt::Display| BenchError::Model {
         robot: case.name.into(),
         what,
@@ -565,7 +327,7 @@ pub fn run_tracking_case(
         &a,
         &[a.clone(), b.clone()],
         RobotTrackingOptions {
-            tracking: crate::tracking::TrackingOptions {
+            tracking: feasible_mpc::tracking::TrackingOptions {
                 mu: settings.mu,
                 ..Default::default()
             },
@@ -680,9 +442,6 @@ fn stats(robot: &str, horizon: usize, path: &'static str, times: &mut [f64]) -> 
     }
 }
 
-/// The disturbance generator.
-use crate::rng::SplitMix64 as Rng;
-
 fn mode_index(m: Mode) -> usize {
     match m {
         Mode::Local => 0,
@@ -773,7 +532,7 @@ pub fn run_case(
     let effort: Vec<f64> = (0..m)
         .map(|i| 0.5 * (problem.bounds.u_max[i] - problem.bounds.u_min[i]))
         .collect();
-    let mut rng = Rng(settings.seed);
+    let mut rng = Rng::new(settings.seed);
     let mut d = vec![0.0; m];
     let mut w = vec![0.0; n];
     let mut next = vec![0.0; n];
@@ -967,23 +726,19 @@ pub fn run_recompute_case(
         solver,
         ..SuboptimalOptions::default()
     };
-    let mut fast = SuboptimalMpc::new_linear(
-        problem.dual_mode(horizon),
-        opts(crate::controller::RecomputeSolver::Riccati),
-    )
-    .map_err(mpc_err)?;
-    let mut reference = SuboptimalMpc::new_linear(
-        problem.dual_mode(horizon),
-        opts(crate::controller::RecomputeSolver::Clarabel),
-    )
-    .map_err(mpc_err)?;
+    let mut fast =
+        SuboptimalMpc::new_linear(problem.dual_mode(horizon), opts(RecomputeSolver::Riccati))
+            .map_err(mpc_err)?;
+    let mut reference =
+        SuboptimalMpc::new_linear(problem.dual_mode(horizon), opts(RecomputeSolver::Clarabel))
+            .map_err(mpc_err)?;
     let (n, m) = (problem.model.nx(), problem.model.nu());
     let (a, b) = (problem.model.a(), problem.model.b());
     let (p_mat, alpha) = match problem.terminal.set() {
         Some(TerminalSet::Ellipsoid { p, alpha }) => (Some(p), *alpha),
         _ => (None, 1.0),
     };
-    let mut rng = Rng(settings.seed ^ 0x5eed);
+    let mut rng = Rng::new(settings.seed ^ 0x5eed);
     let (mut t_fast, mut t_ref) = (Vec::new(), Vec::new());
     let mut hist = vec![0usize; MAX_ITER_BIN + 1];
     let (mut fallbacks, mut mismatches) = (0, 0);
@@ -1282,5 +1037,129 @@ impl BenchReport {
         }
         let _ = writeln!(s, "method: {}", self.method);
         s
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    //! The quick run (`feasible bench --quick`) on planar2 at N = 10: the JSON has the
+    //! documented keys (and the replayed ratio) and every figure is finite and positive.
+    //! Speed is never asserted.
+    use super::*;
+
+    #[test]
+    fn quick_bench_on_planar2_has_the_documented_json() {
+        let case = robot_cases()
+            .into_iter()
+            .find(|c| c.name == "planar2")
+            .unwrap();
+        let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+        let robot = Robot::from_urdf_file(path).unwrap();
+        let report = run(&[(case, robot)], &[10], &BenchSettings::quick()).unwrap();
+        let json = serde_json::to_value(&report).unwrap();
+        let rows = json["rows"].as_array().unwrap();
+        let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+        assert_eq!(
+            paths,
+            [
+                "suboptimal-warm-start",
+                "suboptimal-local",
+                "suboptimal-candidate",
+                "suboptimal-recompute",
+                "optimal-classical",
+                "optimal-dual-mode",
+                "recompute-fast",
+                "recompute-clarabel",
+                "tracking-local",
+                "tracking-warm-start",
+                "tracking-recompute"
+            ]
+        );
+        let mut timed = 0;
+        for r in rows {
+            assert_eq!(r["robot"], "planar2");
+            assert_eq!(r["horizon"], 10);
+            let samples = r["samples"].as_u64().unwrap();
+            timed += samples;
+            if samples == 0 {
+                // A path that did not occur has no figures (NaN, serialised as null).
+                for key in ["median_us", "p99_us", "max_us"] {
+                    assert!(r[key].is_null(), "{key} in {r}");
+                }
+                continue;
+            }
+            for key in ["median_us", "p99_us", "max_us"] {
+                let v = r[key].as_f64().unwrap();
+                assert!(v.is_finite() && v > 0.0, "{key} = {v} in {r}");
+            }
+            // Order statistics: median <= p99 <= max.
+            let (med, p99, max) = (
+                r["median_us"].as_f64().unwrap(),
+                r["p99_us"].as_f64().unwrap(),
+                r["max_us"].as_f64().unwrap(),
+            );
+            assert!(med <= p99 && p99 <= max, "{r}");
+        }
+        // The classical baseline solves at every step; the suboptimal rows (all but failed
+        // steps) plus both baselines are at least that.
+        assert!(rows[4]["samples"].as_u64().unwrap() == BenchSettings::quick().steps as u64);
+        assert!(timed >= BenchSettings::quick().steps as u64);
+        let ratio = json["ratio_optimal_over_suboptimal"].as_f64().unwrap();
+        assert!(ratio.is_finite() && ratio > 0.0, "ratio {ratio}");
+        assert_eq!(json["ratio_case"], "planar2 N=10");
+        // The replay (each controller alone over the run's states) is finite and positive, and
+        // the suboptimal controller, being deterministic, took the same decisions again.
+        let replayed = json["ratio_replayed_optimal_over_suboptimal"]
+            .as_f64()
+            .unwrap();
+        assert!(
+            replayed.is_finite() && replayed > 0.0,
+            "replayed {replayed}"
+        );
+        assert_eq!(json["ratios"][0]["replay_identical"], true);
+        let t = json["terminal_sets"][0]["terminal_set_us"]
+            .as_f64()
+            .unwrap();
+        assert!(t.is_finite() && t > 0.0);
+        // Every step of the run is accounted for by one of the five modes.
+        let modes: u64 = json["ratios"][0]["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(modes, BenchSettings::quick().steps as u64);
+        // The tracking controller's run: every step in one of the five modes, none failed, and
+        // its warm-start figure beside the regulator's.
+        let tr = &json["tracking"][0];
+        assert_eq!(tr["robot"], "planar2");
+        let tmodes: Vec<u64> = tr["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(
+            tmodes.iter().sum::<u64>(),
+            BenchSettings::quick().steps as u64
+        );
+        assert_eq!(tmodes[4], 0, "failed tracking steps: {tr}");
+        // The recompute comparison: every state offered, the two rows time the same steps, and
+        // each Riccati step either fell back to clarabel or has its Newton steps counted.
+        let rc = &json["recompute"][0];
+        let states = BenchSettings::quick().recompute_states as u64;
+        assert_eq!(rc["states"].as_u64(), Some(states));
+        let samples = rc["samples"].as_u64().unwrap();
+        assert!(samples <= states);
+        assert_eq!(rows[6]["samples"].as_u64(), Some(samples));
+        assert_eq!(rows[7]["samples"].as_u64(), Some(samples));
+        let binned: u64 = rc["iteration_histogram"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(binned + rc["fallback_solves"].as_u64().unwrap(), samples);
     }
 }
