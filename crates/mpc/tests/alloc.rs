@@ -287,3 +287,48 @@ fn arm7_tracking_warm_start_and_local_steps_do_not_allocate() {
     assert!(counted >= 150, "only {counted} warm-start/local steps");
     assert_eq!(allocs, 0, "{allocs} allocations in {counted} steps");
 }
+
+#[test]
+fn riccati_recompute_steps_do_not_allocate() {
+    // arm7, N = 10, candidates off: the time-0 restart and a recompute after a kick on the
+    // last joint velocity, each settled by the Riccati solver without the clarabel fallback
+    // (checked). Three runs, every one counted: the Riccati solver's buffers are all
+    // allocated at construction, so even the first solve allocates nothing.
+    let case = robot_cases()
+        .into_iter()
+        .find(|c| c.name == "arm7")
+        .unwrap();
+    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
+    let p = RobotProblem::new(&case, &Robot::from_urdf_file(path).unwrap()).unwrap();
+    let model = p.model.clone();
+    let n = model.nx();
+    for early in [false, true] {
+        let opts = SuboptimalOptions {
+            mu: 0.1,
+            candidates: false,
+            fast_solve: early,
+            early_stop: early,
+            ..SuboptimalOptions::default()
+        };
+        let mut c = SuboptimalMpc::new_linear(p.dual_mode(10), opts).unwrap();
+        let x0: Vec<f64> = p.x_init.iter().map(|v| 0.25 * v).collect();
+        let mut x1 = vec![0.0; n];
+        for _ in 0..3 {
+            c.reset();
+            let ((mode0, fb0, u0), a0) = count(|| {
+                let r = c.step(&x0).unwrap();
+                (r.mode, r.fallback_solve, r.control.clone())
+            });
+            model.step(&x0, &u0, &mut x1);
+            x1[n - 1] += 1.0;
+            let ((mode1, fb1, it1), a1) = count(|| {
+                let r = c.step(&x1).unwrap();
+                (r.mode, r.fallback_solve, r.solver_iterations)
+            });
+            assert_eq!((mode0, mode1), (Mode::Restarted, Mode::Recomputed));
+            assert!(!fb0 && !fb1 && it1 > 0);
+            // The clone of the control is the one allocation of the first closure.
+            assert_eq!((a0, a1), (1, 0), "allocations (early = {early})");
+        }
+    }
+}
