@@ -22,7 +22,7 @@
 //!   `N` from a Slurm job array or a Kubernetes Indexed Job. `--resume` skips the runs a
 //!   previous attempt in `DIR` finished.
 //!
-//! Writes `DIR/campaign.json` (the document of [`feasible_plot::campaign`]),
+//! Writes `DIR/campaign.json` (the document of [`feasible_vocab::campaign`]),
 //! `DIR/campaign.csv` (the same rows, each with its run index) and `DIR/campaign.png`
 //! (success rate, time of entry into `W` and largest violation against the swept value),
 //! plus `DIR/shard.json` (which campaign and which runs, see [`manifest`]) and
@@ -44,7 +44,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, anyhow};
-use feasible_plot::{Campaign, CampaignRun};
+use feasible_vocab::{Campaign, CampaignRun};
 
 use crate::args::{Shard, ShardArg, Sweep, field_value, fraction, shard, sweep};
 use crate::exit::Failure;

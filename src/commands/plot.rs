@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use feasible_plot::{Bound, PlotError, PlotMeta, StepMode, TerminalMarks, TraceRecord};
+use feasible_plot::{Bound, PlotError, PlotMeta, TerminalMarks};
+use feasible_vocab::{StepMode, TraceRecord};
 
 use crate::exit::{Failure, OK};
 
@@ -197,7 +198,7 @@ pub fn run(a: &PlotArgs) -> Result<u8, Failure> {
         .iter()
         .zip(counts)
         .filter(|(_, c)| *c > 0)
-        .map(|(m, c)| format!("{} {c}", m.word()))
+        .map(|(m, c)| format!("{} {c}", m.as_str()))
         .collect();
     println!(
         "wrote {} ({}x{}): {} steps ({})",
@@ -215,7 +216,7 @@ fn load(path: &Path) -> Result<(Vec<TraceRecord>, PlotMeta), Failure> {
     if path.extension().is_some_and(|e| e == "rrd") {
         return feasible_plot::trace_from_recording(path).map_err(failure);
     }
-    let trace = feasible_plot::read_trace(path).map_err(failure)?;
+    let trace = feasible_vocab::read_trace(path).map_err(|e| failure(PlotError::from(e)))?;
     Ok((trace, PlotMeta::default()))
 }
 

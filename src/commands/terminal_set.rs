@@ -17,7 +17,7 @@ use feasible_mpc::{
     BoxConstraints, LinearModel, PaperExample, QuadraticCost, TerminalSetReport,
     terminal_set_report,
 };
-use feasible_scenario::{LocalLaw, ModelSpec, Scenario, TerminalSet};
+use feasible_scenario::{LocalLaw, ModelSpec, Scenario, TerminalSetSpec};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::exit::{Failure, OK};
@@ -139,7 +139,7 @@ fn robot_torque_margin(
     s: &Scenario,
     report: &TerminalSetReport,
 ) -> Result<Option<TorqueMargin>, Failure> {
-    let (ModelSpec::Urdf(u), TerminalSet::Ellipsoid, Some(alpha)) =
+    let (ModelSpec::Urdf(u), TerminalSetSpec::Ellipsoid, Some(alpha)) =
         (&s.model, &s.controller.terminal.set, report.alpha)
     else {
         return Ok(None);
@@ -214,7 +214,7 @@ fn robot_nonlinear(
     report: &TerminalSetReport,
     max_boxes: usize,
 ) -> Result<Option<NonlinearReport>, Failure> {
-    let (ModelSpec::Urdf(u), TerminalSet::Ellipsoid, LocalLaw::Lqr) = (
+    let (ModelSpec::Urdf(u), TerminalSetSpec::Ellipsoid, LocalLaw::Lqr) = (
         &s.model,
         &s.controller.terminal.set,
         s.controller.terminal.local_law,

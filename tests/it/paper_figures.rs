@@ -14,7 +14,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use crate::common::*;
-use feasible_plot::StepMode;
+use feasible_vocab::StepMode;
 
 /// Cap of one `feasible plot` call (wall time, dev profile, loaded machine).
 const CAP: Duration = Duration::from_secs(120);
@@ -120,14 +120,14 @@ fn the_six_paper_figures_are_images_of_the_declared_size() {
         assert!(colours.len() >= 32, "{stem}: {} colours", colours.len());
         assert!((0.02..0.9).contains(&share), "{stem}: {share:.3} non-white");
         for mode in StepMode::ALL {
-            let steps = run.trace.iter().filter(|r| r.mode == mode.word()).count();
+            let steps = run.trace.iter().filter(|r| r.mode == mode).count();
             if steps > 0 {
                 let c = feasible_plot::mode_colour(mode);
                 let n = pixels.iter().filter(|p| **p == c).count();
                 assert!(
                     n > 0,
                     "{stem}: {steps} steps in {} but no pixel of {c:?}",
-                    mode.word()
+                    mode.as_str()
                 );
             }
         }

@@ -133,7 +133,7 @@ mod target;
 pub use controller_endpoint::{ControllerEndpoint, ControllerStats, StateEvent};
 pub use error::{IpcError, MessageError, PeerLoss};
 pub use message::{
-    Control, ControlMode, Diagnostics, MAX_JOINTS, Recorded, State, StepStatus, TARGET_INFO_KEY,
+    Control, Diagnostics, MAX_JOINTS, Recorded, State, StepStatus, TARGET_INFO_KEY,
     TARGET_REASON_LEN, TARGET_REQUEST_KEY, TargetInfo, TargetRequest, control_flags, reason_text,
     state_flags, step_status, target_status, write_reason,
 };

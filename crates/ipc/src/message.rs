@@ -5,10 +5,11 @@
 //! process. Vectors are fixed arrays of [`MAX_JOINTS`] entries with a length field `n`;
 //! entries at and beyond `n` are zero.
 //!
-//! Enumerations (the controller mode, the step status) travel as plain integers
-//! (`u8`/`u32`), never as Rust enums: a byte written by another process (or a crashed
-//! one) that is not a valid discriminant would be undefined behaviour as an enum. The
-//! typed views ([`ControlMode`], [`StepStatus`]) are obtained by checked conversion.
+//! Enumerations (the step mode, the step status) travel as plain integers (`u8`/`u32`),
+//! never as Rust enums: a byte written by another process (or a crashed one) that is not
+//! a valid discriminant would be undefined behaviour as an enum. The typed views
+//! ([`StepMode`] by its [`StepMode::from_code`], [`StepStatus`]) are obtained by checked
+//! conversion.
 
 // The `ZeroCopySend` derive expands to an `unsafe impl` (iceoryx2 relies on the type being
 // self-contained with the same layout in every process: `#[repr(C)]`, only `u8`/`u32`/
@@ -16,6 +17,7 @@
 // on derive output, so no `allow` is needed here; only the test calling the trait's
 // `unsafe fn type_name` opts in.
 
+use feasible_vocab::StepMode;
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::error::MessageError;
@@ -97,7 +99,7 @@ pub struct Control {
     pub flags: u32,
     /// The input: joint torques (N·m, absolute) or the paper model's `u`.
     pub u: [f64; MAX_JOINTS],
-    /// [`ControlMode`] code of the step that produced `u`.
+    /// [`StepMode::code`] of the step that produced `u`.
     pub mode: u8,
     /// Explicit padding (kept zero).
     pub reserved: [u8; 7],
@@ -150,7 +152,7 @@ pub struct Diagnostics {
     pub model_error: f64,
     /// Bit set of [`StepStatus`] codes.
     pub status: u32,
-    /// [`ControlMode`] code of this step.
+    /// [`StepMode::code`] of this step.
     pub mode: u8,
     /// [`target_status`] code of the request numbered `target_seq`.
     pub target_status: u8,
@@ -217,67 +219,6 @@ pub const TARGET_INFO_KEY: u64 = 1;
 pub struct Recorded {
     /// Number of states read.
     pub states: u64,
-}
-
-/// Which branch of the suboptimal dual-mode algorithm produced the control.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum ControlMode {
-    /// Inside the terminal set `W`: the local law `h_L(x)`.
-    Local = 0,
-    /// The shifted previous plan passed every check.
-    WarmStart = 1,
-    /// A new plan was computed that satisfies the decrease condition.
-    Recomputed = 2,
-    /// The decrease was given up; any feasible plan was found (step flagged).
-    Restarted = 3,
-    /// No feasible plan: the declared fallback was applied.
-    Failed = 4,
-    /// Real time: no control arrived for this step (the controller was lost or late
-    /// beyond the hold); the recorder's word, a controller never sends it.
-    Missing = 5,
-}
-
-impl ControlMode {
-    /// Every mode, in code order.
-    pub const ALL: [ControlMode; 6] = [
-        ControlMode::Local,
-        ControlMode::WarmStart,
-        ControlMode::Recomputed,
-        ControlMode::Restarted,
-        ControlMode::Failed,
-        ControlMode::Missing,
-    ];
-
-    /// The wire code of this mode.
-    pub const fn code(self) -> u8 {
-        self as u8
-    }
-
-    /// The mode for a wire code, or `None` if the code is unknown.
-    pub const fn from_code(code: u8) -> Option<ControlMode> {
-        match code {
-            0 => Some(ControlMode::Local),
-            1 => Some(ControlMode::WarmStart),
-            2 => Some(ControlMode::Recomputed),
-            3 => Some(ControlMode::Restarted),
-            4 => Some(ControlMode::Failed),
-            5 => Some(ControlMode::Missing),
-            _ => None,
-        }
-    }
-
-    /// The word used in traces and summaries (`local`, `warm-start`, ...).
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            ControlMode::Local => "local",
-            ControlMode::WarmStart => "warm-start",
-            ControlMode::Recomputed => "recomputed",
-            ControlMode::Restarted => "restarted",
-            ControlMode::Failed => "failed",
-            ControlMode::Missing => "missing",
-        }
-    }
 }
 
 /// Status bits of [`Diagnostics::status`] (several may be set; 0 means a clean step).
@@ -563,13 +504,13 @@ impl Control {
             n: 0,
             flags: 0,
             u: [0.0; MAX_JOINTS],
-            mode: ControlMode::Local as u8,
+            mode: StepMode::Local.code(),
             reserved: [0; 7],
         }
     }
 
     /// The control `u` (at most [`MAX_JOINTS`] entries, all finite) for step `seq`.
-    pub fn new(seq: u64, u: &[f64], mode: ControlMode) -> Result<Control, MessageError> {
+    pub fn new(seq: u64, u: &[f64], mode: StepMode) -> Result<Control, MessageError> {
         let mut c = Control::zeroed(seq);
         c.n = fill("Control", "u", &mut c.u, u)?;
         c.mode = mode.code();
@@ -588,8 +529,8 @@ impl Control {
     }
 
     /// The mode, or `None` if the code is unknown.
-    pub const fn mode(&self) -> Option<ControlMode> {
-        ControlMode::from_code(self.mode)
+    pub const fn mode(&self) -> Option<StepMode> {
+        StepMode::from_code(self.mode)
     }
 
     /// Whether the controller asked to end the run.
@@ -623,7 +564,7 @@ impl Diagnostics {
             solve_time_ns: 0,
             model_error: f64::NAN,
             status: 0,
-            mode: ControlMode::Local as u8,
+            mode: StepMode::Local.code(),
             target_status: target_status::NONE,
             reserved: [0; 2],
             target_seq: 0,
@@ -669,8 +610,8 @@ impl Diagnostics {
     }
 
     /// The mode, or `None` if the code is unknown.
-    pub const fn mode(&self) -> Option<ControlMode> {
-        ControlMode::from_code(self.mode)
+    pub const fn mode(&self) -> Option<StepMode> {
+        StepMode::from_code(self.mode)
     }
 
     /// Whether the given status bit is set.
@@ -813,7 +754,7 @@ mod tests {
             State::robot(0, 0.0, &[0.0], &[0.0, 0.0]),
             Err(MessageError::LengthMismatch { .. })
         ));
-        assert!(Control::new(0, &[f64::INFINITY], ControlMode::Local).is_err());
+        assert!(Control::new(0, &[f64::INFINITY], StepMode::Local).is_err());
         assert!(
             State::model(0, 0.0, &[1.0])
                 .unwrap()
@@ -828,8 +769,8 @@ mod tests {
         s.n = 99;
         assert_eq!(s.q().len(), MAX_JOINTS);
         assert!(s.validate().is_err());
-        let mut c = Control::new(1, &[0.5], ControlMode::WarmStart).unwrap();
-        assert_eq!(c.mode(), Some(ControlMode::WarmStart));
+        let mut c = Control::new(1, &[0.5], StepMode::WarmStart).unwrap();
+        assert_eq!(c.mode(), Some(StepMode::WarmStart));
         c.mode = 200;
         assert!(matches!(
             c.validate(),
@@ -872,13 +813,12 @@ mod tests {
     }
 
     #[test]
-    fn mode_codes_round_trip() {
-        for m in ControlMode::ALL {
-            assert_eq!(ControlMode::from_code(m.code()), Some(m));
-        }
-        // Six modes, codes 0..=5 (`missing` = 5 is the recorder's); 6 is unknown.
-        assert_eq!(ControlMode::Missing.code(), 5);
-        assert_eq!(ControlMode::from_code(6), None);
+    fn mode_codes_are_the_layout_and_status_bits_distinct() {
+        // Six modes, codes 0..=5 (`missing` = 5 is the recorder's); 6 is unknown. The codes
+        // are part of the shared-memory layout: renumbering them breaks mixed versions.
+        let codes: Vec<u8> = StepMode::ALL.iter().map(|m| m.code()).collect();
+        assert_eq!(codes, [0, 1, 2, 3, 4, 5]);
+        assert_eq!(StepMode::from_code(6), None);
         let bits: u32 = StepStatus::ALL.iter().map(|s| s.bit()).sum();
         assert_eq!(bits, 0b11111);
     }

@@ -2,9 +2,11 @@
 
 use std::time::Instant;
 
+use feasible_vocab::{StepMode, nearest_rank};
+
 use crate::controller_endpoint::{ControllerEndpoint, StateEvent};
 use crate::error::IpcError;
-use crate::message::{Control, ControlMode, Diagnostics, MAX_JOINTS, State, control_flags};
+use crate::message::{Control, Diagnostics, MAX_JOINTS, State, control_flags};
 use crate::plant_endpoint::PlantEndpoint;
 use crate::run::RunSpec;
 
@@ -18,11 +20,11 @@ pub fn echo_reply(state: &State) -> (Control, Diagnostics) {
     for (u, q) in control.u.iter_mut().zip(&state.q).take(n) {
         *u = -q;
     }
-    control.mode = ControlMode::WarmStart.code();
+    control.mode = StepMode::WarmStart.code();
     let mut diagnostics = Diagnostics::empty(state.seq);
     diagnostics.phi = state.t;
     diagnostics.solve_time_ns = state.seq;
-    diagnostics.mode = ControlMode::WarmStart.code();
+    diagnostics.mode = StepMode::WarmStart.code();
     (control, diagnostics)
 }
 
@@ -69,19 +71,14 @@ impl RoundTripStats {
     /// Figures of `samples_ns` (sorted in place); `None` when empty.
     pub fn from_samples(samples_ns: &mut [u64]) -> Option<RoundTripStats> {
         samples_ns.sort_unstable();
-        let count = samples_ns.len();
-        let at = |q: f64| -> u64 {
-            // Nearest-rank percentile.
-            let rank = ((q * count as f64).ceil() as usize).clamp(1, count);
-            samples_ns.get(rank - 1).copied().unwrap_or(0)
-        };
+        let sorted = &*samples_ns;
         Some(RoundTripStats {
-            count,
-            min_ns: *samples_ns.first()?,
-            median_ns: at(0.5),
-            p99_ns: at(0.99),
-            p999_ns: at(0.999),
-            max_ns: *samples_ns.last()?,
+            count: sorted.len(),
+            min_ns: *sorted.first()?,
+            median_ns: nearest_rank(sorted, 0.5)?,
+            p99_ns: nearest_rank(sorted, 0.99)?,
+            p999_ns: nearest_rank(sorted, 0.999)?,
+            max_ns: *sorted.last()?,
         })
     }
 }
@@ -181,7 +178,7 @@ mod tests {
         let (c, d) = echo_reply(&s);
         assert_eq!(
             (c.seq, c.u(), c.mode()),
-            (7, &[-1.0, 2.0][..], Some(ControlMode::WarmStart))
+            (7, &[-1.0, 2.0][..], Some(StepMode::WarmStart))
         );
         assert_eq!((d.seq, d.phi, d.solve_time_ns), (7, 0.5, 7));
     }

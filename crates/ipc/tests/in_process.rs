@@ -33,7 +33,7 @@ fn real_time_poll_counts_misses_and_late_controls() {
             match endpoint.wait_state().unwrap() {
                 StateEvent::Step(s) if s.seq >= 1 => {
                     let c =
-                        Control::new(s.seq - 1, &[1.0], feasible_ipc::ControlMode::Local).unwrap();
+                        Control::new(s.seq - 1, &[1.0], feasible_vocab::StepMode::Local).unwrap();
                     endpoint.publish_control(&c).unwrap();
                 }
                 StateEvent::Step(_) => {}
@@ -130,11 +130,11 @@ fn a_control_sent_a_period_ahead_is_kept_and_delivered_on_time_in_its_step() {
             match endpoint.wait_state().unwrap() {
                 StateEvent::Step(s) => {
                     if s.seq == 0 {
-                        let c = Control::new(0, &[0.0], feasible_ipc::ControlMode::Local).unwrap();
+                        let c = Control::new(0, &[0.0], feasible_vocab::StepMode::Local).unwrap();
                         endpoint.publish_control(&c).unwrap();
                     }
                     let u = [(s.seq + 1) as f64];
-                    let c = Control::new(s.seq + 1, &u, feasible_ipc::ControlMode::Local).unwrap();
+                    let c = Control::new(s.seq + 1, &u, feasible_vocab::StepMode::Local).unwrap();
                     endpoint.publish_control(&c).unwrap();
                 }
                 StateEvent::Refused { .. } => panic!("refused"),

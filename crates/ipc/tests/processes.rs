@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use feasible_ipc::{
-    ControlMode, ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record, RecorderEndpoint,
+    ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record, RecorderEndpoint,
     RecorderStatus, Role, RoundTripStats, RunSpec, State, StateEvent, cleanup_stale_resources,
     echo_reply, run_residue,
 };
@@ -145,7 +145,7 @@ fn lockstep_round_trips_across_three_processes_without_allocation() {
     for (state, control) in states.iter().zip(&replies) {
         assert_eq!(control.seq, state.seq);
         assert_eq!(control, &echo_reply(state).0);
-        assert_eq!(control.mode(), Some(ControlMode::WarmStart));
+        assert_eq!(control.mode(), Some(feasible_vocab::StepMode::WarmStart));
         let negated: Vec<f64> = state.q().iter().map(|q| -q).collect();
         assert_eq!(control.u(), &negated[..]);
     }

@@ -14,9 +14,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::{
-    Controller, DualModeCost, LinearModel, Mode, OptimalMpc, PredictionModel, SuboptimalMpc,
+    Controller, DualModeCost, LinearModel, OptimalMpc, PredictionModel, SuboptimalMpc,
     SuboptimalOptions, TerminalKind, design_terminal,
 };
+use feasible_vocab::StepMode;
 
 /// (name, horizon) pairs benchmarked: the small planar arm and the 7-joint arm at N = 20.
 const CASES: [(&str, usize); 2] = [("planar2", 10), ("arm7", 20)];
@@ -58,7 +59,7 @@ fn feasible_start(p: &RobotProblem, c: &mut SuboptimalMpc<LinearModel>) -> Vec<f
     loop {
         let x: Vec<f64> = p.x_init.iter().map(|v| s * v).collect();
         c.reset();
-        if c.step(&x).expect("step").mode != Mode::Failed || s < 1e-3 {
+        if c.step(&x).expect("step").mode != StepMode::Failed || s < 1e-3 {
             c.reset();
             return x;
         }
@@ -88,7 +89,7 @@ fn warm_start(crit: &mut Criterion) {
                     let t0 = Instant::now();
                     let r = c.step(black_box(&x)).expect("step");
                     let dt = t0.elapsed();
-                    if r.mode == Mode::WarmStart {
+                    if r.mode == StepMode::WarmStart {
                         total += dt;
                         timed += 1;
                         p.model.step(&x, &r.control, &mut next);
@@ -140,7 +141,7 @@ fn recompute(crit: &mut Criterion) {
                 c.step(&x0).expect("step");
                 chosen.copy_from_slice(&x);
                 let r = c.step(&x).expect("step");
-                if matches!(r.mode, Mode::Recomputed | Mode::Restarted)
+                if matches!(r.mode, StepMode::Recomputed | StepMode::Restarted)
                     && (candidates || r.solver_iterations > 0)
                 {
                     eprintln!(

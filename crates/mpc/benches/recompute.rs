@@ -14,9 +14,8 @@ use std::time::Instant;
 
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
-use feasible_mpc::{
-    Controller, LinearModel, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions,
-};
+use feasible_mpc::{Controller, LinearModel, PredictionModel, SuboptimalMpc, SuboptimalOptions};
+use feasible_vocab::{StepMode, nearest_rank};
 
 fn controller(
     p: &RobotProblem,
@@ -40,7 +39,7 @@ fn summary(name: &str, t: &mut [f64], iters: &[u32]) {
         return;
     }
     t.sort_by(f64::total_cmp);
-    let q = |f: f64| t[((t.len() as f64 - 1.0) * f).round() as usize];
+    let q = |f: f64| nearest_rank(t, f).unwrap_or(f64::NAN);
     let (imin, imax) = (iters.iter().min().unwrap(), iters.iter().max().unwrap());
     println!(
         "{name:<10} samples {:>5}  min {:>9.1} us  median {:>9.1} us  p99 {:>9.1} us  max {:>9.1} us  iterations {imin}-{imax}",
@@ -93,7 +92,7 @@ fn main() {
         let x: Vec<f64> = p.x_init.iter().map(|v| s * v).collect();
         c.reset();
         let r = c.step(&x).expect("step");
-        if r.mode != Mode::Failed || s < 1e-3 {
+        if r.mode != StepMode::Failed || s < 1e-3 {
             break x;
         }
         s *= 0.5;

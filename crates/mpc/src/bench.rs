@@ -38,11 +38,12 @@
 use std::time::Instant;
 
 use feasible_model::Robot;
+use feasible_vocab::{StepMode, nearest_rank};
 use nalgebra::DMatrix;
 
 use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
 use crate::controller::SuboptimalOptions;
-use crate::controller::{Controller, DualModeCost, Mode, MpcProblem, OptimalMpc, SuboptimalMpc};
+use crate::controller::{Controller, DualModeCost, MpcProblem, OptimalMpc, SuboptimalMpc};
 use crate::cost::{QuadraticCost, quad_form};
 use crate::design::{TerminalKind, design_terminal};
 use crate::error::MpcError;
@@ -588,10 +589,10 @@ pub fn run_tracking_case(
         // A warm start kept after a solve that was not cheaper paid for the solve: it is
         // timed with the recomputes, so that the warm-start row is the solver-free path.
         match rep.mode {
-            Mode::Local => t_local.push(t),
-            Mode::WarmStart if rep.solver_iterations == 0 => t_warm.push(t),
-            Mode::WarmStart | Mode::Recomputed | Mode::Restarted => t_rec.push(t),
-            Mode::Failed => {}
+            StepMode::Local => t_local.push(t),
+            StepMode::WarmStart if rep.solver_iterations == 0 => t_warm.push(t),
+            StepMode::WarmStart | StepMode::Recomputed | StepMode::Restarted => t_rec.push(t),
+            StepMode::Failed | StepMode::Missing => {}
         }
         tau.copy_from_slice(&rep.control);
         rk4_robot(&robot, &params, &mut ws, &mut x, &tau, case.dt)
@@ -625,14 +626,8 @@ fn stats(robot: &str, horizon: usize, path: &'static str, times: &mut [f64]) -> 
     times.sort_by(f64::total_cmp);
     let us = |v: f64| v * 1e6;
     let n = times.len();
-    let pick = |q: f64| -> f64 {
-        if n == 0 {
-            return f64::NAN;
-        }
-        // Nearest rank.
-        let rank = ((q * n as f64).ceil() as usize).clamp(1, n);
-        times.get(rank - 1).copied().map_or(f64::NAN, us)
-    };
+    // A path never taken reports NaN (written `null`).
+    let pick = |q: f64| nearest_rank(times, q).map_or(f64::NAN, us);
     let mean = if n == 0 {
         f64::NAN
     } else {
@@ -653,13 +648,15 @@ fn stats(robot: &str, horizon: usize, path: &'static str, times: &mut [f64]) -> 
 /// The disturbance generator.
 use crate::rng::SplitMix64 as Rng;
 
-fn mode_index(m: Mode) -> usize {
+fn mode_index(m: StepMode) -> usize {
     match m {
-        Mode::Local => 0,
-        Mode::WarmStart => 1,
-        Mode::Recomputed => 2,
-        Mode::Restarted => 3,
-        Mode::Failed => 4,
+        StepMode::Local => 0,
+        StepMode::WarmStart => 1,
+        StepMode::Recomputed => 2,
+        StepMode::Restarted => 3,
+        // `missing` is the real-time loop's word, which no controller reports; a step
+        // without a plan is counted as `failed`.
+        StepMode::Failed | StepMode::Missing => 4,
     }
 }
 
@@ -722,7 +719,7 @@ pub fn run_case(
         sub.reset();
         let mode = sub.step(&x).map_err(mpc_err)?.mode;
         sub.reset();
-        if mode != Mode::Failed {
+        if mode != StepMode::Failed {
             break;
         }
         scale *= 0.5;
@@ -756,7 +753,7 @@ pub fn run_case(
     let mut classical_failed = 0;
     // The run's states, modes and controls, for the replay below.
     let mut xs: Vec<f64> = Vec::with_capacity(settings.steps * n);
-    let mut run_modes: Vec<Mode> = Vec::with_capacity(settings.steps);
+    let mut run_modes: Vec<StepMode> = Vec::with_capacity(settings.steps);
     let mut run_controls: Vec<f64> = Vec::with_capacity(settings.steps * m);
     for k in 0..settings.steps {
         xs.extend_from_slice(&x);
@@ -771,23 +768,23 @@ pub fn run_case(
         sum_sub += t;
         modes[mode_index(mode)] += 1;
         match mode {
-            Mode::WarmStart => t_warm.push(t),
-            Mode::Recomputed | Mode::Restarted if r.solver_iterations > 0 => t_rec.push(t),
-            Mode::Recomputed | Mode::Restarted => t_cand.push(t),
-            Mode::Local => t_local.push(t),
-            Mode::Failed => {}
+            StepMode::WarmStart => t_warm.push(t),
+            StepMode::Recomputed | StepMode::Restarted if r.solver_iterations > 0 => t_rec.push(t),
+            StepMode::Recomputed | StepMode::Restarted => t_cand.push(t),
+            StepMode::Local => t_local.push(t),
+            StepMode::Failed | StepMode::Missing => {}
         }
         let (r, t) = time(|| opt_c.step(&x).map(|r| r.mode));
         let mode_c = r.map_err(mpc_err)?;
         sum_oc += t;
         t_oc.push(t);
-        if mode_c == Mode::Failed {
+        if mode_c == StepMode::Failed {
             classical_failed += 1;
         }
         let (r, t) = time(|| opt_d.step(&x).map(|r| r.mode));
         let mode_d = r.map_err(mpc_err)?;
         sum_od += t;
-        if mode_d != Mode::Local {
+        if mode_d != StepMode::Local {
             t_od.push(t);
         }
         // Plant: the model plus a bounded disturbance w = B d.

@@ -1,7 +1,7 @@
 //! Errors for ill-posed input (dimension mismatches, bad weights, unsolvable set-ups).
 //!
 //! A controller step that cannot find a plan is *not* an error: it is reported as a
-//! [`crate::Mode`] in the step report. `Err` is reserved for input that makes the problem
+//! [`feasible_vocab::StepMode`] in the step report. `Err` is reserved for input that makes the problem
 //! meaningless.
 
 use thiserror::Error;

@@ -26,12 +26,13 @@
 //! No I/O.
 //!
 //! ```
-//! use feasible_mpc::{examples, Controller, Mode, SuboptimalMpc, SuboptimalOptions};
+//! use feasible_mpc::{examples, Controller, SuboptimalMpc, SuboptimalOptions};
+//! use feasible_vocab::StepMode;
 //! // Example 1, Algorithm 2 (dual-mode, W = {||x||_inf <= 0.225}, h_L = -Kx).
 //! let problem = examples::example1_problem(true)?;
 //! let mut ctrl = SuboptimalMpc::new_linear(problem, SuboptimalOptions::default())?;
 //! let report = ctrl.step(&[1.0, 1.0])?;
-//! assert_eq!(report.mode, Mode::Restarted); // time 0: a feasible plan, no decrease to meet
+//! assert_eq!(report.mode, StepMode::Restarted); // time 0: a feasible plan, no decrease to meet
 //! assert!(report.control[0].abs() <= 0.5);
 //! # Ok::<(), feasible_mpc::MpcError>(())
 //! ```
@@ -56,8 +57,8 @@ pub mod tracking;
 
 pub use constraint::{BoxConstraints, Terminal, TerminalSet};
 pub use controller::{
-    Controller, DualModeCost, Fallback, LqrController, Mode, MpcProblem, OptimalMpc, SqpOptions,
-    StepReport, SuboptimalMpc, SuboptimalOptions,
+    Controller, DualModeCost, LqrController, MpcProblem, OptimalMpc, SqpOptions, StepReport,
+    SuboptimalMpc, SuboptimalOptions,
 };
 pub use cost::QuadraticCost;
 pub use design::{

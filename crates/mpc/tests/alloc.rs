@@ -5,8 +5,9 @@
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::examples::{example1_problem, example2_problem};
-use feasible_mpc::{Controller, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions};
+use feasible_mpc::{Controller, PredictionModel, SuboptimalMpc, SuboptimalOptions};
 use feasible_testkit::{CountingAllocator, count};
+use feasible_vocab::StepMode;
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -37,10 +38,10 @@ fn run_counted<M: PredictionModel>(
             r.mode
         });
         assert!(
-            matches!(mode, Mode::WarmStart | Mode::Local),
+            matches!(mode, StepMode::WarmStart | StepMode::Local),
             "mode {mode:?}"
         );
-        if mode == Mode::WarmStart {
+        if mode == StepMode::WarmStart {
             warm += 1;
         }
         allocs += a;
@@ -116,7 +117,7 @@ fn arm7_warm_start_steps_do_not_allocate() {
     // A start from which x_N in W is reachable in N steps (a quarter of the scenario's
     // initial offset).
     let x0: Vec<f64> = p.x_init.iter().map(|v| 0.25 * v).collect();
-    assert_ne!(c.step(&x0).unwrap().mode, Mode::Failed);
+    assert_ne!(c.step(&x0).unwrap().mode, StepMode::Failed);
     let mut x = x0.clone();
     let mut next = vec![0.0; n];
     let mut u = vec![0.0; m];
@@ -140,10 +141,10 @@ fn arm7_warm_start_steps_do_not_allocate() {
         });
         counted += 1;
         assert!(
-            matches!(mode, Mode::WarmStart | Mode::Local),
+            matches!(mode, StepMode::WarmStart | StepMode::Local),
             "mode {mode:?}"
         );
-        if mode == Mode::WarmStart {
+        if mode == StepMode::WarmStart {
             warm += 1;
             local_run = 0;
         } else {
@@ -177,7 +178,7 @@ fn solver_free_candidate_steps_do_not_allocate() {
         });
         if k > 0 && iters == 0 {
             allocs += a;
-            if matches!(mode, Mode::Recomputed | Mode::Restarted) {
+            if matches!(mode, StepMode::Recomputed | StepMode::Restarted) {
                 candidate_steps += 1;
             }
         }
@@ -212,7 +213,7 @@ fn repaired_candidate_at_time_zero_does_not_allocate() {
             let r = c.step(&x0).unwrap();
             (r.mode, r.solver_iterations)
         });
-        assert_eq!((mode, iters), (Mode::Restarted, 0));
+        assert_eq!((mode, iters), (StepMode::Restarted, 0));
         assert_eq!(a, 0, "allocations on the repaired time-0 step");
     }
 }
@@ -275,7 +276,7 @@ fn arm7_tracking_warm_start_and_local_steps_do_not_allocate() {
         let (mode, iterations, v) = out;
         // A warm start kept after a solve that was not cheaper ran clarabel (which
         // allocates): only the solver-free steps are counted.
-        if k >= 5 && iterations == 0 && matches!(mode, Mode::WarmStart | Mode::Local) {
+        if k >= 5 && iterations == 0 && matches!(mode, StepMode::WarmStart | StepMode::Local) {
             counted += 1;
             allocs += a;
         }

@@ -12,17 +12,8 @@
 use std::path::PathBuf;
 
 use feasible_mpc::{Controller, SuboptimalMpc, SuboptimalOptions, examples};
-use feasible_plot::{Bound, PlanSeries, PlotMeta, StepMode, TraceRecord, plot_trace, write_trace};
-
-fn mode(m: feasible_mpc::Mode) -> StepMode {
-    match m {
-        feasible_mpc::Mode::Local => StepMode::Local,
-        feasible_mpc::Mode::WarmStart => StepMode::WarmStart,
-        feasible_mpc::Mode::Recomputed => StepMode::Recomputed,
-        feasible_mpc::Mode::Restarted => StepMode::Restarted,
-        feasible_mpc::Mode::Failed => StepMode::Failed,
-    }
-}
+use feasible_plot::{Bound, PlotMeta, plot_trace};
+use feasible_vocab::{TraceRecord, write_trace};
 
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
@@ -47,21 +38,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for k in 0..20u64 {
         let r = ctrl.step(&x)?;
         let u = r.control.first().copied().unwrap_or(0.0);
-        let mut rec = TraceRecord::new(k, k as f64, x.to_vec(), vec![u], mode(r.mode));
+        let mut rec = TraceRecord::new(k, k as f64, x.to_vec(), vec![u], r.mode);
         rec.phi = finite(r.phi);
         rec.decrease = finite(r.decrease);
         rec.mu_l = finite(r.mu_l);
         // Level of the current state in the box W: ||x||_inf / 0.225.
         rec.terminal_level = Some(x.iter().fold(0.0f64, |a, v| a.max(v.abs())) / 0.225);
-        rec.plan_u = Some(PlanSeries::Nested(
-            r.plan.iter().map(|v| vec![Some(*v)]).collect(),
-        ));
-        rec.plan_x = Some(PlanSeries::Nested(
-            r.predicted
-                .chunks(2)
-                .map(|c| c.iter().map(|v| Some(*v)).collect())
-                .collect(),
-        ));
+        rec.plan_u = r.plan.iter().map(|v| vec![*v]).collect();
+        rec.plan_x = r.predicted.chunks(2).map(<[f64]>::to_vec).collect();
         trace.push(rec);
         // The plant: x+ = A x + B u.
         x = [2.0 * x[0] - 0.96 * x[1] + u, x[0]];
@@ -77,7 +61,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..PlotMeta::default()
     };
     plot_trace(&trace, &meta, &png, (1000, 700))?;
-    let modes: Vec<&str> = trace.iter().map(|r| r.mode.word()).collect();
+    let modes: Vec<&str> = trace.iter().map(|r| r.mode.as_str()).collect();
     println!("wrote {}: modes {}", png.display(), modes.join(" "));
     Ok(())
 }

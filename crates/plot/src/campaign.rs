@@ -3,121 +3,23 @@
 //! success-rate curve that answers "up to which value does this controller hold".
 //!
 //! The campaign document (`campaign.json`, written by `feasible campaign`, read by
-//! `feasible plot --campaign`):
-//!
-//! ```json
-//! {
-//!   "scenario": "arm7-reach-push",
-//!   "parameter": "disturbance.push.force_n",
-//!   "unit": "N",
-//!   "runs": [
-//!     {"value": 10.0, "seed": 1, "passed": true, "entered_w_s": 1.9,
-//!      "max_violation": 0.0,
-//!      "counts": {"local": 1800, "warm-start": 190, "recomputed": 9, "restarted": 1, "failed": 0},
-//!      "failures": []},
-//!     {"value": 40.0, "seed": 1, "passed": false, "entered_w_s": null,
-//!      "max_violation": 0.02, "counts": {"failed": 3},
-//!      "failures": ["max_state_violation: 0.02 > 1e-6"]}
-//!   ]
-//! }
-//! ```
-//!
-//! `parameter` is the swept field (`null` when only seeds vary; `value` is then the seed).
-//! `run` is the run's index in the campaign's run list (what shards are merged by), and
-//! `"partial": true` marks a campaign that was interrupted before all its runs finished.
-//! Per run, only `value` and `passed` are required; unknown keys are ignored so the
-//! campaign runner may add columns.
+//! `feasible plot --campaign`) is [`feasible_vocab::campaign`]'s.
 
 use std::path::Path;
 
+use feasible_vocab::{Campaign, CampaignRun, StepMode};
 use plotters::prelude::*;
 use plotters::style::text_anchor::HPos;
-use serde::{Deserialize, Serialize};
 
-use crate::error::{PlotError, json_message};
+use feasible_vocab::trace::json_message;
+
+use crate::error::PlotError;
 use crate::image::Figure;
 use crate::legend::{self, Item, Swatch};
 use crate::style::{FAMILY, GRID, INK, Sizes, ensure_font, padded, rgb, tick_formatter};
 use crate::trace_figure::check_size;
 
 const FIG: &str = "campaign figure";
-
-/// Steps per mode in one run (keys as in traces: `local`, `warm-start`, ...).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(default, rename_all = "kebab-case")]
-pub struct ModeCounts {
-    /// Steps with the local law.
-    pub local: u64,
-    /// Steps that kept the shifted plan.
-    pub warm_start: u64,
-    /// Steps that solved for a plan meeting the decrease.
-    pub recomputed: u64,
-    /// Steps that gave up the decrease.
-    pub restarted: u64,
-    /// Steps without a feasible plan.
-    pub failed: u64,
-}
-
-/// One closed-loop run of a campaign.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct CampaignRun {
-    /// Index of the run in the campaign's run list (values in order, the seeds of each
-    /// value in order): what sharded campaigns are merged by.
-    #[serde(default)]
-    pub run: Option<u64>,
-    /// Value of the swept parameter (the seed when only seeds vary).
-    pub value: f64,
-    /// Seed of the run's random disturbances.
-    #[serde(default)]
-    pub seed: Option<u64>,
-    /// Whether every expectation of the scenario held.
-    pub passed: bool,
-    /// Time at which the state entered `W` (none: never).
-    #[serde(default)]
-    pub entered_w_s: Option<f64>,
-    /// Largest constraint violation over the run.
-    #[serde(default)]
-    pub max_violation: Option<f64>,
-    /// Steps per mode.
-    #[serde(default)]
-    pub counts: ModeCounts,
-    /// The expectations that failed, one message each.
-    #[serde(default)]
-    pub failures: Vec<String>,
-    /// Largest violation of the state constraints `X` over the run.
-    #[serde(default)]
-    pub max_state_violation: Option<f64>,
-    /// Largest violation of the input constraints `U` over the run.
-    #[serde(default)]
-    pub max_input_violation: Option<f64>,
-    /// Failure steps (modes `restarted` and `failed` at `k >= 1`).
-    #[serde(default)]
-    pub failure_count: Option<u64>,
-    /// `||x_K||` at the end of the run.
-    #[serde(default)]
-    pub final_state_norm: Option<f64>,
-    /// Why the run stopped before its end (none: it ran to the end).
-    #[serde(default)]
-    pub error: Option<String>,
-}
-
-/// A campaign: the scenario, the swept parameter and the runs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Campaign {
-    /// Scenario name.
-    pub scenario: String,
-    /// The swept field (none: only the seeds vary).
-    #[serde(default)]
-    pub parameter: Option<String>,
-    /// Unit of the swept field, for the axis label.
-    #[serde(default)]
-    pub unit: Option<String>,
-    /// The runs, in any order.
-    pub runs: Vec<CampaignRun>,
-    /// The campaign was interrupted: `runs` holds the runs that finished, not all it planned.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub partial: bool,
-}
 
 /// The runs at one value of the swept parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -341,7 +243,7 @@ fn draw_campaign(
     let blue = RGBColor(0, 114, 178);
     let band = RGBColor(204, 226, 240);
     let red = RGBColor(213, 94, 0);
-    let green = rgb(crate::style::mode_colour(crate::trace::StepMode::Local));
+    let green = rgb(crate::style::mode_colour(StepMode::Local));
     let mut items = vec![Item::new(Swatch::Line(blue), "passed")];
     if curve.len() > 1 {
         let mut poly: Vec<(f64, f64)> = curve.iter().map(|p| (p.value, p.upper95)).collect();
@@ -522,9 +424,9 @@ mod tests {
             passed,
             entered_w_s: None,
             max_violation: None,
-            counts: ModeCounts {
+            counts: feasible_vocab::CampaignCounts {
                 failed,
-                ..ModeCounts::default()
+                ..feasible_vocab::CampaignCounts::default()
             },
             failures: Vec::new(),
             ..CampaignRun::default()

@@ -101,18 +101,25 @@ impl PlotError {
     }
 }
 
-/// serde_json's message without its trailing ` at line L column C` (the caller names the
-/// line of the file itself); the column is kept for syntax errors, where it helps.
-pub(crate) fn json_message(e: &serde_json::Error) -> String {
-    let text = e.to_string();
-    let bare = match text.rfind(" at line ") {
-        Some(i) => text[..i].to_string(),
-        None => text,
-    };
-    match e.classify() {
-        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
-            format!("{bare} (column {})", e.column())
+impl From<feasible_vocab::TraceError> for PlotError {
+    fn from(e: feasible_vocab::TraceError) -> Self {
+        use feasible_vocab::TraceError;
+        match e {
+            TraceError::Read { path, error } => PlotError::Read { path, error },
+            TraceError::Parse {
+                path,
+                line,
+                message,
+            } => PlotError::Parse {
+                path,
+                line,
+                message,
+            },
+            TraceError::Empty { path } => PlotError::Empty {
+                path,
+                what: "the trace has no control steps (no JSON lines)".into(),
+            },
+            TraceError::Write { path, error } => PlotError::Write { path, error },
         }
-        _ => bare,
     }
 }

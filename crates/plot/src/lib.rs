@@ -17,8 +17,9 @@
 //!   [`mode_colour`], with a legend counting each mode.
 //! * [`plot_campaign`]: the fraction of runs that passed against the swept parameter, with
 //!   a 95 % Wilson band, the fraction of runs with a failed step, and where it stops holding.
-//! * Inputs: the trace JSONL of `sim-loop --trace` ([`read_trace`], format in [`trace`]),
-//!   the campaign JSON ([`read_campaign`], format in [`campaign`]) and, with the `rrd`
+//! * Inputs: the trace JSONL of `sim-loop --trace` ([`feasible_vocab::read_trace`], format
+//!   in [`feasible_vocab::trace`]), the campaign JSON ([`read_campaign`], format in
+//!   [`feasible_vocab::campaign`]) and, with the `rrd`
 //!   feature, a rerun recording ([`trace_from_recording`]).
 //!
 //! Text is drawn with DejaVu Sans embedded in the library (plotters' `ab_glyph` backend),
@@ -54,8 +55,8 @@ pub mod trace;
 mod trace_figure;
 
 pub use campaign::{
-    Campaign, CampaignRun, CurvePoint, ModeCounts, campaign_curve, holds_up_to, plot_campaign,
-    read_campaign, render_campaign, wilson95,
+    CurvePoint, campaign_curve, holds_up_to, plot_campaign, read_campaign, render_campaign,
+    wilson95,
 };
 pub use error::PlotError;
 pub use image::{Figure, png_size, read_png};
@@ -63,10 +64,7 @@ pub use meta::{Bound, PanelSpec, PlotMeta};
 #[cfg(feature = "rrd")]
 pub use recording::trace_from_recording;
 pub use style::mode_colour;
-pub use trace::{
-    PlanSeries, StepMode, TerminalMarks, TraceRecord, inside_w, mode_counts, parse_trace,
-    read_trace, terminal_entry, write_trace,
-};
+pub use trace::{TerminalMarks, inside_w, mode_counts, terminal_entry};
 pub use trace_figure::{
     DEFAULT_SIZE, MAX_SIDE, MIN_SIZE, PlotOptions, plot_trace, plot_trace_file, render_trace,
 };

@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use feasible_record::{RecordingSummary, read_recording};
+use feasible_vocab::{StepMode, TraceRecord};
 
 /// The series path of `rest` (unescaped names) below the entity `base` (plain ASCII path).
 fn entity_of(base: &str, rest: &[&str]) -> String {
@@ -20,7 +21,6 @@ fn entity_of(base: &str, rest: &[&str]) -> String {
 
 use crate::error::PlotError;
 use crate::meta::{Bound, PlotMeta};
-use crate::trace::{StepMode, TraceRecord};
 
 /// Reads the recording at `path` and returns its steps and the names and bounds it holds.
 ///
@@ -115,7 +115,7 @@ fn from_summary(
 
     let mut trace = Vec::with_capacity(modes.len());
     for (k, word) in &modes {
-        let mode = StepMode::from_word(word).ok_or_else(|| PlotError::Recording {
+        let mode = word.parse::<StepMode>().map_err(|_| PlotError::Recording {
             path: path.to_path_buf(),
             message: format!("/mode/text at step {k}: unknown mode `{word}`"),
         })?;

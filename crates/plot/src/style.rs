@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 use plotters::style::{FontStyle, RGBColor};
 
 use crate::error::PlotError;
-use crate::trace::StepMode;
+use feasible_vocab::StepMode;
 
 /// DejaVu Sans (assets/fonts, DejaVu Fonts License), embedded so that no system font or
 /// fontconfig is needed.

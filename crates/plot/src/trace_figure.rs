@@ -10,6 +10,7 @@
 use std::fmt::Display;
 use std::path::Path;
 
+use feasible_vocab::{StepMode, TraceRecord};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::HPos;
@@ -22,7 +23,7 @@ use crate::style::{
     BOUND, FAMILY, GRID, INK, Sizes, W_EDGE, W_SHADE, ensure_font, mode_colour, padded, rgb,
     series_colour, tick_formatter,
 };
-use crate::trace::{StepMode, TraceRecord, inside_w, mode_counts, read_trace, terminal_entry};
+use crate::trace::{inside_w, mode_counts, terminal_entry};
 
 const FIG: &str = "trace figure";
 
@@ -57,7 +58,7 @@ impl Default for PlotOptions {
 /// Reads the trace at `path` (as written by `sim-loop --trace`) and draws it to the PNG
 /// `out`. Returns the number of steps drawn.
 pub fn plot_trace_file(path: &Path, out: &Path, opts: &PlotOptions) -> Result<usize, PlotError> {
-    let trace = read_trace(path)?;
+    let trace = feasible_vocab::read_trace(path)?;
     check_trace(&trace, &path.display().to_string())?;
     plot_trace(&trace, &opts.meta, out, opts.size)?;
     Ok(trace.len())
@@ -84,9 +85,7 @@ pub fn render_trace(
     meta.validate(n, m)?;
     // A tracking run's trace is in absolute coordinates (x = (q, qd), u = tau): the robot
     // layout's error labels would misname it.
-    let tracking = trace
-        .iter()
-        .any(|r| r.steady_state.as_ref().is_some_and(|v| !v.is_empty()));
+    let tracking = trace.iter().any(|r| !r.steady_state.is_empty());
     let relabelled;
     let meta = if tracking {
         let mut m2 = meta.clone();
@@ -294,7 +293,7 @@ fn draw(
                         } else {
                             &r.steady_state
                         };
-                        v.as_ref().and_then(|v| v.get(i).copied())
+                        v.get(i).copied()
                     };
                     if trace.iter().any(|r| value(r).is_some()) {
                         overlays.push(Overlay {
@@ -419,7 +418,7 @@ fn draw(
         .map(|(&mode, c)| {
             Item::new(
                 Swatch::Fill(rgb(mode_colour(mode))),
-                format!("{} ({c})", mode.word()),
+                format!("{} ({c})", mode.as_str()),
             )
         })
         .collect();

@@ -9,10 +9,10 @@
 use std::path::{Path, PathBuf};
 
 use feasible_plot::{
-    Bound, Campaign, CampaignRun, ModeCounts, PlotError, PlotMeta, PlotOptions, StepMode,
-    TerminalMarks, TraceRecord, mode_colour, plot_campaign, plot_trace, plot_trace_file, png_size,
-    read_png, render_trace, terminal_entry, write_trace,
+    Bound, PlotError, PlotMeta, PlotOptions, TerminalMarks, mode_colour, plot_campaign, plot_trace,
+    plot_trace_file, png_size, read_png, render_trace, terminal_entry,
 };
+use feasible_vocab::{Campaign, CampaignCounts, CampaignRun, StepMode, TraceRecord, write_trace};
 
 const K: [f64; 2] = [1.4216, -0.795];
 const W_HALF_WIDTH: f64 = 0.225;
@@ -206,9 +206,9 @@ fn campaign_figure_has_the_size_and_content() {
                     passed,
                     entered_w_s: passed.then_some(1.0),
                     max_violation: Some(0.0),
-                    counts: ModeCounts {
+                    counts: CampaignCounts {
                         failed: u64::from(!passed),
-                        ..ModeCounts::default()
+                        ..CampaignCounts::default()
                     },
                     failures: Vec::new(),
                     ..CampaignRun::default()

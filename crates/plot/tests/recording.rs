@@ -5,8 +5,9 @@
 
 use std::path::Path;
 
-use feasible_plot::{Bound, StepMode, mode_colour, render_trace, trace_from_recording};
+use feasible_plot::{Bound, mode_colour, render_trace, trace_from_recording};
 use feasible_record::{Interval, Recorder, RunMeta, StepSample};
+use feasible_vocab::StepMode;
 
 #[test]
 fn recording_reads_back_as_a_trace_and_draws() {
@@ -41,7 +42,7 @@ fn recording_reads_back_as_a_trace_and_draws() {
             t: k as f64,
             x: &x,
             u: &[u],
-            mode: mode.word(),
+            mode: mode.as_str(),
             mode_code: mode.index() as i64,
             ..StepSample::default()
         })

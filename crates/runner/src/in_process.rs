@@ -4,15 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use feasible_ipc::step_status;
-use feasible_mpc::{Mode, StepReport};
+use feasible_mpc::StepReport;
 use feasible_plant::Plant;
 use feasible_scenario::{BoxBounds, RunSummary, Scenario};
+use feasible_vocab::{StepMode, TraceRecord};
 
 use crate::error::RunError;
 use crate::plant::{build_plant, split_state};
-use crate::setup::{ControlOutcome, LoopController, build_controller, step_mode};
+use crate::setup::{ControlOutcome, LoopController, build_controller};
 use crate::sink::{RunSink, SinkStep};
-use crate::trace::{TraceRecord, TraceWriter};
+use crate::trace::{TraceWriter, report_record, with_joints};
 
 /// Where a run writes its outputs (each optional).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -42,7 +43,7 @@ pub fn status_bits(report: &StepReport, bounds: &BoxBounds, x: &[f64]) -> u32 {
     if !report.certificate {
         s |= step_status::DECREASE_NOT_MET;
     }
-    if report.mode == Mode::Failed {
+    if report.mode == StepMode::Failed {
         s |= step_status::FALLBACK;
     }
     if bounds.state_violation(x) > 0.0 {
@@ -177,8 +178,11 @@ impl Period<'_> {
         out: &ControlOutcome,
     ) -> Result<(), RunError> {
         let (k, t, (n, m)) = (self.k, self.t, self.dims);
-        let rec = TraceRecord::from_report(k, t, &out.x, report, out.terminal_level, n, m)
-            .with_joints(out, self.robot);
+        let rec = with_joints(
+            report_record(k, t, &out.x, report, out.terminal_level, n, m),
+            out,
+            self.robot,
+        );
         self.sink.push(&SinkStep {
             k,
             t,
@@ -188,7 +192,7 @@ impl Period<'_> {
             u: &out.u,
             disturbance: self.disturbance,
             parameters: self.parameters,
-            mode: step_mode(report.mode),
+            mode: report.mode,
             phi: report.phi,
             decrease: report.decrease,
             mu_l: report.mu_l,

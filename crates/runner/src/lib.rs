@@ -62,9 +62,7 @@ pub use roles::{
 };
 pub use setup::{
     ControlOutcome, ControllerSetup, Coordinates, Frame, LEVEL_TOLERANCE, LoopController,
-    ORIGIN_TOLERANCE, build_controller, build_terminal, step_mode, terminal_level,
+    ORIGIN_TOLERANCE, build_controller, build_terminal, terminal_level,
 };
-pub use sink::{
-    RunSink, SinkStep, control_mode, from_control_mode, mode_code, robot_visual, run_meta,
-};
-pub use trace::{TraceRecord, TraceWriter, read_trace};
+pub use sink::{RunSink, SinkStep, robot_visual, run_meta};
+pub use trace::{TraceWriter, report_record, with_joints};

@@ -46,6 +46,7 @@ use std::time::{Duration, Instant};
 use feasible_ipc::{Control, ControlPoll, PlantEndpoint, RunSpec, control_flags, state_flags};
 use feasible_model::DynamicsWorkspace;
 use feasible_scenario::{Constraints, ModelSpec, Scenario};
+use feasible_vocab::nearest_rank;
 use serde::{Deserialize, Serialize};
 
 use crate::error::RunError;
@@ -80,21 +81,17 @@ pub struct LatencyUs {
 }
 
 impl LatencyUs {
-    /// Percentiles (nearest rank) of `v` (sorted in place).
+    /// Percentiles (nearest rank) of `v` (sorted in place); all zero when empty (the
+    /// plant report of a run without samples has always read so).
     pub fn of(v: &mut [f64]) -> LatencyUs {
-        if v.is_empty() {
-            return LatencyUs::default();
-        }
         v.sort_by(f64::total_cmp);
-        let at = |p: f64| {
-            let i = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-            v.get(i).copied().unwrap_or(f64::NAN)
-        };
+        let v = &*v;
+        let at = |p: f64| nearest_rank(v, p).unwrap_or(0.0);
         LatencyUs {
             p50: at(0.5),
             p99: at(0.99),
             p999: at(0.999),
-            max: v.last().copied().unwrap_or(f64::NAN),
+            max: v.last().copied().unwrap_or(0.0),
             samples: v.len() as u64,
         }
     }

@@ -17,20 +17,21 @@ use std::path::Path;
 use std::time::Duration;
 
 use feasible_ipc::{
-    Control, ControlMode, ControllerEndpoint, Diagnostics, IpcError, MAX_JOINTS, PlantEndpoint,
-    Record, RecorderEndpoint, RecorderStatus, RunSpec, State, StateEvent, TARGET_REASON_LEN,
-    TargetRequest, Timeouts, control_flags, reason_text, step_status, target_status, write_reason,
+    Control, ControllerEndpoint, Diagnostics, IpcError, MAX_JOINTS, PlantEndpoint, Record,
+    RecorderEndpoint, RecorderStatus, RunSpec, State, StateEvent, TARGET_REASON_LEN, TargetRequest,
+    Timeouts, control_flags, reason_text, step_status, target_status, write_reason,
 };
 use feasible_record::EventLevel;
-use feasible_scenario::{ModelSpec, RunSummary, Scenario, StepMode};
+use feasible_scenario::{ModelSpec, RunSummary, Scenario};
+use feasible_vocab::{StepMode, TraceRecord};
 
 use crate::error::RunError;
 use crate::in_process::{RunOptions, status_bits, write_summary};
 use crate::plant::{build_plant, split_state};
 use crate::realtime::PlantReport;
-use crate::setup::{LoopController, build_controller, step_mode};
-use crate::sink::{RunSink, SinkStep, control_mode, from_control_mode};
-use crate::trace::{TraceRecord, TraceWriter};
+use crate::setup::{LoopController, build_controller};
+use crate::sink::{RunSink, SinkStep};
+use crate::trace::{TraceWriter, report_record, with_joints};
 
 /// Timeouts of a `sim-loop` run: 100 ms periods (a dead peer is noticed within ~0.1 s),
 /// 300 silent periods (30 s: a long first solve), 60 s to connect (the roles design the
@@ -290,20 +291,26 @@ pub fn run_controller_role(
                         k: j,
                         source,
                     };
-                    let mut control = Control::new(j, &tau, ControlMode::Failed).map_err(msg)?;
+                    let mut control = Control::new(j, &tau, StepMode::Failed).map_err(msg)?;
                     control.flags |= control_flags::STATE_REFUSED | control_flags::FALLBACK;
                     let diagnostics = ack.stamp(Diagnostics {
                         status: step_status::STATE_REFUSED
                             | step_status::FALLBACK
                             | step_status::DECREASE_NOT_MET,
-                        mode: ControlMode::Failed.code(),
+                        mode: StepMode::Failed.code(),
                         ..Diagnostics::empty(j)
                     });
                     ep.publish(&control, &diagnostics)
                         .map_err(ipc("controller"))?;
                     if let Some(w) = writer.as_mut() {
                         let u = vec![0.0; m];
-                        w.write(&TraceRecord::refused(j, j as f64 * dt, &x_refused, &u))?;
+                        w.write(&TraceRecord::new(
+                            j,
+                            j as f64 * dt,
+                            x_refused.clone(),
+                            u,
+                            StepMode::Failed,
+                        ))?;
                     }
                 }
                 x_refused.iter_mut().for_each(|v| *v = f64::NAN);
@@ -423,21 +430,21 @@ impl Answer<'_> {
         let (report, out) = match stepped {
             Ok(r) => r,
             Err(e) => {
-                if let Ok(mut c) = Control::new(k, &[], ControlMode::Failed) {
+                if let Ok(mut c) = Control::new(k, &[], StepMode::Failed) {
                     c.flags |= control_flags::SHUTDOWN;
                     let _ = self.ep.publish_control(&c);
                 }
                 return Err(e);
             }
         };
-        let mode = control_mode(step_mode(report.mode));
+        let mode = report.mode;
         let msg = |source| RunError::Message {
             role: "controller",
             k,
             source,
         };
         let mut control = Control::new(k, &out.plant_input, mode).map_err(msg)?;
-        if report.mode == feasible_mpc::Mode::Failed {
+        if report.mode == StepMode::Failed {
             control.flags |= control_flags::FALLBACK;
         }
         let diagnostics = self
@@ -461,7 +468,7 @@ impl Answer<'_> {
         // The trace (it allocates) only after the control is out.
         if let Some(w) = self.writer.as_mut() {
             let (n, m) = self.dims;
-            let rec = TraceRecord::from_report(
+            let rec = report_record(
                 k,
                 k as f64 * self.dt,
                 &out.x,
@@ -469,8 +476,8 @@ impl Answer<'_> {
                 out.terminal_level,
                 n,
                 m,
-            )
-            .with_joints(out, !out.qd.is_empty());
+            );
+            let rec = with_joints(rec, out, !out.qd.is_empty());
             w.write(&rec)?;
         }
         Ok(())
@@ -751,8 +758,7 @@ fn record_loop(
                 sink.event(k, st.t, level, &text);
             }
             let mode = d
-                .and_then(|d| ControlMode::from_code(d.mode))
-                .map(from_control_mode)
+                .and_then(|d| StepMode::from_code(d.mode))
                 // Real time: no diagnostics came for this step, so no controller
                 // decided it (lost, or late beyond the hold).
                 .unwrap_or(StepMode::Missing);

@@ -5,15 +5,16 @@ use std::time::Instant;
 use feasible_model::Linearization;
 use feasible_mpc::tracking::{JointBox, RobotTracking, RobotTrackingOptions, TrackingOptions};
 use feasible_mpc::{
-    BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel, LqrController,
-    MpcProblem, OptimalMpc, PlantMargin, PredictionModel, QuadraticCost, ScalarPowerModel,
-    StepReport, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
-    TerminalSetReport, design_terminal,
+    BoxConstraints, Controller, DualModeCost, LinearModel, LqrController, MpcProblem, OptimalMpc,
+    PlantMargin, PredictionModel, QuadraticCost, ScalarPowerModel, StepReport, SuboptimalMpc,
+    SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet, TerminalSetReport,
+    design_terminal,
 };
 use feasible_scenario::{
-    Algorithm, BoxBounds, ComputeDelay, Constraints, Fallback, LocalLaw, ModelSpec, PaperModel,
-    PlantKind, ReferenceSpec, Scenario, SolveMode, StepMode, TerminalSet, UrdfModel,
+    Algorithm, BoxBounds, ComputeDelay, Constraints, LocalLaw, ModelSpec, PaperModelName,
+    PlantKind, ReferenceSpec, Scenario, SolveMode, TerminalSetSpec, UrdfModel,
 };
+use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
 
 use crate::error::RunError;
@@ -147,7 +148,7 @@ impl Frame {
         Ok(Frame {
             coords,
             bounds,
-            origin_terminal: matches!(s.controller.terminal.set, TerminalSet::Origin),
+            origin_terminal: matches!(s.controller.terminal.set, TerminalSetSpec::Origin),
             linearization,
         })
     }
@@ -283,12 +284,12 @@ fn to_mpc_bounds(b: &BoxBounds) -> BoxConstraints {
     }
 }
 
-fn terminal_kind(set: &TerminalSet) -> TerminalKind {
+fn terminal_kind(set: &TerminalSetSpec) -> TerminalKind {
     match set {
-        TerminalSet::Origin => TerminalKind::Origin,
-        TerminalSet::Ellipsoid => TerminalKind::Ellipsoid,
-        TerminalSet::OutputAdmissible => TerminalKind::MaximalAdmissible,
-        TerminalSet::Box { half_widths } => {
+        TerminalSetSpec::Origin => TerminalKind::Origin,
+        TerminalSetSpec::Ellipsoid => TerminalKind::Ellipsoid,
+        TerminalSetSpec::OutputAdmissible => TerminalKind::MaximalAdmissible,
+        TerminalSetSpec::Box { half_widths } => {
             TerminalKind::Box(half_widths.iter().copied().collect())
         }
     }
@@ -439,10 +440,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
     let bounds = to_mpc_bounds(&frame.bounds);
     let opts = SuboptimalOptions {
         mu: c.mu,
-        fallback: match c.fallback {
-            Fallback::SaturatedGuess => MpcFallback::SaturatedGuess,
-            Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
-        },
+        fallback: c.fallback,
         candidates: c.candidates,
         fast_solve: c.solve != SolveMode::Exact,
         early_stop: c.solve == SolveMode::Early,
@@ -459,7 +457,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         (ModelSpec::Urdf(_), Some(lin)) => (lin.a.clone(), lin.b.clone()),
         (ModelSpec::Linear(l), _) => (l.a.clone(), l.b.clone()),
         (ModelSpec::Paper(p), _) => {
-            let PaperModel::Example2 = p.name;
+            let PaperModelName::Example2 = p.name;
             let model = ScalarPowerModel::EXAMPLE2;
             let mut design =
                 design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
@@ -715,18 +713,6 @@ fn build_tracking(
     })
 }
 
-/// The controller's mode as the scenario crate's word.
-pub fn step_mode(m: feasible_mpc::Mode) -> StepMode {
-    use feasible_mpc::Mode;
-    match m {
-        Mode::Local => StepMode::Local,
-        Mode::WarmStart => StepMode::WarmStart,
-        Mode::Recomputed => StepMode::Recomputed,
-        Mode::Restarted => StepMode::Restarted,
-        Mode::Failed => StepMode::Failed,
-    }
-}
-
 /// One controller step in the loop: what the controller decided, in both coordinates.
 #[derive(Debug, Clone)]
 pub struct ControlOutcome {
@@ -903,7 +889,7 @@ impl LoopController {
         self.out.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
         self.out.u.copy_from_slice(&report.control);
         coords.input_to_plant(&report.control, &mut self.out.plant_input);
-        if report.mode == feasible_mpc::Mode::Failed
+        if report.mode == StepMode::Failed
             && self.setup.tracking.is_none()
             && let Some(brake) = self.setup.brake.as_mut()
             && brake.torque(&self.out.q, &self.out.qd, &mut self.out.plant_input)
@@ -927,7 +913,7 @@ impl LoopController {
             .extend_from_slice(&report.steady_state);
         let n = self.out.x.len();
         let next = report.predicted.get(n..2 * n).filter(|p| {
-            measured && report.mode != feasible_mpc::Mode::Failed && p.iter().all(|v| v.is_finite())
+            measured && report.mode != StepMode::Failed && p.iter().all(|v| v.is_finite())
         });
         match next {
             Some(p) => {

@@ -4,16 +4,15 @@
 
 use std::path::{Path, PathBuf};
 
-use feasible_ipc::{ControlMode, StepStatus, step_status};
+use feasible_ipc::{StepStatus, step_status};
 use feasible_model::{DynamicsWorkspace, Geometry, JointKind, Robot};
 use feasible_mpc::Terminal;
 use feasible_record::{
     Arrow, EventLevel, Interval, LinkPose, LinkVisual, Recorder, RobotVisual, RunMeta, Shape,
     StepSample as RecSample, Visual,
 };
-use feasible_scenario::{
-    FinalState, ModelSpec, RunSummary, Scenario, StepMode, StepSample, SummaryBuilder,
-};
+use feasible_scenario::{FinalState, ModelSpec, RunSummary, Scenario, StepSample, SummaryBuilder};
+use feasible_vocab::StepMode;
 use nalgebra::{Isometry3, Vector3};
 
 use crate::error::RunError;
@@ -64,35 +63,6 @@ pub struct SinkStep<'a> {
 
 /// A trajectory's moving target is drawn in 3-D every this many steps.
 pub const TRAJECTORY_DRAW_STEPS: u64 = 50;
-
-/// The wire code of a mode (also the recording's `/mode/code`).
-pub fn mode_code(m: StepMode) -> u8 {
-    control_mode(m).code()
-}
-
-/// The ipc view of a mode.
-pub fn control_mode(m: StepMode) -> ControlMode {
-    match m {
-        StepMode::Local => ControlMode::Local,
-        StepMode::WarmStart => ControlMode::WarmStart,
-        StepMode::Recomputed => ControlMode::Recomputed,
-        StepMode::Restarted => ControlMode::Restarted,
-        StepMode::Failed => ControlMode::Failed,
-        StepMode::Missing => ControlMode::Missing,
-    }
-}
-
-/// The scenario crate's view of a wire mode.
-pub fn from_control_mode(m: ControlMode) -> StepMode {
-    match m {
-        ControlMode::Local => StepMode::Local,
-        ControlMode::WarmStart => StepMode::WarmStart,
-        ControlMode::Recomputed => StepMode::Recomputed,
-        ControlMode::Restarted => StepMode::Restarted,
-        ControlMode::Failed => StepMode::Failed,
-        ControlMode::Missing => StepMode::Missing,
-    }
-}
 
 struct RobotDraw {
     robot: Robot,
@@ -278,9 +248,11 @@ pub fn run_meta(s: &Scenario, frame: &Frame, parameter_names: &[String]) -> RunM
         .algorithm
         .is_suboptimal()
         .then_some(s.controller.mu);
-    let mut modes: Vec<ControlMode> = ControlMode::ALL.to_vec();
-    modes.sort_by_key(|m| m.code());
-    let mode_names: Vec<String> = modes.iter().map(|m| m.as_str().to_string()).collect();
+    // `ALL` is in code order: name `c` is the word of `/mode/code` c.
+    let mode_names: Vec<String> = StepMode::ALL
+        .iter()
+        .map(|m| m.as_str().to_string())
+        .collect();
     match &s.model {
         ModelSpec::Urdf(u) => {
             let joints: Vec<String> = u.robot.joint_names().to_vec();
@@ -514,7 +486,7 @@ impl RunSink {
             terminal_level: finite(level),
             mode: st.mode.as_str(),
             mode_level,
-            mode_code: i64::from(mode_code(st.mode)),
+            mode_code: i64::from(st.mode.code()),
             status: &self.status_text,
             status_level,
             status_code: i64::from(st.status),

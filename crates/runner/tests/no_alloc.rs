@@ -8,10 +8,10 @@
 
 use std::path::PathBuf;
 
-use feasible_mpc::Mode;
 use feasible_runner::{LoopController, build_controller, build_plant, split_state};
 use feasible_scenario::{ComputeDelay, load};
 use feasible_testkit::{CountingAllocator, count};
+use feasible_vocab::StepMode;
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -55,13 +55,13 @@ fn the_step_one_period_ahead_does_not_allocate_without_a_solve() {
             next.copy_from_slice(&out.plant_input);
             (report.mode, report.solver_iterations)
         });
-        assert_ne!(mode, Mode::Failed, "period {k}");
+        assert_ne!(mode, StepMode::Failed, "period {k}");
         if iterations == 0 {
             counted += 1;
             allocs += a;
             match mode {
-                Mode::WarmStart => warm += 1,
-                Mode::Local => local += 1,
+                StepMode::WarmStart => warm += 1,
+                StepMode::Local => local += 1,
                 _ => {}
             }
         } else {

@@ -30,59 +30,11 @@
 
 use std::path::PathBuf;
 
+use feasible_vocab::{StepMode, nearest_rank};
 use serde::{Deserialize, Serialize};
 
 use crate::spec::{ReferenceSpec, Scenario, has_started};
 use crate::values::CountRange;
-
-/// What a controller step did (the paper's cases; the summary's `counts` keys).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StepMode {
-    /// Inside `W`: the local law was applied.
-    Local,
-    /// The shifted previous plan passed every check.
-    WarmStart,
-    /// A new plan meeting the decrease was found.
-    Recomputed,
-    /// No plan met the decrease; a feasible plan was found instead.
-    Restarted,
-    /// No feasible plan; the fallback was applied.
-    Failed,
-    /// Real time: no control arrived for the step (the controller was lost, or it was
-    /// late beyond the hold); the plant's hold or fallback applied. Not a controller
-    /// failure: the controller never decided this step.
-    Missing,
-}
-
-impl StepMode {
-    /// All modes, in summary order.
-    pub const ALL: [StepMode; 6] = [
-        StepMode::Local,
-        StepMode::WarmStart,
-        StepMode::Recomputed,
-        StepMode::Restarted,
-        StepMode::Failed,
-        StepMode::Missing,
-    ];
-
-    /// The word used in summaries and traces.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            StepMode::Local => "local",
-            StepMode::WarmStart => "warm-start",
-            StepMode::Recomputed => "recomputed",
-            StepMode::Restarted => "restarted",
-            StepMode::Failed => "failed",
-            StepMode::Missing => "missing",
-        }
-    }
-
-    /// `restarted` or `failed`: the decrease certificate was lost.
-    pub fn is_failure(self) -> bool {
-        matches!(self, StepMode::Restarted | StepMode::Failed)
-    }
-}
 
 /// Number of steps in each mode (summary key `counts`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -736,18 +688,12 @@ fn max_abs(values: impl Iterator<Item = f64>) -> f64 {
     })
 }
 
-/// Nearest-rank percentiles of sorted samples (zeros when empty).
+/// Nearest-rank percentiles of sorted samples; zeros when empty (what summaries of runs
+/// without a timed solve have always reported).
 fn percentiles(sorted: &[f64]) -> SolveTimes {
-    let rank = |p: f64| -> f64 {
-        if sorted.is_empty() {
-            return 0.0;
-        }
-        let idx = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
-        sorted.get(idx).copied().unwrap_or(0.0)
-    };
     SolveTimes {
-        p50: rank(0.5),
-        p99: rank(0.99),
+        p50: nearest_rank(sorted, 0.5).unwrap_or(0.0),
+        p99: nearest_rank(sorted, 0.99).unwrap_or(0.0),
         max: sorted.last().copied().unwrap_or(0.0),
     }
 }

@@ -61,13 +61,13 @@ use serde::Serialize;
 pub use error::{Location, ScenarioError};
 pub use expect::{
     ExpectOutcome, Expectations, FinalState, ModeCounts, ModeLimits, RunSummary, SolveTimes,
-    StepMode, StepSample, SummaryBuilder, WaypointOutcome,
+    StepSample, SummaryBuilder, WaypointOutcome,
 };
 pub use spec::{
-    Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, DisturbanceSpec, Fallback,
-    JointLimits, LinearModel, LocalLaw, ModelSpec, OutsideLimits, PaperModel, PaperModelSpec,
-    PlantKind, PlantSpec, RealtimeSpec, ReferenceSpec, SafeFallback, Scenario, SchedPolicy,
-    ScheduleSpec, SolveMode, TerminalSet, TerminalSpec, Trajectory, UrdfModel, Waypoint,
+    Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, DisturbanceSpec, JointLimits,
+    LinearModel, LocalLaw, ModelSpec, OutsideLimits, PaperModelName, PaperModelSpec, PlantKind,
+    PlantSpec, RealtimeSpec, ReferenceSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec,
+    SolveMode, TerminalSetSpec, TerminalSpec, Trajectory, UrdfModel, Waypoint,
 };
 pub use spec::{
     DEFAULT_CONTROLLER_PRIORITY, DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING,

@@ -6,12 +6,13 @@
 //! lets validation say "`A` is not used by `kind = \"urdf\"`" at the right line.
 
 use feasible_plant::spec::{DisturbanceSpec, ScheduleSpec};
+use feasible_vocab::Fallback;
 use serde::Deserialize;
 use toml::Spanned;
 
 use crate::spec::{
-    Algorithm, ComputeDelay, Fallback, LocalLaw, OutsideLimits, PaperModel, PlantKind,
-    SafeFallback, SchedPolicy, SolveMode,
+    Algorithm, ComputeDelay, LocalLaw, OutsideLimits, PaperModelName, PlantKind, SafeFallback,
+    SchedPolicy, SolveMode,
 };
 use crate::values::{CountRange, FlexVec, Weight};
 
@@ -106,7 +107,7 @@ pub(crate) struct RawModel {
     // kind = "linear" | "paper"
     pub x0: Option<Spanned<FlexVec>>,
     // kind = "paper"
-    pub name: Option<Spanned<PaperModel>>,
+    pub name: Option<Spanned<PaperModelName>>,
     pub starts_outside_constraints: Option<Spanned<bool>>,
 }
 

@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 
 use feasible_model::Robot;
+use feasible_vocab::Fallback;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -333,19 +334,20 @@ impl RealtimeSpec {
     }
 }
 
-/// The paper's named nonlinear models.
+/// The name of one of the paper's nonlinear models, as a scenario gives it (`[model]
+/// name`); the plant's difference equations are `feasible_plant::paper::PaperModel`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum PaperModel {
+pub enum PaperModelName {
     /// Example 2: `x+ = x^2 + u^3` (n = m = 1).
     Example2,
 }
 
-impl PaperModel {
+impl PaperModelName {
     /// State and input dimensions `(n, m)`.
     pub fn dims(self) -> (usize, usize) {
         match self {
-            PaperModel::Example2 => (1, 1),
+            PaperModelName::Example2 => (1, 1),
         }
     }
 }
@@ -396,7 +398,7 @@ pub struct LinearModel {
 #[derive(Debug, Clone)]
 pub struct PaperModelSpec {
     /// Which model.
-    pub name: PaperModel,
+    pub name: PaperModelName,
     /// Initial state.
     pub x0: DVector<f64>,
 }
@@ -519,9 +521,10 @@ pub enum LocalLaw {
     Zero,
 }
 
-/// The terminal set `W`.
+/// Which terminal set `W` the scenario declares (`[controller.terminal] set`); the set
+/// itself, with its matrices, is `feasible_mpc::TerminalSet`, designed from this.
 #[derive(Debug, Clone, PartialEq)]
-pub enum TerminalSet {
+pub enum TerminalSetSpec {
     /// `W = {0}`: the classical terminal equality `x_N = 0`.
     Origin,
     /// The Appendix construction `{x' P x <= alpha}`.
@@ -539,21 +542,9 @@ pub enum TerminalSet {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TerminalSpec {
     /// The set.
-    pub set: TerminalSet,
+    pub set: TerminalSetSpec,
     /// The law used inside it.
     pub local_law: LocalLaw,
-}
-
-/// What the controller applies when no feasible plan exists (mode `failed`);
-/// the same two choices as `feasible_mpc`'s `Fallback`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Fallback {
-    /// The initial guess (shifted previous plan, or local-law rollout) saturated into `U`.
-    #[default]
-    SaturatedGuess,
-    /// The local law `h_L(x)` saturated into `U` (0 for classical MPC).
-    SaturatedLocalLaw,
 }
 
 /// How the suboptimal controller's conic recompute (clarabel) is solved, `[controller]

@@ -6,9 +6,10 @@
 use std::path::PathBuf;
 
 use feasible_scenario::{
-    OutsideLimits, ReferenceSpec, StepMode, StepSample, SummaryBuilder, Trajectory, Waypoint,
+    OutsideLimits, ReferenceSpec, StepSample, SummaryBuilder, Trajectory, Waypoint,
 };
 use feasible_testkit::{CountingAllocator, count};
+use feasible_vocab::StepMode;
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;

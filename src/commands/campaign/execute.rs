@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use feasible_plot::{CampaignRun, ModeCounts};
+use feasible_vocab::{CampaignCounts, CampaignRun};
 use iceoryx2_bb_posix::signal::SignalHandler;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -143,7 +143,7 @@ fn one_run(plan: &Plan, run: u64) -> CampaignRun {
                 passed,
                 entered_w_s: s.entered_terminal_set_at_s,
                 max_violation: Some(s.max_state_violation.max(s.max_input_violation)),
-                counts: ModeCounts {
+                counts: CampaignCounts {
                     local: s.counts.local,
                     warm_start: s.counts.warm_start,
                     recomputed: s.counts.recomputed,

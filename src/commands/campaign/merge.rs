@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, anyhow};
-use feasible_plot::{Campaign, CampaignRun};
+use feasible_vocab::{Campaign, CampaignRun};
 
 use crate::exit::Failure;
 

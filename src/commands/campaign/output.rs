@@ -16,7 +16,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
-use feasible_plot::{Campaign, CampaignRun};
+use feasible_vocab::{Campaign, CampaignRun};
 
 use crate::exit::Failure;
 

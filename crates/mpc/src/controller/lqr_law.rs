@@ -1,8 +1,9 @@
 //! The local law alone, `u = sat(-K x)`, as a reference controller.
 
+use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
 
-use super::{Controller, Mode, StepReport, check_state};
+use super::{Controller, StepReport, check_state};
 use crate::constraint::BoxConstraints;
 use crate::error::{MpcError, check_len};
 
@@ -46,7 +47,7 @@ impl Controller for LqrController {
         self.report.plan.copy_from_slice(&self.report.control);
         self.report.predicted[..n].copy_from_slice(x);
         self.report.k = self.step_count;
-        self.report.mode = Mode::Local;
+        self.report.mode = StepMode::Local;
         self.step_count += 1;
         Ok(&self.report)
     }

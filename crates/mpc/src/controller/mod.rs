@@ -18,40 +18,12 @@ pub use plan::{LOCAL_INVARIANCE_MARGIN, MpcProblem, PlanEval};
 pub use sqp::SqpOptions;
 pub use suboptimal::{
     EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL, EARLY_TOL_DECREASE, EARLY_TOL_FLOOR,
-    EARLY_TOL_RESTART, Fallback, SuboptimalMpc, SuboptimalOptions,
+    EARLY_TOL_RESTART, SuboptimalMpc, SuboptimalOptions,
 };
 
+use feasible_vocab::StepMode;
+
 use crate::error::MpcError;
-
-/// What happened in one controller step (the paper's vocabulary).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Mode {
-    /// State inside `W`: the local law `h_L` was applied.
-    Local,
-    /// The shifted previous plan passed every check.
-    WarmStart,
-    /// A new plan meeting the cost decrease was found.
-    Recomputed,
-    /// No plan met the decrease (or there was none to meet: time 0); it was given up and a
-    /// feasible plan found.
-    Restarted,
-    /// No feasible plan: the declared fallback was applied.
-    Failed,
-}
-
-impl Mode {
-    /// The mode word used in reports: `local`, `warm-start`, `recomputed`, `restarted`, `failed`.
-    pub fn word(self) -> &'static str {
-        match self {
-            Self::Local => "local",
-            Self::WarmStart => "warm-start",
-            Self::Recomputed => "recomputed",
-            Self::Restarted => "restarted",
-            Self::Failed => "failed",
-        }
-    }
-}
 
 /// Everything one step decided, as data. Buffers are allocated once per controller.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -59,7 +31,7 @@ pub struct StepReport {
     /// Step counter (0 at the first call after construction/reset).
     pub k: usize,
     /// What happened.
-    pub mode: Mode,
+    pub mode: StepMode,
     /// Control applied, `u_k` (length `m`).
     pub control: Vec<f64>,
     /// Plan `pi_k`, stage-major (`N*m`); the local-law rollout in `Local` mode.
@@ -134,7 +106,7 @@ impl StepReport {
     pub fn new(n: usize, m: usize, horizon: usize) -> Self {
         Self {
             k: 0,
-            mode: Mode::Failed,
+            mode: StepMode::Failed,
             control: vec![0.0; m],
             plan: vec![0.0; horizon * m],
             predicted: vec![0.0; (horizon + 1) * n],

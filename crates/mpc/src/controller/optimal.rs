@@ -11,8 +11,10 @@
 //!   bound that ignores `theta`.
 //! * Inside `W` the local law is applied (`local`).
 
+use feasible_vocab::StepMode;
+
 use super::plan::{MpcProblem, PlanEval};
-use super::{Controller, Mode, StepReport, check_state};
+use super::{Controller, StepReport, check_state};
 use crate::error::MpcError;
 use crate::model::LinearModel;
 use crate::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
@@ -117,7 +119,7 @@ impl Controller for OptimalMpc {
             self.problem
                 .local_law_plan(x, &mut self.work, &mut self.work_states);
             eval = self.problem.evaluate(x, &self.work, &mut self.work_states);
-            mode = Mode::Local;
+            mode = StepMode::Local;
         } else {
             let mut best_phi = f64::INFINITY;
             for s in &mut self.solvers {
@@ -134,12 +136,12 @@ impl Controller for OptimalMpc {
             }
             if best_phi.is_finite() {
                 self.work.copy_from_slice(&self.best);
-                mode = Mode::Recomputed;
+                mode = StepMode::Recomputed;
             } else {
                 // Declared fallback: the local law, saturated.
                 self.problem
                     .local_law_plan(x, &mut self.work, &mut self.work_states);
-                mode = Mode::Failed;
+                mode = StepMode::Failed;
             }
             eval = self.problem.evaluate(x, &self.work, &mut self.work_states);
         }
@@ -166,7 +168,7 @@ impl Controller for OptimalMpc {
             r.decrease = f64::NAN;
             r.certificate = false;
         }
-        self.has_prev = mode != Mode::Failed;
+        self.has_prev = mode != StepMode::Failed;
         self.prev_phi = eval.phi;
         self.prev_l = self.problem.stage_cost(x, &self.work[..m]);
         Ok(&self.report)

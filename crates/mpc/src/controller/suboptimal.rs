@@ -44,11 +44,12 @@
 //! warm start this is done only when `||x_N||_inf <= 1e-9` (rounding), never to absorb a
 //! disturbance.
 
+use feasible_vocab::{Fallback, StepMode};
 use nalgebra::DMatrix;
 
 use super::plan::{MpcProblem, PlanEval};
 use super::sqp::{SqpOptions, SqpPlanner};
-use super::{Controller, Mode, StepReport, check_state};
+use super::{Controller, StepReport, check_state};
 use crate::constraint::{Terminal, TerminalSet};
 use crate::cost::quad_form;
 use crate::error::MpcError;
@@ -60,15 +61,6 @@ const LOCAL_LANES: usize = 8;
 
 /// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
 const WARM_POLISH_LIMIT: f64 = 1e-9;
-
-/// What to apply when no feasible plan exists.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub enum Fallback {
-    /// The initial guess (shifted previous plan, or local-law rollout) saturated into `U`.
-    SaturatedGuess,
-    /// The local law `h_L(x)` saturated into `U` (0 for classical MPC).
-    SaturatedLocalLaw,
-}
 
 /// Tuning of the suboptimal controllers.
 #[derive(Debug, Clone, PartialEq)]
@@ -690,7 +682,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         self.spare_states.copy_from_slice(&self.work_states);
     }
 
-    fn finish(&mut self, x: &[f64], k: usize, mode: Mode, eval: PlanEval, bound: Option<f64>) {
+    fn finish(&mut self, x: &[f64], k: usize, mode: StepMode, eval: PlanEval, bound: Option<f64>) {
         let (n, m) = (self.problem.nx(), self.problem.nu());
         let r = &mut self.report;
         r.k = k;
@@ -715,7 +707,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             r.decrease = f64::NAN;
             r.certificate = false;
         }
-        self.has_prev = mode != Mode::Failed;
+        self.has_prev = mode != StepMode::Failed;
         self.prev_phi = eval.phi;
         self.prev_l = self.problem.stage_cost(&x[..n], &self.report.plan[..m]);
     }
@@ -746,7 +738,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             let bound = self
                 .has_prev
                 .then_some(self.prev_phi - self.opts.mu * self.prev_l);
-            self.finish(x, k, Mode::Local, eval, bound);
+            self.finish(x, k, StepMode::Local, eval, bound);
             return Ok(&self.report);
         }
         let bound = self
@@ -767,7 +759,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         }
         let mut iters = 0u32;
         let mut time = 0.0;
-        let mut outcome: Option<(Mode, PlanEval)> = None;
+        let mut outcome: Option<(StepMode, PlanEval)> = None;
         // A feasible plan that missed the decrease, kept for the restart (`spare`).
         let mut spare: Option<PlanEval> = None;
         let candidates = self.opts.candidates;
@@ -775,7 +767,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             self.work.copy_from_slice(&self.guess);
             let e = self.check_work(x, WARM_POLISH_LIMIT);
             if meets(&e, bound, tol) {
-                outcome = Some((Mode::WarmStart, e));
+                outcome = Some((StepMode::WarmStart, e));
             } else if candidates && e.feasible {
                 // The guess is feasible: it is its own closest feasible plan, i.e. exactly
                 // what the proximity restart would return.
@@ -813,7 +805,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
                     e = r;
                 }
                 if reachable && meets(&e, bound, tol) {
-                    outcome = Some((Mode::Recomputed, e));
+                    outcome = Some((StepMode::Recomputed, e));
                     break;
                 }
                 if e.feasible && spare.is_none() {
@@ -826,20 +818,20 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             let (found, it, t) = self.search_checked(x, bound, tol);
             iters += it;
             time += t;
-            outcome = found.map(|e| (Mode::Recomputed, e));
+            outcome = found.map(|e| (StepMode::Recomputed, e));
         }
         if outcome.is_none()
             && let Some(e) = spare
         {
             self.work.copy_from_slice(&self.spare);
             self.work_states.copy_from_slice(&self.spare_states);
-            outcome = Some((Mode::Restarted, e));
+            outcome = Some((StepMode::Restarted, e));
         }
         if outcome.is_none() {
             let (found, it, t) = self.search_checked(x, None, tol);
             iters += it;
             time += t;
-            outcome = found.map(|e| (Mode::Restarted, e));
+            outcome = found.map(|e| (StepMode::Restarted, e));
         }
         let (mode, mut eval) = match outcome {
             Some(o) => o,
@@ -859,16 +851,20 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
                     }
                 }
                 let e = self.problem.evaluate(x, &self.work, &mut self.work_states);
-                (Mode::Failed, e)
+                (StepMode::Failed, e)
             }
         };
         // Optional improvement under an iteration budget; never accepts a failing plan.
-        if mode != Mode::Failed
+        if mode != StepMode::Failed
             && let Planner::Conic {
                 improve: Some(imp), ..
             } = &mut self.planner
         {
-            let b = if mode == Mode::Restarted { None } else { bound };
+            let b = if mode == StepMode::Restarted {
+                None
+            } else {
+                bound
+            };
             self.guess.copy_from_slice(&self.work);
             self.guess_states.copy_from_slice(&self.work_states);
             let o = imp.solve(x, &self.guess, b, &mut self.work);

@@ -36,11 +36,12 @@ mod robot;
 
 use nalgebra::DMatrix;
 
+use feasible_vocab::StepMode;
 pub use qp::{FAST_MARGIN, ROW_MARGIN};
 pub use robot::{JointBox, RobotTracking, RobotTrackingOptions};
 
 use crate::constraint::CHECK_TOL;
-use crate::controller::{Mode, StepReport};
+use crate::controller::StepReport;
 use crate::cost::quad_form;
 use crate::error::{MpcError, check_len};
 use crate::lqr::dlqr;
@@ -658,7 +659,7 @@ impl TrackingMpc {
         // 1. Local: x in W(x_t), the LQR law about the target.
         let target = std::mem::take(&mut self.target);
         let level_t = self.level_about(x, &target);
-        let mut chosen: Option<(Mode, bool)> = None; // (mode, plan is in `sol`)
+        let mut chosen: Option<(StepMode, bool)> = None; // (mode, plan is in `sol`)
         // The cost and the violation of the plan in `sol` and in `cand` once evaluated (the
         // commit below reuses them instead of evaluating the chosen plan again).
         let mut sol_eval = (f64::NAN, f64::NAN);
@@ -675,7 +676,7 @@ impl TrackingMpc {
             self.sol_states = st;
             if viol <= CHECK_TOL {
                 self.sol_qs.copy_from_slice(&target);
-                chosen = Some((Mode::Local, true));
+                chosen = Some((StepMode::Local, true));
             }
         }
         self.target = target;
@@ -726,7 +727,7 @@ impl TrackingMpc {
                 .zip(&self.target)
                 .all(|(a, b)| (a - b).abs() <= 1e-6);
             if cand_ok && cert && at_target {
-                chosen = Some((Mode::WarmStart, false));
+                chosen = Some((StepMode::WarmStart, false));
             }
         }
 
@@ -772,18 +773,18 @@ impl TrackingMpc {
                 improved = cand_cert;
                 chosen = Some((
                     if cert {
-                        Mode::Recomputed
+                        StepMode::Recomputed
                     } else {
-                        Mode::Restarted
+                        StepMode::Restarted
                     },
                     true,
                 ));
             } else if cand_ok {
                 chosen = Some((
                     if cand_cert {
-                        Mode::WarmStart
+                        StepMode::WarmStart
                     } else {
-                        Mode::Restarted
+                        StepMode::Restarted
                     },
                     false,
                 ));
@@ -833,8 +834,8 @@ impl TrackingMpc {
                 r.decrease = phi_prev - phi;
                 // Inside W(x_t) Algorithm 2 applies the local law and asks for no decrease
                 // (W is invariant under it); elsewhere the certificate is the decrease.
-                r.certificate =
-                    mode == Mode::Local || (self.have_plan && phi <= required + dec_tol(required));
+                r.certificate = mode == StepMode::Local
+                    || (self.have_plan && phi <= required + dec_tol(required));
                 r.terminal_level = level_n;
                 r.violation = viol.max(0.0);
                 self.plan = plan;
@@ -850,7 +851,7 @@ impl TrackingMpc {
                     self.report.control[i] = (-x[m + i] / self.spec.dt).clamp(-a, a);
                 }
                 let r = &mut self.report;
-                r.mode = Mode::Failed;
+                r.mode = StepMode::Failed;
                 r.plan.iter_mut().for_each(|v| *v = f64::NAN);
                 r.predicted.iter_mut().for_each(|v| *v = f64::NAN);
                 r.steady_state.copy_from_slice(&self.qs);

@@ -17,6 +17,7 @@
 //! by `velocity_margin` of the limit to absorb it.
 
 use feasible_model::{DynamicsWorkspace, Parameters, Robot};
+use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
 
 use super::{TrackingMpc, TrackingOptions, TrackingSpec};
@@ -472,7 +473,7 @@ impl Controller for RobotTracking {
         );
         let rep = self.inner.step(x)?;
         self.report.copy_from(rep);
-        self.have_prediction = rep.mode != crate::Mode::Failed;
+        self.have_prediction = rep.mode != StepMode::Failed;
         if self.have_prediction {
             self.pred_qd.copy_from_slice(&rep.predicted[3 * m..4 * m]);
         }

@@ -7,7 +7,8 @@
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::controller::{EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL};
-use feasible_mpc::{Controller, Mode, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
+use feasible_mpc::{Controller, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
+use feasible_vocab::StepMode;
 use nalgebra::{DMatrix, DVector};
 
 const N: usize = 20;
@@ -79,7 +80,7 @@ fn time_zero_plan_of_the_bench_start_needs_no_solver() {
 
     let mut c = SuboptimalMpc::new_linear(problem.clone(), SuboptimalOptions::default()).unwrap();
     let r = c.step(x0.as_slice()).unwrap();
-    assert_eq!(r.mode, Mode::Restarted);
+    assert_eq!(r.mode, StepMode::Restarted);
     assert_eq!(r.solver_iterations, 0, "no clarabel solve");
     let plan = r.plan.clone();
 
@@ -115,6 +116,6 @@ fn time_zero_plan_of_the_bench_start_needs_no_solver() {
     };
     let mut c = SuboptimalMpc::new_linear(problem, plain).unwrap();
     let r = c.step(x0.as_slice()).unwrap();
-    assert_eq!(r.mode, Mode::Restarted);
+    assert_eq!(r.mode, StepMode::Restarted);
     assert!(r.solver_iterations > 0);
 }

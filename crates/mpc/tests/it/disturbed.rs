@@ -6,9 +6,10 @@
 use feasible_mpc::examples::example1_bounds;
 use feasible_mpc::examples::{example1_model, example1_problem};
 use feasible_mpc::{
-    Controller, Mode, PredictionModel, QuadraticCost, StepReport, SuboptimalMpc, SuboptimalOptions,
+    Controller, PredictionModel, QuadraticCost, StepReport, SuboptimalMpc, SuboptimalOptions,
     TerminalKind, design_terminal,
 };
+use feasible_vocab::StepMode;
 
 fn run(
     ctrl: &mut dyn Controller,
@@ -34,24 +35,27 @@ fn run(
 }
 
 fn check(name: &str, rs: &[StepReport], pulse_at: usize) {
-    let modes: Vec<&str> = rs.iter().map(|r| r.mode.word()).collect();
+    let modes: Vec<&str> = rs.iter().map(|r| r.mode.as_str()).collect();
     eprintln!("{name}: {modes:?}");
     for r in rs {
-        assert!(r.mode != Mode::Failed, "{name}: failed at {}", r.k);
+        assert!(r.mode != StepMode::Failed, "{name}: failed at {}", r.k);
         assert!(
             r.violation <= 1e-7,
             "{name}: violation {} at {}",
             r.violation,
             r.k
         );
-        if r.mode == Mode::Recomputed || r.mode == Mode::WarmStart {
+        if r.mode == StepMode::Recomputed || r.mode == StepMode::WarmStart {
             // A recomputed plan meets the decrease, like a warm start.
             assert!(r.certificate, "{name}: certificate at {}", r.k);
         }
     }
     // The pulse makes the warm start fail at that step.
     assert!(
-        matches!(rs[pulse_at].mode, Mode::Recomputed | Mode::Restarted),
+        matches!(
+            rs[pulse_at].mode,
+            StepMode::Recomputed | StepMode::Restarted
+        ),
         "{name}: mode at the pulse {:?}",
         rs[pulse_at].mode
     );
@@ -81,7 +85,7 @@ fn pulse_triggers_conic_recompute() {
             2,
         );
         // A small pulse leaves a plan meeting the decrease: recomputed, not restarted.
-        assert_eq!(rs[2].mode, Mode::Recomputed);
+        assert_eq!(rs[2].mode, StepMode::Recomputed);
         assert!(rs[2].solver_iterations > 0, "clarabel ran");
     }
 }
@@ -107,7 +111,7 @@ fn pulse_is_absorbed_by_the_corrected_shift() {
     let rs = run(&mut c, 2, [-0.05, 0.03], 40);
     check("candidates dual", &rs, 2);
     let r = &rs[2];
-    assert_eq!(r.mode, Mode::Recomputed);
+    assert_eq!(r.mode, StepMode::Recomputed);
     assert_eq!(r.solver_iterations, 0, "no solver ran");
     assert!(r.certificate);
     let prev = &rs[1].predicted;

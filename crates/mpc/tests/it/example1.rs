@@ -5,9 +5,10 @@
 use feasible_mpc::examples::{example1_model, example1_problem};
 use feasible_mpc::lqr::{dlqr, norm_inf};
 use feasible_mpc::{
-    Controller, DualModeCost, Mode, OptimalMpc, PredictionModel, QuadraticCost, StepReport,
+    Controller, DualModeCost, OptimalMpc, PredictionModel, QuadraticCost, StepReport,
     SuboptimalMpc, SuboptimalOptions, TerminalSet,
 };
+use feasible_vocab::StepMode;
 
 #[test]
 fn lqr_gain_matches_paper_and_closed_loop_inf_norm_is_one() {
@@ -43,7 +44,7 @@ fn states(reports: &[StepReport]) -> Vec<Vec<f64>> {
 fn check_run(name: &str, reports: &[StepReport], dual: bool) {
     let xs = states(reports);
     for (k, r) in reports.iter().enumerate() {
-        assert!(r.mode != Mode::Failed, "{name}: failed at {k}");
+        assert!(r.mode != StepMode::Failed, "{name}: failed at {k}");
         assert!(
             r.control[0].abs() <= 0.5 + 1e-9,
             "{name}: |u_{k}| = {}",
@@ -70,7 +71,7 @@ fn check_run(name: &str, reports: &[StepReport], dual: bool) {
         .map(|r| {
             format!(
                 "{}({:.3},{:.3};u={:.3})",
-                r.mode.word(),
+                r.mode.as_str(),
                 r.predicted[0],
                 r.predicted[1],
                 r.control[0]
@@ -125,10 +126,10 @@ fn four_controllers_keep_constraints_and_reach_origin() {
         ("suboptimal classical", &r_sc),
         ("suboptimal dual-mode", &r_sd),
     ] {
-        assert_eq!(rs[0].mode, Mode::Restarted, "{name}");
+        assert_eq!(rs[0].mode, StepMode::Restarted, "{name}");
         for r in &rs[1..] {
             assert!(
-                matches!(r.mode, Mode::WarmStart | Mode::Local),
+                matches!(r.mode, StepMode::WarmStart | StepMode::Local),
                 "{name}: {:?} at {}",
                 r.mode,
                 r.k
@@ -190,7 +191,7 @@ fn infeasible_state_fails_with_the_declared_saturated_fallback() {
     )
     .unwrap();
     let r = c.step(&[5.0, 5.0]).unwrap();
-    assert_eq!(r.mode, Mode::Failed);
+    assert_eq!(r.mode, StepMode::Failed);
     assert!(r.control[0].abs() <= 0.5);
     assert!(r.violation > 1.0);
     // Wrong dimension is an error, not a status.

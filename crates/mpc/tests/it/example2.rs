@@ -4,9 +4,9 @@
 
 use feasible_mpc::examples::example2_problem;
 use feasible_mpc::{
-    Controller, Mode, PredictionModel, ScalarPowerModel, StepReport, SuboptimalMpc,
-    SuboptimalOptions,
+    Controller, PredictionModel, ScalarPowerModel, StepReport, SuboptimalMpc, SuboptimalOptions,
 };
+use feasible_vocab::StepMode;
 
 fn run(
     plant: ScalarPowerModel,
@@ -45,7 +45,7 @@ fn trace(xs: &[f64], reps: &[StepReport]) -> String {
                 "k={} x={:.4} {} u={:.4} phi={:.4}",
                 r.k,
                 x,
-                r.mode.word(),
+                r.mode.as_str(),
                 r.control[0],
                 r.phi
             )
@@ -59,7 +59,7 @@ fn decaying_disturbance_reaches_w_and_stays() {
     // (20): x_{k+1} = x_k^2 + u_k^3 + 1/(k+1), x0 = 3 (outside X, inside the region of attraction).
     let (xs, reps) = run(ScalarPowerModel::EXAMPLE2, 3.0, |k| 1.0 / k as f64, 25);
     eprintln!("{}", trace(&xs, &reps));
-    assert!(reps.iter().all(|r| r.mode != Mode::Failed));
+    assert!(reps.iter().all(|r| r.mode != StepMode::Failed));
     for r in &reps {
         assert!(r.control[0].abs() <= 2.0 + 1e-9);
     }
@@ -72,7 +72,7 @@ fn decaying_disturbance_reaches_w_and_stays() {
     // there: the disturbance 1/k <= 1/8 is below the margin 0.25.
     assert!(entry <= 10, "entry at {entry}");
     assert!(xs[entry..].iter().all(|x| x.abs() <= 0.5), "{xs:?}");
-    assert!(reps[entry..].iter().all(|r| r.mode == Mode::Local));
+    assert!(reps[entry..].iter().all(|r| r.mode == StepMode::Local));
     assert!(xs.last().unwrap().abs() < 0.1);
 }
 
@@ -87,19 +87,19 @@ fn mismatch_and_pulse_fail_at_ten_and_recover() {
         25,
     );
     eprintln!("{}", trace(&xs, &reps));
-    assert!(reps.iter().all(|r| r.mode != Mode::Failed));
+    assert!(reps.iter().all(|r| r.mode != StepMode::Failed));
     // Before the pulse the state has entered W and is under the local law. Obtained: time 0
     // restarted, 1 warm start (the paper needs a recomputation at 1), entry into W at 2
     // (paper: 3); pulse: restarted at 10 with pi_10 = pi_0 (our search is deterministic
     // and x_10 = x_0; the paper's differs), re-entry at 12 (paper: 13).
     let entry = xs.iter().position(|x| x.abs() <= 0.5).unwrap();
     assert!(entry <= 5, "entry at {entry}");
-    assert!(reps[entry..10].iter().all(|r| r.mode == Mode::Local));
+    assert!(reps[entry..10].iter().all(|r| r.mode == StepMode::Local));
     // At time 10 the pulse makes the cost decrease impossible: the controller gives it up
     // and finds a feasible plan (the paper: "the algorithm then fails ... we continue
     // control by temporarily abandoning cost reduction").
     assert!((xs[10] - 1.0).abs() < 1e-3, "x_10 = {}", xs[10]);
-    assert_eq!(reps[10].mode, Mode::Restarted);
+    assert_eq!(reps[10].mode, StepMode::Restarted);
     assert!(!reps[10].certificate);
     // It re-enters W and stays there.
     let reentry = 11 + xs[11..].iter().position(|x| x.abs() <= 0.5).unwrap();

@@ -5,7 +5,8 @@
 use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
-use feasible_mpc::{Controller, Mode, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
+use feasible_mpc::{Controller, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
+use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
 
 fn arm7() -> RobotProblem {
@@ -64,7 +65,7 @@ fn skipped_check_reports_what_the_full_check_computes() {
         x.iter_mut().for_each(|v| *v *= (target / level).sqrt());
         c.reset();
         let r = c.step(&x).unwrap().clone();
-        assert_eq!(r.mode, Mode::Local);
+        assert_eq!(r.mode, StepMode::Local);
         // The independent computation: the full check of the reported plan.
         let e = p.check_rolled(&r.plan, &r.predicted);
         assert!(e.feasible, "state {i}: {e:?}");
@@ -114,7 +115,7 @@ fn saturated_local_plan_gets_the_full_check() {
     let level = feasible_mpc::cost::quad_form(pm, &x) / alpha;
     x.iter_mut().for_each(|v| *v *= (0.999 / level).sqrt());
     let r = c.step(&x).unwrap().clone();
-    assert_eq!(r.mode, Mode::Local);
+    assert_eq!(r.mode, StepMode::Local);
     assert!(
         p.bounds.saturates(&r.plan[..p.nu()])
             || r.plan.chunks(p.nu()).any(|u| p.bounds.saturates(u))
@@ -190,7 +191,7 @@ fn early_stop_plans_are_checked_before_acceptance() {
     let mut c = SuboptimalMpc::new_linear(p.clone(), opts).unwrap();
     let x0: Vec<f64> = rp.x_init.iter().map(|v| 0.25 * v).collect();
     let r0 = c.step(&x0).unwrap().clone();
-    assert_eq!(r0.mode, Mode::Restarted);
+    assert_eq!(r0.mode, StepMode::Restarted);
     assert!(r0.solver_iterations > 0);
     let e0 = p.evaluate(&x0, &r0.plan, &mut vec![0.0; r0.predicted.len()]);
     assert!(e0.feasible, "{e0:?}");
@@ -201,10 +202,10 @@ fn early_stop_plans_are_checked_before_acceptance() {
     feasible_mpc::PredictionModel::step(&p.model, &x0, &r0.control, &mut x1);
     x1[n - 1] += 1.0;
     let r1 = c.step(&x1).unwrap().clone();
-    assert_ne!(r1.mode, Mode::Failed);
+    assert_ne!(r1.mode, StepMode::Failed);
     let e1 = p.evaluate(&x1, &r1.plan, &mut vec![0.0; r1.predicted.len()]);
     assert!(e1.feasible, "{e1:?}");
-    if r1.mode == Mode::Recomputed {
+    if r1.mode == StepMode::Recomputed {
         assert!(r1.certificate && r1.phi <= r0.phi - 0.1 * p.stage_cost(&x0, &r0.control) + 1e-6);
     }
     assert!(c.early_stop_counts().0 > checked);

@@ -6,9 +6,10 @@
 
 use feasible_mpc::lqr::dlqr;
 use feasible_mpc::{
-    BoxConstraints, Controller, LinearModel, Mode, MpcProblem, PredictionModel, QuadraticCost,
+    BoxConstraints, Controller, LinearModel, MpcProblem, PredictionModel, QuadraticCost,
     SuboptimalMpc, SuboptimalOptions, TerminalKind, design_terminal,
 };
+use feasible_vocab::StepMode;
 use proptest::prelude::*;
 
 fn system() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>, Vec<f64>, f64, u8)> {
@@ -52,14 +53,14 @@ proptest! {
         let mut x = x0.clone();
         let first = ctrl.step(&x).unwrap();
         // x0 must lie in the region of attraction (random draws may not).
-        prop_assume!(first.mode != Mode::Failed);
+        prop_assume!(first.mode != StepMode::Failed);
         let mut u = first.control.clone();
         let mut next = vec![0.0; n];
         for _ in 0..15 {
             model.step(&x, &u, &mut next);
             x.copy_from_slice(&next);
             let r = ctrl.step(&x).unwrap();
-            prop_assert!(matches!(r.mode, Mode::WarmStart | Mode::Local), "k={} mode {:?}", r.k, r.mode);
+            prop_assert!(matches!(r.mode, StepMode::WarmStart | StepMode::Local), "k={} mode {:?}", r.k, r.mode);
             prop_assert!(r.certificate, "k={}: phi {} > phi_prev {} - mu L {}", r.k, r.phi, r.phi_prev, r.mu_l);
             prop_assert!(r.phi <= r.phi_prev - r.mu_l + 1e-9 * (1.0 + r.phi_prev));
             u.copy_from_slice(&r.control);

@@ -9,7 +9,8 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use feasible_mpc::examples::example1_problem;
-use feasible_mpc::{Controller, DualModeCost, Mode, OptimalMpc, TerminalSet};
+use feasible_mpc::{Controller, DualModeCost, OptimalMpc, TerminalSet};
+use feasible_vocab::StepMode;
 use nalgebra::{DMatrix, DVector};
 
 struct Condensed {
@@ -120,7 +121,7 @@ fn optimal_baselines_match_independent_kkt_solution() {
         for x in states {
             ctrl.reset();
             let r = ctrl.step(&x).unwrap();
-            assert_eq!(r.mode, Mode::Recomputed, "dual={dual} x={x:?}");
+            assert_eq!(r.mode, StepMode::Recomputed, "dual={dual} x={x:?}");
             let c = condense(dual, &x);
             let u = kkt_solution(&c, &r.plan);
             let diff = (0..u.len())

@@ -5,9 +5,10 @@
 use feasible_model::{DiscreteMap, Robot};
 use feasible_mpc::robot_model::{RobotModel, robot_linear_model};
 use feasible_mpc::{
-    BoxConstraints, Controller, Mode, MpcProblem, PredictionModel, QuadraticCost, SuboptimalMpc,
+    BoxConstraints, Controller, MpcProblem, PredictionModel, QuadraticCost, SuboptimalMpc,
     SuboptimalOptions, TerminalKind, design_terminal,
 };
+use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
 
 fn planar2() -> Robot {
@@ -90,8 +91,8 @@ fn dual_mode_on_linearisation_stabilises_the_nonlinear_arm() {
     let mut modes = std::collections::BTreeMap::new();
     for _ in 0..150 {
         let r = ctrl.step(&x).unwrap();
-        assert!(r.mode != Mode::Failed, "k={}", r.k);
-        *modes.entry(r.mode.word()).or_insert(0) += 1;
+        assert!(r.mode != StepMode::Failed, "k={}", r.k);
+        *modes.entry(r.mode.as_str()).or_insert(0) += 1;
         assert!(bounds.u_violation(&r.control) <= 1e-7);
         plant.step(&x, &r.control, &mut next);
         x.copy_from_slice(&next);

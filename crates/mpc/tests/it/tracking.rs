@@ -4,11 +4,12 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use feasible_model::{DynamicsWorkspace, Robot};
+use feasible_mpc::Controller;
 use feasible_mpc::tracking::{
     JointBox, RobotTracking, RobotTrackingOptions, TrackingMpc, TrackingOptions, TrackingSpec,
     double_integrator,
 };
-use feasible_mpc::{Controller, Mode};
+use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
 
 fn arm7() -> Robot {
@@ -105,7 +106,7 @@ fn arm7_three_large_waypoints_on_the_nominal_dynamics() {
             ctrl.set_target(&wps[w]).unwrap();
         }
         let rep = ctrl.step(&x).unwrap();
-        *counts.entry(rep.mode.word()).or_insert(0) += 1;
+        *counts.entry(rep.mode.as_str()).or_insert(0) += 1;
 
         let tau = rep.control.clone();
         rk4(&robot, &mut ws, &mut x, &tau, 0.01, 10);
@@ -200,8 +201,8 @@ fn nominal_double_integrator_keeps_every_certificate_through_target_jumps() {
         c.set_target_projected(tgt, tgt).unwrap();
         for k in 0..300 {
             let rep = c.step(&x).unwrap();
-            *modes.entry(rep.mode.word()).or_insert(0) += 1;
-            assert_ne!(rep.mode, Mode::Failed);
+            *modes.entry(rep.mode.as_str()).or_insert(0) += 1;
+            assert_ne!(rep.mode, StepMode::Failed);
             if w > 0 || k > 0 {
                 assert!(rep.certificate, "waypoint {w} step {k}: {:?}", rep.mode);
             }
@@ -289,7 +290,7 @@ fn a_target_beyond_the_torque_limits_goes_to_a_holdable_steady_state() {
     let mut x = vec![0.0; 2 * m];
     for _ in 0..600 {
         let rep = ctrl.step(&x).unwrap();
-        assert_ne!(rep.mode, Mode::Failed);
+        assert_ne!(rep.mode, StepMode::Failed);
         let tau = rep.control.clone();
         assert!(tau[1].abs() <= 8.0 + 1e-9, "torque {tau:?}");
         rk4(&robot, &mut ws, &mut x, &tau, 0.01, 10);

@@ -12,8 +12,9 @@
 
 use std::path::PathBuf;
 
-use feasible_runner::{RunOptions, RunOutput, TraceRecord, run_in_process};
-use feasible_scenario::{ModelSpec, Scenario, TerminalSet, load};
+use feasible_runner::{RunOptions, RunOutput, run_in_process};
+use feasible_scenario::{ModelSpec, Scenario, TerminalSetSpec, load};
+use feasible_vocab::{StepMode, TraceRecord};
 use nalgebra::{DMatrix, DVector};
 
 fn scenario(name: &str) -> Scenario {
@@ -247,11 +248,11 @@ fn stage(s: &Scenario, x: &[f64], u: &[f64]) -> f64 {
 
 fn in_w(s: &Scenario, x: &[f64]) -> bool {
     match &s.controller.terminal.set {
-        TerminalSet::Box { half_widths } => x
+        TerminalSetSpec::Box { half_widths } => x
             .iter()
             .zip(half_widths.iter())
             .all(|(x, w)| x.abs() <= w + 1e-7),
-        TerminalSet::Origin => x.iter().all(|v| v.abs() <= 1e-9),
+        TerminalSetSpec::Origin => x.iter().all(|v| v.abs() <= 1e-9),
         other => panic!("not used by the paper scenarios: {other:?}"),
     }
 }
@@ -274,7 +275,7 @@ fn check_plans(name: &str) -> usize {
     let mut checked = 0;
     let mut prev: Option<&TraceRecord> = None;
     for r in &out.trace {
-        if r.mode == "warm-start" || r.mode == "recomputed" {
+        if r.mode == StepMode::WarmStart || r.mode == StepMode::Recomputed {
             let nh = s.controller.horizon;
             assert_eq!(r.plan_u.len(), nh, "k={}", r.k);
             // Roll the plan out from x_k on the model.

@@ -399,12 +399,12 @@ fn validate_terminal(
     let Some(t) = &c.terminal else {
         return Some(if algorithm.is_dual() {
             TerminalSpec {
-                set: TerminalSet::Ellipsoid,
+                set: TerminalSetSpec::Ellipsoid,
                 local_law: LocalLaw::Lqr,
             }
         } else {
             TerminalSpec {
-                set: TerminalSet::Origin,
+                set: TerminalSetSpec::Origin,
                 local_law: LocalLaw::Zero,
             }
         });
@@ -469,7 +469,7 @@ fn validate_terminal(
                 return None;
             }
             return Some(TerminalSpec {
-                set: TerminalSet::Origin,
+                set: TerminalSetSpec::Origin,
                 local_law: LocalLaw::Zero,
             });
         }
@@ -483,7 +483,7 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSet::Ellipsoid
+            TerminalSetSpec::Ellipsoid
         }
         TerminalKind::OutputAdmissible => {
             if !matches!(model.spec, ModelSpec::Linear(_)) {
@@ -495,7 +495,7 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSet::OutputAdmissible
+            TerminalSetSpec::OutputAdmissible
         }
         TerminalKind::Box => {
             let Some(hw) = &t.half_widths else {
@@ -544,7 +544,7 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSet::Box {
+            TerminalSetSpec::Box {
                 half_widths: DVector::from_vec(v),
             }
         }

@@ -22,6 +22,7 @@ use reference::{RefOut, check_reference_limits, validate_reference};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use feasible_vocab::Fallback;
 use nalgebra::{DMatrix, DVector};
 use toml::Spanned;
 
@@ -34,9 +35,9 @@ use crate::raw::{
 };
 use crate::robot::{RobotFault, RobotInfo, load_robot};
 use crate::spec::{
-    Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, Fallback, JointLimits,
-    LinearModel, LocalLaw, ModelSpec, OutsideLimits, PaperModelSpec, PlantKind, PlantSpec,
-    ReferenceSpec, Scenario, SolveMode, TerminalSet, TerminalSpec, UrdfModel,
+    Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, JointLimits, LinearModel,
+    LocalLaw, ModelSpec, OutsideLimits, PaperModelSpec, PlantKind, PlantSpec, ReferenceSpec,
+    Scenario, SolveMode, TerminalSetSpec, TerminalSpec, UrdfModel,
 };
 use crate::values::{FlexVec, Weight};
 

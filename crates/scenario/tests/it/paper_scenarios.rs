@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use feasible_scenario::{
-    Algorithm, Constraints, LocalLaw, ModelSpec, PaperModel, PlantKind, Scenario, TerminalSet, load,
+    Algorithm, Constraints, LocalLaw, ModelSpec, PaperModelName, PlantKind, Scenario,
+    TerminalSetSpec, load,
 };
 
 fn paper(name: &str) -> PathBuf {
@@ -99,14 +100,14 @@ fn example1_files_have_the_papers_settings() {
             // W = {||x||_inf <= 0.225}, h_L = LQR; x_3 in W.
             assert_eq!(
                 s.controller.terminal.set,
-                TerminalSet::Box {
+                TerminalSetSpec::Box {
                     half_widths: nalgebra::DVector::from_vec(vec![0.225, 0.225])
                 }
             );
             assert_eq!(s.controller.terminal.local_law, LocalLaw::Lqr);
             assert_eq!(s.expect.enters_terminal_set_within_s, Some(3.0));
         } else {
-            assert_eq!(s.controller.terminal.set, TerminalSet::Origin);
+            assert_eq!(s.controller.terminal.set, TerminalSetSpec::Origin);
         }
     }
 }
@@ -118,7 +119,7 @@ fn example2_files_have_the_papers_settings() {
         let ModelSpec::Paper(m) = &s.model else {
             panic!("{name}: paper model expected");
         };
-        assert_eq!(m.name, PaperModel::Example2);
+        assert_eq!(m.name, PaperModelName::Example2);
         assert_eq!(s.controller.algorithm, Algorithm::SuboptimalDual);
         assert_eq!(s.controller.horizon, 2);
         assert_eq!(s.controller.mu, 0.1);
@@ -127,7 +128,7 @@ fn example2_files_have_the_papers_settings() {
         assert_eq!((u_min, u_max), (vec![-2.0], vec![2.0]));
         assert_eq!(
             s.controller.terminal.set,
-            TerminalSet::Box {
+            TerminalSetSpec::Box {
                 half_widths: nalgebra::DVector::from_vec(vec![0.5])
             }
         );

@@ -7,11 +7,12 @@
 use std::path::Path;
 
 use feasible_mpc::{
-    BoxConstraints, ControllerKind, Mode, SuboptimalOptions, TerminalKind, build_linear_controller,
+    BoxConstraints, ControllerKind, SuboptimalOptions, TerminalKind, build_linear_controller,
 };
-use feasible_scenario::{ModelSpec, TerminalSet, load};
+use feasible_scenario::{ModelSpec, TerminalSetSpec, load};
+use feasible_vocab::StepMode;
 
-fn first_step_mode(file: &str) -> (Mode, String) {
+fn first_step_mode(file: &str) -> (StepMode, String) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios")
         .join(file);
@@ -39,7 +40,7 @@ fn first_step_mode(file: &str) -> (Mode, String) {
         x_max: b.x_max.iter().copied().collect(),
     };
     let terminal = match &s.controller.terminal.set {
-        TerminalSet::Ellipsoid => TerminalKind::Ellipsoid,
+        TerminalSetSpec::Ellipsoid => TerminalKind::Ellipsoid,
         other => panic!("{file}: unexpected terminal set {other:?}"),
     };
     let opts = SuboptimalOptions {
@@ -72,7 +73,7 @@ fn first_step_mode(file: &str) -> (Mode, String) {
 fn planar2_reach_is_initially_feasible() {
     let (mode, report) = first_step_mode("planar2-reach.toml");
     assert!(
-        matches!(mode, Mode::Restarted | Mode::Local),
+        matches!(mode, StepMode::Restarted | StepMode::Local),
         "{mode:?}\n{report}"
     );
 }
@@ -81,7 +82,7 @@ fn planar2_reach_is_initially_feasible() {
 fn arm7_reach_push_is_initially_feasible() {
     let (mode, report) = first_step_mode("arm7-reach-push.toml");
     assert!(
-        matches!(mode, Mode::Restarted | Mode::Local),
+        matches!(mode, StepMode::Restarted | StepMode::Local),
         "{mode:?}\n{report}"
     );
 }
