@@ -17,7 +17,8 @@ use feasible_mpc::{
     BoxConstraints, LinearModel, PaperExample, QuadraticCost, TerminalSetReport,
     terminal_set_report,
 };
-use feasible_scenario::{LocalLaw, ModelSpec, Scenario, TerminalSetSpec};
+use feasible_scenario::{LocalLaw, ModelSpec, Scenario};
+use feasible_vocab::TerminalKind;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::exit::{Failure, OK};
@@ -139,7 +140,7 @@ fn robot_torque_margin(
     s: &Scenario,
     report: &TerminalSetReport,
 ) -> Result<Option<TorqueMargin>, Failure> {
-    let (ModelSpec::Urdf(u), TerminalSetSpec::Ellipsoid, Some(alpha)) =
+    let (ModelSpec::Urdf(u), TerminalKind::Ellipsoid, Some(alpha)) =
         (&s.model, &s.controller.terminal.set, report.alpha)
     else {
         return Ok(None);
@@ -214,7 +215,7 @@ fn robot_nonlinear(
     report: &TerminalSetReport,
     max_boxes: usize,
 ) -> Result<Option<NonlinearReport>, Failure> {
-    let (ModelSpec::Urdf(u), TerminalSetSpec::Ellipsoid, LocalLaw::Lqr) = (
+    let (ModelSpec::Urdf(u), TerminalKind::Ellipsoid, LocalLaw::Lqr) = (
         &s.model,
         &s.controller.terminal.set,
         s.controller.terminal.local_law,

@@ -15,9 +15,9 @@ use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::{
     Controller, DualModeCost, LinearModel, OptimalMpc, PredictionModel, SuboptimalMpc,
-    SuboptimalOptions, TerminalKind, design_terminal,
+    SuboptimalOptions, design_terminal,
 };
-use feasible_vocab::StepMode;
+use feasible_vocab::{StepMode, TerminalKind};
 
 /// (name, horizon) pairs benchmarked: the small planar arm and the 7-joint arm at N = 20.
 const CASES: [(&str, usize); 2] = [("planar2", 10), ("arm7", 20)];

@@ -38,14 +38,14 @@
 use std::time::Instant;
 
 use feasible_model::Robot;
-use feasible_vocab::{StepMode, nearest_rank};
+use feasible_vocab::{StepMode, TerminalKind, nearest_rank};
 use nalgebra::DMatrix;
 
 use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
 use crate::controller::SuboptimalOptions;
 use crate::controller::{Controller, DualModeCost, MpcProblem, OptimalMpc, SuboptimalMpc};
 use crate::cost::{QuadraticCost, quad_form};
-use crate::design::{TerminalKind, design_terminal};
+use crate::design::design_terminal;
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::robot_model::robot_linear_model;

@@ -1,6 +1,7 @@
 //! Terminal-set reports for the CLI (`feasible terminal-set`) and the builders the
 //! scenario runner uses to turn `(A, B, Q, R, N, mu, boxes, terminal kind)` into a controller.
 
+use feasible_vocab::TerminalKind;
 use nalgebra::DMatrix;
 
 use crate::constraint::{BoxConstraints, Terminal};
@@ -75,19 +76,6 @@ impl PaperExample {
             }),
         }
     }
-}
-
-/// Which terminal set to design.
-#[derive(Debug, Clone, PartialEq)]
-pub enum TerminalKind {
-    /// Classical MPC, `x_N = 0`.
-    Origin,
-    /// Appendix ellipsoid `{x'Px <= alpha}` with the LQR law.
-    Ellipsoid,
-    /// Maximal output admissible set (linear models).
-    MaximalAdmissible,
-    /// User box `{|x_i| <= w_i}` with the LQR law (or the given gain).
-    Box(Vec<f64>),
 }
 
 /// A designed terminal constraint together with its report.

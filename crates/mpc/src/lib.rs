@@ -62,7 +62,7 @@ pub use controller::{
 };
 pub use cost::QuadraticCost;
 pub use design::{
-    ControllerKind, PaperExample, PlantMargin, TerminalDesign, TerminalKind, TerminalSetReport,
+    ControllerKind, PaperExample, PlantMargin, TerminalDesign, TerminalSetReport,
     build_linear_controller, design_terminal, terminal_set_report, terminal_set_report_linear,
 };
 pub use error::MpcError;

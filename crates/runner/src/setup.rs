@@ -7,14 +7,13 @@ use feasible_mpc::tracking::{JointBox, RobotTracking, RobotTrackingOptions, Trac
 use feasible_mpc::{
     BoxConstraints, Controller, DualModeCost, LinearModel, LqrController, MpcProblem, OptimalMpc,
     PlantMargin, PredictionModel, QuadraticCost, ScalarPowerModel, StepReport, SuboptimalMpc,
-    SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet, TerminalSetReport,
-    design_terminal,
+    SuboptimalOptions, Terminal, TerminalSet as MpcSet, TerminalSetReport, design_terminal,
 };
 use feasible_scenario::{
     Algorithm, BoxBounds, ComputeDelay, Constraints, LocalLaw, ModelSpec, PaperModelName,
-    PlantKind, ReferenceSpec, Scenario, SolveMode, TerminalSetSpec, UrdfModel,
+    PlantKind, ReferenceSpec, Scenario, SolveMode, UrdfModel,
 };
-use feasible_vocab::StepMode;
+use feasible_vocab::{StepMode, TerminalKind};
 use nalgebra::DMatrix;
 
 use crate::error::RunError;
@@ -148,7 +147,7 @@ impl Frame {
         Ok(Frame {
             coords,
             bounds,
-            origin_terminal: matches!(s.controller.terminal.set, TerminalSetSpec::Origin),
+            origin_terminal: matches!(s.controller.terminal.set, TerminalKind::Origin),
             linearization,
         })
     }
@@ -281,17 +280,6 @@ fn to_mpc_bounds(b: &BoxBounds) -> BoxConstraints {
         u_max: b.u_max.iter().copied().collect(),
         x_min: b.x_min.iter().copied().collect(),
         x_max: b.x_max.iter().copied().collect(),
-    }
-}
-
-fn terminal_kind(set: &TerminalSetSpec) -> TerminalKind {
-    match set {
-        TerminalSetSpec::Origin => TerminalKind::Origin,
-        TerminalSetSpec::Ellipsoid => TerminalKind::Ellipsoid,
-        TerminalSetSpec::OutputAdmissible => TerminalKind::MaximalAdmissible,
-        TerminalSetSpec::Box { half_widths } => {
-            TerminalKind::Box(half_widths.iter().copied().collect())
-        }
     }
 }
 
@@ -447,7 +435,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         ..SuboptimalOptions::default()
     };
     let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;
-    let kind = terminal_kind(&c.terminal.set);
+    let kind = &c.terminal.set;
     let zero_gain = DMatrix::zeros(frame.coords.m, frame.coords.n);
     let gain = match c.terminal.local_law {
         LocalLaw::Lqr => None,
@@ -460,13 +448,13 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
             let PaperModelName::Example2 = p.name;
             let model = ScalarPowerModel::EXAMPLE2;
             let mut design =
-                design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+                design_terminal(&model, &cost, &bounds, kind, gain, None).map_err(ctrl_err)?;
             // The mismatched process is known in closed form: its own margin is what the
             // run's disturbances are to be compared with.
             if s.plant.kind == PlantKind::Example2Mismatch {
                 let process = ScalarPowerModel::EXAMPLE2_MISMATCH;
                 let with_plant =
-                    design_terminal(&model, &cost, &bounds, &kind, gain, Some(&process))
+                    design_terminal(&model, &cost, &bounds, kind, gain, Some(&process))
                         .map_err(ctrl_err)?;
                 design.report.plant_disturbance_margin = Some(PlantMargin {
                     plant: "example2-mismatch: x+ = x^3 + 0.5u^3".into(),
@@ -502,7 +490,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         }
     };
     let model = LinearModel::new(a, b).map_err(ctrl_err)?;
-    let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+    let design = design_terminal(&model, &cost, &bounds, kind, gain, None).map_err(ctrl_err)?;
     Ok(Designed {
         frame,
         cost,

@@ -67,7 +67,7 @@ pub use spec::{
     Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, DisturbanceSpec, JointLimits,
     LinearModel, LocalLaw, ModelSpec, OutsideLimits, PaperModelName, PaperModelSpec, PlantKind,
     PlantSpec, RealtimeSpec, ReferenceSpec, SafeFallback, Scenario, SchedPolicy, ScheduleSpec,
-    SolveMode, TerminalSetSpec, TerminalSpec, Trajectory, UrdfModel, Waypoint,
+    SolveMode, TerminalSpec, Trajectory, UrdfModel, Waypoint,
 };
 pub use spec::{
     DEFAULT_CONTROLLER_PRIORITY, DEFAULT_DEADLINE_FRACTION, DEFAULT_FALLBACK_DAMPING,

@@ -143,7 +143,7 @@ pub(crate) struct RawController {
 /// Which terminal set `[controller.terminal]` declares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub(crate) enum TerminalKind {
+pub(crate) enum RawTerminalKind {
     Ellipsoid,
     OutputAdmissible,
     Box,
@@ -154,7 +154,7 @@ pub(crate) enum TerminalKind {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawTerminal {
-    pub kind: Spanned<TerminalKind>,
+    pub kind: Spanned<RawTerminalKind>,
     pub half_widths: Option<Spanned<FlexVec>>,
     pub local_law: Option<Spanned<LocalLaw>>,
 }

@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 use feasible_model::Robot;
-use feasible_vocab::Fallback;
+use feasible_vocab::{Fallback, TerminalKind};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -521,28 +521,11 @@ pub enum LocalLaw {
     Zero,
 }
 
-/// Which terminal set `W` the scenario declares (`[controller.terminal] set`); the set
-/// itself, with its matrices, is `feasible_mpc::TerminalSet`, designed from this.
-#[derive(Debug, Clone, PartialEq)]
-pub enum TerminalSetSpec {
-    /// `W = {0}`: the classical terminal equality `x_N = 0`.
-    Origin,
-    /// The Appendix construction `{x' P x <= alpha}`.
-    Ellipsoid,
-    /// The maximal output admissible set (Gilbert–Tan), linear models only.
-    OutputAdmissible,
-    /// `{|x_i| <= half_widths_i}`, checked for invariance under `h_L`.
-    Box {
-        /// One half-width per state.
-        half_widths: DVector<f64>,
-    },
-}
-
 /// Terminal set and local law.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TerminalSpec {
     /// The set.
-    pub set: TerminalSetSpec,
+    pub set: TerminalKind,
     /// The law used inside it.
     pub local_law: LocalLaw,
 }

@@ -7,9 +7,9 @@ use feasible_mpc::examples::example1_bounds;
 use feasible_mpc::examples::{example1_model, example1_problem};
 use feasible_mpc::{
     Controller, PredictionModel, QuadraticCost, StepReport, SuboptimalMpc, SuboptimalOptions,
-    TerminalKind, design_terminal,
+    design_terminal,
 };
-use feasible_vocab::StepMode;
+use feasible_vocab::{StepMode, TerminalKind};
 
 fn run(
     ctrl: &mut dyn Controller,

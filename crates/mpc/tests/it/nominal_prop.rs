@@ -7,9 +7,9 @@
 use feasible_mpc::lqr::dlqr;
 use feasible_mpc::{
     BoxConstraints, Controller, LinearModel, MpcProblem, PredictionModel, QuadraticCost,
-    SuboptimalMpc, SuboptimalOptions, TerminalKind, design_terminal,
+    SuboptimalMpc, SuboptimalOptions, design_terminal,
 };
-use feasible_vocab::StepMode;
+use feasible_vocab::{StepMode, TerminalKind};
 use proptest::prelude::*;
 
 fn system() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>, Vec<f64>, f64, u8)> {

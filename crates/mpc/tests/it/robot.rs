@@ -6,9 +6,9 @@ use feasible_model::{DiscreteMap, Robot};
 use feasible_mpc::robot_model::{RobotModel, robot_linear_model};
 use feasible_mpc::{
     BoxConstraints, Controller, MpcProblem, PredictionModel, QuadraticCost, SuboptimalMpc,
-    SuboptimalOptions, TerminalKind, design_terminal,
+    SuboptimalOptions, design_terminal,
 };
-use feasible_vocab::StepMode;
+use feasible_vocab::{StepMode, TerminalKind};
 use nalgebra::DMatrix;
 
 fn planar2() -> Robot {

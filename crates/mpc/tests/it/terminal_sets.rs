@@ -4,9 +4,10 @@
 use feasible_mpc::examples::{example1_bounds, example1_model};
 use feasible_mpc::terminal_set::appendix_ellipsoid;
 use feasible_mpc::{
-    BoxConstraints, PaperExample, QuadraticCost, ScalarPowerModel, TerminalKind, TerminalSet,
-    design_terminal, terminal_set_report,
+    BoxConstraints, PaperExample, QuadraticCost, ScalarPowerModel, TerminalSet, design_terminal,
+    terminal_set_report,
 };
+use feasible_vocab::TerminalKind;
 
 #[test]
 fn example1_box_is_invariant_and_admissible() {

@@ -13,8 +13,8 @@
 use std::path::PathBuf;
 
 use feasible_runner::{RunOptions, RunOutput, run_in_process};
-use feasible_scenario::{ModelSpec, Scenario, TerminalSetSpec, load};
-use feasible_vocab::{StepMode, TraceRecord};
+use feasible_scenario::{ModelSpec, Scenario, load};
+use feasible_vocab::{StepMode, TerminalKind, TraceRecord};
 use nalgebra::{DMatrix, DVector};
 
 fn scenario(name: &str) -> Scenario {
@@ -248,11 +248,11 @@ fn stage(s: &Scenario, x: &[f64], u: &[f64]) -> f64 {
 
 fn in_w(s: &Scenario, x: &[f64]) -> bool {
     match &s.controller.terminal.set {
-        TerminalSetSpec::Box { half_widths } => x
+        TerminalKind::Box(half_widths) => x
             .iter()
             .zip(half_widths.iter())
             .all(|(x, w)| x.abs() <= w + 1e-7),
-        TerminalSetSpec::Origin => x.iter().all(|v| v.abs() <= 1e-9),
+        TerminalKind::Origin => x.iter().all(|v| v.abs() <= 1e-9),
         other => panic!("not used by the paper scenarios: {other:?}"),
     }
 }

@@ -399,12 +399,12 @@ fn validate_terminal(
     let Some(t) = &c.terminal else {
         return Some(if algorithm.is_dual() {
             TerminalSpec {
-                set: TerminalSetSpec::Ellipsoid,
+                set: TerminalKind::Ellipsoid,
                 local_law: LocalLaw::Lqr,
             }
         } else {
             TerminalSpec {
-                set: TerminalSetSpec::Origin,
+                set: TerminalKind::Origin,
                 local_law: LocalLaw::Zero,
             }
         });
@@ -426,7 +426,7 @@ fn validate_terminal(
         );
         return None;
     }
-    if algorithm.is_classical() && kind != TerminalKind::Origin {
+    if algorithm.is_classical() && kind != RawTerminalKind::Origin {
         cx.err(
             Kind::Conflict,
             &kind_span,
@@ -438,7 +438,7 @@ fn validate_terminal(
         );
         return None;
     }
-    if algorithm.is_dual() && kind == TerminalKind::Origin {
+    if algorithm.is_dual() && kind == RawTerminalKind::Origin {
         cx.err(
             Kind::Conflict,
             &kind_span,
@@ -450,7 +450,7 @@ fn validate_terminal(
         );
         return None;
     }
-    if kind != TerminalKind::Box {
+    if kind != RawTerminalKind::Box {
         cx.forbid(
             &t.half_widths,
             "controller.terminal.half_widths",
@@ -458,7 +458,7 @@ fn validate_terminal(
         );
     }
     let set = match kind {
-        TerminalKind::Origin => {
+        RawTerminalKind::Origin => {
             if local_law == Some(LocalLaw::Lqr) {
                 cx.err(
                     Kind::Conflict,
@@ -469,11 +469,11 @@ fn validate_terminal(
                 return None;
             }
             return Some(TerminalSpec {
-                set: TerminalSetSpec::Origin,
+                set: TerminalKind::Origin,
                 local_law: LocalLaw::Zero,
             });
         }
-        TerminalKind::Ellipsoid => {
+        RawTerminalKind::Ellipsoid => {
             if local_law == Some(LocalLaw::Zero) {
                 cx.err(
                     Kind::Conflict,
@@ -483,9 +483,9 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSetSpec::Ellipsoid
+            TerminalKind::Ellipsoid
         }
-        TerminalKind::OutputAdmissible => {
+        RawTerminalKind::OutputAdmissible => {
             if !matches!(model.spec, ModelSpec::Linear(_)) {
                 cx.err(
                     Kind::Conflict,
@@ -495,9 +495,9 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSetSpec::OutputAdmissible
+            TerminalKind::MaximalAdmissible
         }
-        TerminalKind::Box => {
+        RawTerminalKind::Box => {
             let Some(hw) = &t.half_widths else {
                 cx.err(
                     Kind::Missing,
@@ -544,9 +544,7 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSetSpec::Box {
-                half_widths: DVector::from_vec(v),
-            }
+            TerminalKind::Box(v)
         }
     };
     Some(TerminalSpec {

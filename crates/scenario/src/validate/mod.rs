@@ -22,7 +22,7 @@ use reference::{RefOut, check_reference_limits, validate_reference};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use feasible_vocab::Fallback;
+use feasible_vocab::{Fallback, TerminalKind};
 use nalgebra::{DMatrix, DVector};
 use toml::Spanned;
 
@@ -31,13 +31,13 @@ use crate::expect::{Expectations, ModeLimits};
 use crate::locate::{Locator, line_col};
 use crate::raw::{
     ModelKind, RawController, RawExpect, RawModeCounts, RawModel, RawPlant, RawReference,
-    RawScenario, RawTerminal, TerminalKind,
+    RawScenario, RawTerminal, RawTerminalKind,
 };
 use crate::robot::{RobotFault, RobotInfo, load_robot};
 use crate::spec::{
     Algorithm, BoxBounds, ComputeDelay, Constraints, ControllerSpec, JointLimits, LinearModel,
     LocalLaw, ModelSpec, OutsideLimits, PaperModelSpec, PlantKind, PlantSpec, ReferenceSpec,
-    Scenario, SolveMode, TerminalSetSpec, TerminalSpec, UrdfModel,
+    Scenario, SolveMode, TerminalSpec, UrdfModel,
 };
 use crate::values::{FlexVec, Weight};
 

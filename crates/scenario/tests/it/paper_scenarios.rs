@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use feasible_scenario::{
-    Algorithm, Constraints, LocalLaw, ModelSpec, PaperModelName, PlantKind, Scenario,
-    TerminalSetSpec, load,
+    Algorithm, Constraints, LocalLaw, ModelSpec, PaperModelName, PlantKind, Scenario, load,
 };
+use feasible_vocab::TerminalKind;
 
 fn paper(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -100,14 +100,12 @@ fn example1_files_have_the_papers_settings() {
             // W = {||x||_inf <= 0.225}, h_L = LQR; x_3 in W.
             assert_eq!(
                 s.controller.terminal.set,
-                TerminalSetSpec::Box {
-                    half_widths: nalgebra::DVector::from_vec(vec![0.225, 0.225])
-                }
+                TerminalKind::Box(vec![0.225, 0.225])
             );
             assert_eq!(s.controller.terminal.local_law, LocalLaw::Lqr);
             assert_eq!(s.expect.enters_terminal_set_within_s, Some(3.0));
         } else {
-            assert_eq!(s.controller.terminal.set, TerminalSetSpec::Origin);
+            assert_eq!(s.controller.terminal.set, TerminalKind::Origin);
         }
     }
 }
@@ -126,12 +124,7 @@ fn example2_files_have_the_papers_settings() {
         let (x_min, x_max, u_min, u_max) = bounds(&s);
         assert_eq!((x_min, x_max), (vec![-2.5], vec![2.5]));
         assert_eq!((u_min, u_max), (vec![-2.0], vec![2.0]));
-        assert_eq!(
-            s.controller.terminal.set,
-            TerminalSetSpec::Box {
-                half_widths: nalgebra::DVector::from_vec(vec![0.5])
-            }
-        );
+        assert_eq!(s.controller.terminal.set, TerminalKind::Box(vec![0.5]));
         assert_eq!(s.controller.terminal.local_law, LocalLaw::Zero);
         assert_eq!(s.plant.disturbance.len(), 1);
     }

@@ -6,11 +6,9 @@
 
 use std::path::Path;
 
-use feasible_mpc::{
-    BoxConstraints, ControllerKind, SuboptimalOptions, TerminalKind, build_linear_controller,
-};
-use feasible_scenario::{ModelSpec, TerminalSetSpec, load};
-use feasible_vocab::StepMode;
+use feasible_mpc::{BoxConstraints, ControllerKind, SuboptimalOptions, build_linear_controller};
+use feasible_scenario::{ModelSpec, load};
+use feasible_vocab::{StepMode, TerminalKind};
 
 fn first_step_mode(file: &str) -> (StepMode, String) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -39,10 +37,12 @@ fn first_step_mode(file: &str) -> (StepMode, String) {
         x_min: b.x_min.iter().copied().collect(),
         x_max: b.x_max.iter().copied().collect(),
     };
-    let terminal = match &s.controller.terminal.set {
-        TerminalSetSpec::Ellipsoid => TerminalKind::Ellipsoid,
-        other => panic!("{file}: unexpected terminal set {other:?}"),
-    };
+    let terminal = &s.controller.terminal.set;
+    assert_eq!(
+        *terminal,
+        TerminalKind::Ellipsoid,
+        "{file}: unexpected terminal set"
+    );
     let opts = SuboptimalOptions {
         mu: s.controller.mu,
         ..SuboptimalOptions::default()
@@ -54,7 +54,7 @@ fn first_step_mode(file: &str) -> (StepMode, String) {
         s.controller.r.clone(),
         s.controller.horizon,
         bounds,
-        &terminal,
+        terminal,
         ControllerKind::Suboptimal,
         opts,
     ) {

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use feasible_scenario::{
-    Algorithm, ComputeDelay, Constraints, LocalLaw, Scenario, ScenarioError, SolveMode,
-    TerminalSetSpec, load_str,
+    Algorithm, ComputeDelay, Constraints, LocalLaw, Scenario, ScenarioError, SolveMode, load_str,
 };
+use feasible_vocab::TerminalKind;
 
 const BASE: &str = r#"
 name = "rules"
@@ -56,7 +56,7 @@ fn err(text: &str) -> ScenarioError {
 #[test]
 fn dual_mode_defaults_to_the_appendix_ellipsoid_with_lqr() {
     let s = ok(BASE);
-    assert_eq!(s.controller.terminal.set, TerminalSetSpec::Ellipsoid);
+    assert_eq!(s.controller.terminal.set, TerminalKind::Ellipsoid);
     assert_eq!(s.controller.terminal.local_law, LocalLaw::Lqr);
     assert_eq!(s.steps, 10);
 }
@@ -191,7 +191,7 @@ fn output_admissible_sets_are_for_linear_models_only() {
     );
     assert_eq!(
         ok(&linear).controller.terminal.set,
-        TerminalSetSpec::OutputAdmissible
+        TerminalKind::MaximalAdmissible
     );
     let paper = linear
         .replace("kind = \"linear\"\nA = [[2.0, -0.96], [1.0, 0.0]]\nB = [[1.0], [0.0]]\nx0 = [1.0, 1.0]", "kind = \"paper\"\nname = \"example2\"\nx0 = 1.0")
