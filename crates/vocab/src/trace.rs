@@ -107,31 +107,19 @@ struct Line {
     x: Vec<Option<f64>>,
     u: Vec<Option<f64>>,
     mode: StepMode,
-    #[serde(default)]
+    // Every optional key may be missing or `null` (the serde default of an `Option`).
     phi: Option<f64>,
-    #[serde(default)]
-    plan_u: Plan,
-    #[serde(default)]
-    plan_x: Plan,
-    #[serde(default)]
+    plan_u: Option<Plan>,
+    plan_x: Option<Plan>,
     decrease: Option<f64>,
-    #[serde(default)]
     mu_l: Option<f64>,
-    #[serde(default)]
     terminal_level: Option<f64>,
-    #[serde(default)]
     plan_terminal_level: Option<f64>,
-    #[serde(default)]
-    certificate: bool,
-    #[serde(default)]
-    q: Vec<Option<f64>>,
-    #[serde(default)]
-    qd: Vec<Option<f64>>,
-    #[serde(default)]
+    certificate: Option<bool>,
+    q: Option<Vec<Option<f64>>>,
+    qd: Option<Vec<Option<f64>>>,
     target: Option<Vec<Option<f64>>>,
-    #[serde(default)]
     steady_state: Option<Vec<Option<f64>>>,
-    #[serde(default)]
     model_error: Option<f64>,
 }
 
@@ -143,14 +131,13 @@ enum Plan {
     Flat(Vec<Option<f64>>),
 }
 
-impl Default for Plan {
-    fn default() -> Self {
-        Plan::Nested(Vec::new())
-    }
-}
-
 fn numbers(v: Vec<Option<f64>>) -> Vec<f64> {
     v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()
+}
+
+/// An optional array: missing or `null` reads as empty ("not given").
+fn optional_numbers(v: Option<Vec<Option<f64>>>) -> Vec<f64> {
+    v.map(numbers).unwrap_or_default()
 }
 
 impl Plan {
@@ -176,17 +163,17 @@ impl From<Line> for TraceRecord {
             u: numbers(l.u),
             mode: l.mode,
             phi: l.phi,
-            plan_u: l.plan_u.rows(m),
-            plan_x: l.plan_x.rows(n),
+            plan_u: l.plan_u.map(|p| p.rows(m)).unwrap_or_default(),
+            plan_x: l.plan_x.map(|p| p.rows(n)).unwrap_or_default(),
             decrease: l.decrease,
             mu_l: l.mu_l,
             terminal_level: l.terminal_level,
             plan_terminal_level: l.plan_terminal_level,
-            certificate: l.certificate,
-            q: numbers(l.q),
-            qd: numbers(l.qd),
-            target: l.target.map(numbers).unwrap_or_default(),
-            steady_state: l.steady_state.map(numbers).unwrap_or_default(),
+            certificate: l.certificate.unwrap_or(false),
+            q: optional_numbers(l.q),
+            qd: optional_numbers(l.qd),
+            target: optional_numbers(l.target),
+            steady_state: optional_numbers(l.steady_state),
             model_error: l.model_error,
         }
     }
@@ -338,7 +325,8 @@ mod tests {
             r#"{"k":0,"t":0.0,"x":[1.0,1.0],"u":[-0.5],"mode":"restarted","phi":3.5,"#,
             r#""plan_u":[[-0.5],[0.1]],"plan_x":[1,1,0.5,1,0.2,0.5],"extra":{"a":1}}"#,
             "\n\n",
-            r#"{"k":1,"t":1.0,"x":[0.5,null],"u":[0.1],"mode":"warm-start","decrease":null}"#,
+            r#"{"k":1,"t":1.0,"x":[0.5,null],"u":[0.1],"mode":"warm-start","decrease":null,"#,
+            r#""plan_u":null,"target":null,"certificate":null}"#,
             "\n"
         );
         let tr = parse_trace(text, p()).unwrap_or_default();
