@@ -12,10 +12,11 @@ use nalgebra::DMatrix;
 use crate::constraint::{BoxConstraints, Terminal};
 use crate::controller::MpcProblem;
 use crate::cost::QuadraticCost;
-use crate::design::{TerminalKind, design_terminal};
+use crate::design::design_terminal;
 use crate::error::MpcError;
 use crate::model::LinearModel;
 use crate::robot_model::robot_linear_model;
+use feasible_vocab::TerminalKind;
 
 /// Errors of building (and of running) a robot's problem.
 #[derive(Debug, thiserror::Error)]

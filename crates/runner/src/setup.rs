@@ -5,16 +5,15 @@ use std::time::Instant;
 use feasible_model::Linearization;
 use feasible_mpc::tracking::{JointBox, RobotTracking, RobotTrackingOptions, TrackingOptions};
 use feasible_mpc::{
-    BoxConstraints, Controller, DualModeCost, Fallback as MpcFallback, LinearModel, LqrController,
-    MpcProblem, OptimalMpc, PlantMargin, PredictionModel, QuadraticCost, ScalarPowerModel,
-    StepReport, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalKind, TerminalSet as MpcSet,
-    TerminalSetReport, design_terminal,
+    BoxConstraints, Controller, DualModeCost, LinearModel, LqrController, MpcProblem, OptimalMpc,
+    PlantMargin, PredictionModel, QuadraticCost, ScalarPowerModel, StepReport, SuboptimalMpc,
+    SuboptimalOptions, Terminal, TerminalSet as MpcSet, TerminalSetReport, design_terminal,
 };
 use feasible_scenario::{
-    Algorithm, BoxBounds, ComputeDelay, Constraints, Fallback, LocalLaw, ModelSpec, PaperModel,
-    PlantKind, RecomputeSolver, ReferenceSpec, Scenario, SolveMode, StepMode, TerminalSet,
-    UrdfModel,
+    Algorithm, BoxBounds, ComputeDelay, Constraints, LocalLaw, ModelSpec, PaperModelName,
+    PlantKind, RecomputeSolver, ReferenceSpec, Scenario, SolveMode, UrdfModel,
 };
+use feasible_vocab::{StepMode, TerminalKind};
 use nalgebra::DMatrix;
 
 use crate::error::RunError;
@@ -148,7 +147,7 @@ impl Frame {
         Ok(Frame {
             coords,
             bounds,
-            origin_terminal: matches!(s.controller.terminal.set, TerminalSet::Origin),
+            origin_terminal: matches!(s.controller.terminal.set, TerminalKind::Origin),
             linearization,
         })
     }
@@ -281,17 +280,6 @@ fn to_mpc_bounds(b: &BoxBounds) -> BoxConstraints {
         u_max: b.u_max.iter().copied().collect(),
         x_min: b.x_min.iter().copied().collect(),
         x_max: b.x_max.iter().copied().collect(),
-    }
-}
-
-fn terminal_kind(set: &TerminalSet) -> TerminalKind {
-    match set {
-        TerminalSet::Origin => TerminalKind::Origin,
-        TerminalSet::Ellipsoid => TerminalKind::Ellipsoid,
-        TerminalSet::OutputAdmissible => TerminalKind::MaximalAdmissible,
-        TerminalSet::Box { half_widths } => {
-            TerminalKind::Box(half_widths.iter().copied().collect())
-        }
     }
 }
 
@@ -440,10 +428,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
     let bounds = to_mpc_bounds(&frame.bounds);
     let opts = SuboptimalOptions {
         mu: c.mu,
-        fallback: match c.fallback {
-            Fallback::SaturatedGuess => MpcFallback::SaturatedGuess,
-            Fallback::SaturatedLocalLaw => MpcFallback::SaturatedLocalLaw,
-        },
+        fallback: c.fallback,
         candidates: c.candidates,
         fast_solve: c.solve != SolveMode::Exact,
         early_stop: c.solve == SolveMode::Early,
@@ -457,7 +442,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         ..SuboptimalOptions::default()
     };
     let cost = QuadraticCost::new(c.q.clone(), c.r.clone()).map_err(ctrl_err)?;
-    let kind = terminal_kind(&c.terminal.set);
+    let kind = &c.terminal.set;
     let zero_gain = DMatrix::zeros(frame.coords.m, frame.coords.n);
     let gain = match c.terminal.local_law {
         LocalLaw::Lqr => None,
@@ -467,16 +452,16 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         (ModelSpec::Urdf(_), Some(lin)) => (lin.a.clone(), lin.b.clone()),
         (ModelSpec::Linear(l), _) => (l.a.clone(), l.b.clone()),
         (ModelSpec::Paper(p), _) => {
-            let PaperModel::Example2 = p.name;
+            let PaperModelName::Example2 = p.name;
             let model = ScalarPowerModel::EXAMPLE2;
             let mut design =
-                design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+                design_terminal(&model, &cost, &bounds, kind, gain, None).map_err(ctrl_err)?;
             // The mismatched process is known in closed form: its own margin is what the
             // run's disturbances are to be compared with.
             if s.plant.kind == PlantKind::Example2Mismatch {
                 let process = ScalarPowerModel::EXAMPLE2_MISMATCH;
                 let with_plant =
-                    design_terminal(&model, &cost, &bounds, &kind, gain, Some(&process))
+                    design_terminal(&model, &cost, &bounds, kind, gain, Some(&process))
                         .map_err(ctrl_err)?;
                 design.report.plant_disturbance_margin = Some(PlantMargin {
                     plant: "example2-mismatch: x+ = x^3 + 0.5u^3".into(),
@@ -512,7 +497,7 @@ fn design(s: &Scenario) -> Result<Designed, RunError> {
         }
     };
     let model = LinearModel::new(a, b).map_err(ctrl_err)?;
-    let design = design_terminal(&model, &cost, &bounds, &kind, gain, None).map_err(ctrl_err)?;
+    let design = design_terminal(&model, &cost, &bounds, kind, gain, None).map_err(ctrl_err)?;
     Ok(Designed {
         frame,
         cost,
@@ -723,18 +708,6 @@ fn build_tracking(
     })
 }
 
-/// The controller's mode as the scenario crate's word.
-pub fn step_mode(m: feasible_mpc::Mode) -> StepMode {
-    use feasible_mpc::Mode;
-    match m {
-        Mode::Local => StepMode::Local,
-        Mode::WarmStart => StepMode::WarmStart,
-        Mode::Recomputed => StepMode::Recomputed,
-        Mode::Restarted => StepMode::Restarted,
-        Mode::Failed => StepMode::Failed,
-    }
-}
-
 /// One controller step in the loop: what the controller decided, in both coordinates.
 #[derive(Debug, Clone)]
 pub struct ControlOutcome {
@@ -911,7 +884,7 @@ impl LoopController {
         self.out.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
         self.out.u.copy_from_slice(&report.control);
         coords.input_to_plant(&report.control, &mut self.out.plant_input);
-        if report.mode == feasible_mpc::Mode::Failed
+        if report.mode == StepMode::Failed
             && self.setup.tracking.is_none()
             && let Some(brake) = self.setup.brake.as_mut()
             && brake.torque(&self.out.q, &self.out.qd, &mut self.out.plant_input)
@@ -935,7 +908,7 @@ impl LoopController {
             .extend_from_slice(&report.steady_state);
         let n = self.out.x.len();
         let next = report.predicted.get(n..2 * n).filter(|p| {
-            measured && report.mode != feasible_mpc::Mode::Failed && p.iter().all(|v| v.is_finite())
+            measured && report.mode != StepMode::Failed && p.iter().all(|v| v.is_finite())
         });
         match next {
             Some(p) => {

@@ -6,12 +6,13 @@
 //! lets validation say "`A` is not used by `kind = \"urdf\"`" at the right line.
 
 use feasible_plant::spec::{DisturbanceSpec, ScheduleSpec};
+use feasible_vocab::Fallback;
 use serde::Deserialize;
 use toml::Spanned;
 
 use crate::spec::{
-    Algorithm, ComputeDelay, Fallback, LocalLaw, OutsideLimits, PaperModel, PlantKind,
-    RecomputeSolver, SafeFallback, SchedPolicy, SolveMode,
+    Algorithm, ComputeDelay, LocalLaw, OutsideLimits, PaperModelName, PlantKind, RecomputeSolver,
+    SafeFallback, SchedPolicy, SolveMode,
 };
 use crate::values::{CountRange, FlexVec, Weight};
 
@@ -106,7 +107,7 @@ pub(crate) struct RawModel {
     // kind = "linear" | "paper"
     pub x0: Option<Spanned<FlexVec>>,
     // kind = "paper"
-    pub name: Option<Spanned<PaperModel>>,
+    pub name: Option<Spanned<PaperModelName>>,
     pub starts_outside_constraints: Option<Spanned<bool>>,
 }
 
@@ -144,7 +145,7 @@ pub(crate) struct RawController {
 /// Which terminal set `[controller.terminal]` declares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub(crate) enum TerminalKind {
+pub(crate) enum RawTerminalKind {
     Ellipsoid,
     OutputAdmissible,
     Box,
@@ -155,7 +156,7 @@ pub(crate) enum TerminalKind {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawTerminal {
-    pub kind: Spanned<TerminalKind>,
+    pub kind: Spanned<RawTerminalKind>,
     pub half_widths: Option<Spanned<FlexVec>>,
     pub local_law: Option<Spanned<LocalLaw>>,
 }

@@ -46,12 +46,13 @@
 
 use std::time::{Duration, Instant};
 
+use feasible_vocab::{Fallback, StepMode};
 use nalgebra::DMatrix;
 
 use super::plan::{MpcProblem, PlanEval};
 use super::riccati::{RICCATI_FAST_TOLERANCE, RICCATI_TOLERANCE, RiccatiPlanner};
 use super::sqp::{SqpOptions, SqpPlanner};
-use super::{Controller, Mode, StepReport, check_state};
+use super::{Controller, StepReport, check_state};
 use crate::constraint::{Terminal, TerminalSet};
 use crate::cost::quad_form;
 use crate::error::MpcError;
@@ -65,15 +66,6 @@ const LOCAL_LANES: usize = 8;
 /// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
 const WARM_POLISH_LIMIT: f64 = 1e-9;
 
-/// What to apply when no feasible plan exists.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub enum Fallback {
-    /// The initial guess (shifted previous plan, or local-law rollout) saturated into `U`.
-    SaturatedGuess,
-    /// The local law `h_L(x)` saturated into `U` (0 for classical MPC).
-    SaturatedLocalLaw,
-}
-
 /// Which solver runs the recompute of a linear model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub enum RecomputeSolver {
@@ -85,7 +77,6 @@ pub enum RecomputeSolver {
     /// clarabel only (the conic form of [`crate::qp`]).
     Clarabel,
 }
-
 /// Tuning of the suboptimal controllers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SuboptimalOptions {
@@ -869,7 +860,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         self.spare_states.copy_from_slice(&self.work_states);
     }
 
-    fn finish(&mut self, x: &[f64], k: usize, mode: Mode, eval: PlanEval, bound: Option<f64>) {
+    fn finish(&mut self, x: &[f64], k: usize, mode: StepMode, eval: PlanEval, bound: Option<f64>) {
         let (n, m) = (self.problem.nx(), self.problem.nu());
         let r = &mut self.report;
         r.k = k;
@@ -894,7 +885,7 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
             r.decrease = f64::NAN;
             r.certificate = false;
         }
-        self.has_prev = mode != Mode::Failed;
+        self.has_prev = mode != StepMode::Failed;
         self.prev_phi = eval.phi;
         self.prev_l = self.problem.stage_cost(&x[..n], &self.report.plan[..m]);
     }
@@ -928,7 +919,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             let bound = self
                 .has_prev
                 .then_some(self.prev_phi - self.opts.mu * self.prev_l);
-            self.finish(x, k, Mode::Local, eval, bound);
+            self.finish(x, k, StepMode::Local, eval, bound);
             return Ok(&self.report);
         }
         let bound = self
@@ -949,7 +940,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         }
         let mut iters = 0u32;
         let mut time = 0.0;
-        let mut outcome: Option<(Mode, PlanEval)> = None;
+        let mut outcome: Option<(StepMode, PlanEval)> = None;
         // A feasible plan that missed the decrease, kept for the restart (`spare`).
         let mut spare: Option<PlanEval> = None;
         let candidates = self.opts.candidates;
@@ -957,7 +948,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             self.work.copy_from_slice(&self.guess);
             let e = self.check_work(x, WARM_POLISH_LIMIT);
             if meets(&e, bound, tol) {
-                outcome = Some((Mode::WarmStart, e));
+                outcome = Some((StepMode::WarmStart, e));
             } else if candidates && e.feasible {
                 // The guess is feasible: it is its own closest feasible plan, i.e. exactly
                 // what the proximity restart would return.
@@ -995,7 +986,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
                     e = r;
                 }
                 if reachable && meets(&e, bound, tol) {
-                    outcome = Some((Mode::Recomputed, e));
+                    outcome = Some((StepMode::Recomputed, e));
                     break;
                 }
                 if e.feasible && spare.is_none() {
@@ -1008,20 +999,20 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             let (found, it, t) = self.search_checked(x, bound, tol);
             iters += it;
             time += t;
-            outcome = found.map(|e| (Mode::Recomputed, e));
+            outcome = found.map(|e| (StepMode::Recomputed, e));
         }
         if outcome.is_none()
             && let Some(e) = spare
         {
             self.work.copy_from_slice(&self.spare);
             self.work_states.copy_from_slice(&self.spare_states);
-            outcome = Some((Mode::Restarted, e));
+            outcome = Some((StepMode::Restarted, e));
         }
         if outcome.is_none() && !self.report.over_budget {
             let (found, it, t) = self.search_checked(x, None, tol);
             iters += it;
             time += t;
-            outcome = found.map(|e| (Mode::Restarted, e));
+            outcome = found.map(|e| (StepMode::Restarted, e));
         }
         let (mode, mut eval) = match outcome {
             Some(o) => o,
@@ -1041,17 +1032,21 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
                     }
                 }
                 let e = self.problem.evaluate(x, &self.work, &mut self.work_states);
-                (Mode::Failed, e)
+                (StepMode::Failed, e)
             }
         };
         // Optional improvement under an iteration budget; never accepts a failing plan.
-        if mode != Mode::Failed
+        if mode != StepMode::Failed
             && !self.report.over_budget
             && let Planner::Conic {
                 improve: Some(imp), ..
             } = &mut self.planner
         {
-            let b = if mode == Mode::Restarted { None } else { bound };
+            let b = if mode == StepMode::Restarted {
+                None
+            } else {
+                bound
+            };
             self.guess.copy_from_slice(&self.work);
             self.guess_states.copy_from_slice(&self.work_states);
             let o = imp.solve(x, &self.guess, b, &mut self.work);

@@ -7,9 +7,9 @@ use std::time::Duration;
 use feasible_model::Robot;
 use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{
-    Controller, Mode, PredictionModel, RecomputeSolver, StepReport, SuboptimalMpc,
-    SuboptimalOptions,
+    Controller, PredictionModel, RecomputeSolver, StepReport, SuboptimalMpc, SuboptimalOptions,
 };
+use feasible_vocab::StepMode;
 
 fn arm7() -> RobotProblem {
     let case = robot_cases()
@@ -63,7 +63,7 @@ fn riccati_and_clarabel_recompute_the_same_plan() {
     for (ra, rb) in a.iter().zip(&b) {
         assert_eq!(ra.mode, rb.mode);
         assert!(
-            matches!(ra.mode, Mode::Restarted | Mode::Recomputed),
+            matches!(ra.mode, StepMode::Restarted | StepMode::Recomputed),
             "{:?}",
             ra.mode
         );
@@ -83,7 +83,7 @@ fn riccati_and_clarabel_recompute_the_same_plan() {
         assert!(e.feasible, "{e:?}");
     }
     // The push is recomputed with the decrease met (the certificate holds).
-    assert_eq!(a[1].mode, Mode::Recomputed);
+    assert_eq!(a[1].mode, StepMode::Recomputed);
     assert!(a[1].certificate);
 }
 
@@ -138,12 +138,12 @@ fn a_spent_budget_is_flagged_and_starts_no_clarabel_solve() {
     // rollout) if it passes the check, else the declared fallback.
     assert_eq!(r.solver_iterations, 0);
     assert!(
-        matches!(r.mode, Mode::Restarted | Mode::Failed),
+        matches!(r.mode, StepMode::Restarted | StepMode::Failed),
         "{:?}",
         r.mode
     );
     let e = p.evaluate(&x0, &r.plan, &mut vec![0.0; r.predicted.len()]);
-    assert_eq!(e.feasible, r.mode == Mode::Restarted);
+    assert_eq!(e.feasible, r.mode == StepMode::Restarted);
 }
 
 #[test]

@@ -441,12 +441,12 @@ fn validate_terminal(
     let Some(t) = &c.terminal else {
         return Some(if algorithm.is_dual() {
             TerminalSpec {
-                set: TerminalSet::Ellipsoid,
+                set: TerminalKind::Ellipsoid,
                 local_law: LocalLaw::Lqr,
             }
         } else {
             TerminalSpec {
-                set: TerminalSet::Origin,
+                set: TerminalKind::Origin,
                 local_law: LocalLaw::Zero,
             }
         });
@@ -468,7 +468,7 @@ fn validate_terminal(
         );
         return None;
     }
-    if algorithm.is_classical() && kind != TerminalKind::Origin {
+    if algorithm.is_classical() && kind != RawTerminalKind::Origin {
         cx.err(
             Kind::Conflict,
             &kind_span,
@@ -480,7 +480,7 @@ fn validate_terminal(
         );
         return None;
     }
-    if algorithm.is_dual() && kind == TerminalKind::Origin {
+    if algorithm.is_dual() && kind == RawTerminalKind::Origin {
         cx.err(
             Kind::Conflict,
             &kind_span,
@@ -492,7 +492,7 @@ fn validate_terminal(
         );
         return None;
     }
-    if kind != TerminalKind::Box {
+    if kind != RawTerminalKind::Box {
         cx.forbid(
             &t.half_widths,
             "controller.terminal.half_widths",
@@ -500,7 +500,7 @@ fn validate_terminal(
         );
     }
     let set = match kind {
-        TerminalKind::Origin => {
+        RawTerminalKind::Origin => {
             if local_law == Some(LocalLaw::Lqr) {
                 cx.err(
                     Kind::Conflict,
@@ -511,11 +511,11 @@ fn validate_terminal(
                 return None;
             }
             return Some(TerminalSpec {
-                set: TerminalSet::Origin,
+                set: TerminalKind::Origin,
                 local_law: LocalLaw::Zero,
             });
         }
-        TerminalKind::Ellipsoid => {
+        RawTerminalKind::Ellipsoid => {
             if local_law == Some(LocalLaw::Zero) {
                 cx.err(
                     Kind::Conflict,
@@ -525,9 +525,9 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSet::Ellipsoid
+            TerminalKind::Ellipsoid
         }
-        TerminalKind::OutputAdmissible => {
+        RawTerminalKind::OutputAdmissible => {
             if !matches!(model.spec, ModelSpec::Linear(_)) {
                 cx.err(
                     Kind::Conflict,
@@ -537,9 +537,9 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSet::OutputAdmissible
+            TerminalKind::MaximalAdmissible
         }
-        TerminalKind::Box => {
+        RawTerminalKind::Box => {
             let Some(hw) = &t.half_widths else {
                 cx.err(
                     Kind::Missing,
@@ -586,9 +586,7 @@ fn validate_terminal(
                 );
                 return None;
             }
-            TerminalSet::Box {
-                half_widths: DVector::from_vec(v),
-            }
+            TerminalKind::Box(v)
         }
     };
     Some(TerminalSpec {
