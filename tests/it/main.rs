@@ -1,7 +1,8 @@
 //! The end-to-end tests of the feasible application (the real binaries on real scenario
 //! files), one binary with a module per topic: every extra test binary is another link of
-//! the big dependencies on a 2-core machine. The real-time tests stay binaries of their
-//! own, so that no other test shares the machine with their deadlines.
+//! the big dependencies on a 2-core machine. The fault tests (real-time runs whose
+//! processes are killed) are the `faults` binary, so that no other test shares the
+//! machine with their deadlines.
 
 #[path = "../common/mod.rs"]
 mod common;

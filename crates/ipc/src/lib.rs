@@ -66,8 +66,8 @@
 //! `poll_control` while controls are on time, `wait_state`, `publish`, `poll_target`, the
 //! recorder's `poll` while data flows) use only blackboard slot writes/reads
 //! (`EntryHandleMut::update_with_copy`, `EntryHandle::get`), `Notifier::notify` and
-//! `Listener::timed_wait`; the test `tests/no_alloc.rs` counts zero allocations per call
-//! over 1000 lockstep round trips, and `tests/processes.rs` zero on both sides across
+//! `Listener::timed_wait`; the test `tests/it/no_alloc.rs` counts zero allocations per call
+//! over 1000 lockstep round trips, and `tests/it/processes.rs` zero on both sides across
 //! real processes. iceoryx2 publish-subscribe is not used because in 0.10 every
 //! `Publisher::loan_uninit` (hence `loan`, `send_copy`) allocates one reference-counted
 //! block per sample; `WaitSet` is not used because its wait builds a `Vec` per call.

@@ -1,7 +1,7 @@
-//! Shared helpers of the integration tests: the per-thread counting allocator (from
-//! `feasible-testkit`), child-process
-//! roles (the test binary re-executed with `--exact child_entry`), run specs with private
-//! iceoryx2 file prefixes, and residue checks.
+//! Shared helpers of the integration tests: the per-thread allocation counter (from
+//! `feasible-testkit`), child-process roles (the test binary re-executed with
+//! `--exact processes::child_entry`), run specs with private iceoryx2 file prefixes, and
+//! residue checks.
 #![allow(clippy::unwrap_used)]
 #![allow(dead_code)]
 
@@ -12,9 +12,7 @@ use std::time::Duration;
 
 use feasible_ipc::{ControllerEndpoint, RunSpec, StateEvent, Timeouts, echo_reply};
 
-// Not every test binary that includes this module counts allocations.
-#[allow(unused_imports)]
-pub use feasible_testkit::{CountingAllocator, allocations};
+pub use feasible_testkit::allocations;
 
 /// An echo controller on a thread of its own that counts its allocations per call, from
 /// state [`WARMUP`] on: the thread returns `(wait_state, publish)` allocations when the
@@ -137,11 +135,11 @@ pub fn child_spec() -> RunSpec {
         .with_timeouts(test_timeouts())
 }
 
-/// Re-executes this test binary as `role` for `spec`'s run (it runs only `child_entry`).
+/// Re-executes this test binary as `role` for `spec`'s run (it runs only `processes::child_entry`).
 pub fn spawn_child(role: &str, spec: &RunSpec) -> Child {
     let exe = std::env::current_exe().unwrap();
     Command::new(exe)
-        .args(["--exact", "child_entry", "--nocapture", "--test-threads=1"])
+        .args(["--exact", "processes::child_entry", "--nocapture", "--test-threads=1"])
         .env(ROLE_VAR, role)
         .env(RUN_VAR, spec.run_id())
         .env(PREFIX_VAR, file_prefix(spec.run_id()))
@@ -158,7 +156,7 @@ pub fn child_report(mut child: Child) -> (bool, Vec<(String, u64)>) {
     let mut pairs = Vec::new();
     for line in BufReader::new(stdout).lines() {
         let line = line.unwrap();
-        // libtest prints `test child_entry ... ` before the output on the same line.
+        // libtest prints `test processes::child_entry ... ` before the output on the same line.
         if let Some((_, rest)) = line.split_once("CHILD ") {
             for kv in rest.split_whitespace() {
                 if let Some((k, v)) = kv.split_once('=') {

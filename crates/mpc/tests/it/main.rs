@@ -1,7 +1,8 @@
 //! The integration tests of feasible-mpc, one binary (each file a module): every extra test
-//! binary is another link on a 2-core machine. Tests that install a counting global
-//! allocator stay binaries of their own.
+//! binary is another link on a 2-core machine. The no-allocation tests are
+//! modules too: the binary's global allocator counts per thread.
 
+mod alloc;
 mod bench_quick;
 mod candidate_repair;
 mod disturbed;
@@ -14,3 +15,8 @@ mod robot;
 mod robot_certify;
 mod terminal_sets;
 mod tracking;
+
+// The allocation tests count only what their own thread allocates (`feasible_testkit`
+// counts per thread), so they share this binary with the tests running beside them.
+#[global_allocator]
+static ALLOCATOR: feasible_testkit::CountingAllocator = feasible_testkit::CountingAllocator;

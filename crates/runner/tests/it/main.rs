@@ -1,8 +1,14 @@
 //! The integration tests of feasible-runner, one binary (each file a module): every extra test
-//! binary is another link on a 2-core machine. Tests that install a counting global
-//! allocator stay binaries of their own.
+//! binary is another link on a 2-core machine. The no-allocation tests are
+//! modules too: the binary's global allocator counts per thread.
 
 mod compute_delay;
+mod no_alloc;
 mod paper_loops;
 mod refused_state_roles;
 mod robot_loops;
+
+// The allocation tests count only what their own thread allocates (`feasible_testkit`
+// counts per thread), so they share this binary with the tests running beside them.
+#[global_allocator]
+static ALLOCATOR: feasible_testkit::CountingAllocator = feasible_testkit::CountingAllocator;

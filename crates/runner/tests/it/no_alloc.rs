@@ -11,10 +11,7 @@ use std::path::PathBuf;
 use feasible_mpc::Mode;
 use feasible_runner::{LoopController, build_controller, build_plant, split_state};
 use feasible_scenario::{ComputeDelay, load};
-use feasible_testkit::{CountingAllocator, count};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use feasible_testkit::count;
 
 /// Control periods stepped: 10 s at the scenario's 100 Hz, past its 3 s.
 const PERIODS: u64 = 1000;

@@ -1,18 +1,14 @@
 //! Real separate processes over real iceoryx2 shared memory: the test binary re-executes
-//! itself (`--exact child_entry`) as the controller or the recorder; the test is the plant.
+//! itself (`--exact processes::child_entry`) as the controller or the recorder; the test
+//! is the plant.
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use feasible_ipc::{
     ControlMode, ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record, RecorderEndpoint,
     RecorderStatus, Role, RoundTripStats, RunSpec, State, StateEvent, cleanup_stale_resources,
     echo_reply, run_residue,
 };
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// Not a test of its own: the body of the child processes. Does nothing unless the
 /// role variable is set (so a plain `cargo test` just passes it).

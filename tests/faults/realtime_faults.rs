@@ -17,12 +17,10 @@
 //! Nothing here asserts a speed: rates are slow (plant 200 Hz, control 50 Hz) and every
 //! wall-clock figure is a generous cap on how long we wait, never a pass criterion.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// Cap for any single run (generous: a loaded 2-core machine).
 const RUN_CAP: Duration = Duration::from_secs(180);
@@ -61,6 +59,7 @@ deadline_fraction = 0.5
 
 #[test]
 fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("rt-kill-controller");
     // 6 s of simulated time = 300 control periods of 20 ms, 4 plant steps each.
     let scenario = planar2_realtime(&dir, "rt-kill-controller", 6.0);
@@ -162,6 +161,7 @@ fn killed_controller_in_real_time_brings_the_fallback_within_two_periods() {
 
 #[test]
 fn killed_recorder_lets_control_finish_and_reports_the_loss() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("rt-kill-recorder");
     // Lockstep: the recorder is off the control path in either mode; lockstep keeps
     // this test independent of the machine's load.
@@ -194,6 +194,7 @@ fn killed_recorder_lets_control_finish_and_reports_the_loss() {
 
 #[test]
 fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("rt-leftover");
     let long = planar2_realtime(&dir, "rt-leftover", 2000.0);
     let short = planar2_realtime(&dir, "rt-leftover-next", 0.4);
@@ -265,6 +266,7 @@ fn leftover_shared_memory_of_a_killed_run_is_cleaned_by_the_next() {
 /// `deadline_misses - late_controls` of them, timing-dependent) may differ; no others.
 #[test]
 fn a_control_computed_a_period_ahead_is_applied_in_its_own_period() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("rt-one-period");
     let scenario = planar2_analytic_scenario(
         &dir,

@@ -2,11 +2,9 @@
 //! as between processes; quicker to set up and to script precisely).
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use feasible_ipc::{
     Control, ControlPoll, ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record,
     RecorderEndpoint, RecorderStatus, Role, RunSpec, State, StateEvent, Timeouts, control_flags,

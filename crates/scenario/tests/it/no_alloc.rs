@@ -8,10 +8,7 @@ use std::path::PathBuf;
 use feasible_scenario::{
     OutsideLimits, ReferenceSpec, StepMode, StepSample, SummaryBuilder, Trajectory, Waypoint,
 };
-use feasible_testkit::{CountingAllocator, count};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use feasible_testkit::count;
 
 fn waypoints() -> ReferenceSpec {
     ReferenceSpec {

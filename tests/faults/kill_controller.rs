@@ -8,12 +8,10 @@
 //! scratch folder), so that the run is still going when the controller is killed. The
 //! wall time from the kill to the exit is printed, never asserted.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 
 /// Hard cap from the kill to `sim-loop`'s exit (generous; the bound asserted is the
 /// protocol's own figure from the message).
@@ -109,6 +107,7 @@ fn files_mentioning(needle: &str) -> Vec<PathBuf> {
 
 #[test]
 fn killed_controller_ends_the_run_with_exit_3_and_no_residue() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("kill-controller");
     let scenario = long_scenario(&dir);
     let files = RunFiles::in_dir(&dir, "kill");

@@ -6,15 +6,10 @@
 //! (`no_alloc.rs` counts the lockstep calls.)
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use feasible_ipc::{ControlPoll, PlantEndpoint, State};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// How long the plant waits for each control: a deadline that a loaded CI machine meets
 /// (the test is about allocations, not speed; a miss fails it with its own message).

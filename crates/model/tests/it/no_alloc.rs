@@ -2,15 +2,10 @@
 //! and the discrete map's step make zero heap allocations on this thread
 //! (counted by a wrapping global allocator).
 
-mod common;
-
-use common::{Rng, load};
+use crate::common::{Rng, load};
 use feasible_model::{DiscreteMap, DynamicsWorkspace};
-use feasible_testkit::{CountingAllocator, allocations};
+use feasible_testkit::allocations;
 use nalgebra::{DMatrix, Isometry3};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 #[test]
 fn dynamics_and_discrete_map_do_not_allocate() {

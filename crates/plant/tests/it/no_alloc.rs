@@ -12,10 +12,7 @@ use feasible_plant::spec::{
     ScheduleSpec,
 };
 use feasible_plant::{AnalyticPlant, PaperModel, PaperPlant, Plant, PlantConfig, RapierPlant};
-use feasible_testkit::{CountingAllocator, count};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use feasible_testkit::count;
 
 fn allocations_during(f: impl FnOnce()) -> u64 {
     count(f).1

@@ -13,12 +13,10 @@
 //! Every figure asserted is counted in control periods by the plant's own clock, never
 //! wall time; the wall-clock caps only bound how long we wait.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// Cap for any single run (generous: a loaded 2-core machine).
 const RUN_CAP: Duration = Duration::from_secs(240);
@@ -168,6 +166,7 @@ fn check_rejoined_run(summary: &serde_json::Value, files: &RunFiles, k0: u64, st
 
 #[test]
 fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fallback() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("restart-controller-manual");
     // 5 s = 250 control periods of 20 ms.
     let scenario = planar2_mpc_realtime(&dir, "restart-manual", 5.0);
@@ -269,6 +268,7 @@ fn a_controller_started_for_a_running_run_joins_it_and_the_plant_leaves_the_fall
 
 #[test]
 fn the_supervisor_restarts_a_killed_controller_and_the_run_completes() {
+    let _turn = crate::turn(module_path!());
     let dir = scratch("restart-controller-supervised");
     let scenario = planar2_mpc_realtime(&dir, "restart-supervised", 5.0);
     let files = RunFiles::in_dir(&dir, "run");

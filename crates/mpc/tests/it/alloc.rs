@@ -6,10 +6,7 @@ use feasible_model::Robot;
 use feasible_mpc::bench::{RobotProblem, robot_cases};
 use feasible_mpc::examples::{example1_problem, example2_problem};
 use feasible_mpc::{Controller, Mode, PredictionModel, SuboptimalMpc, SuboptimalOptions};
-use feasible_testkit::{CountingAllocator, count};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use feasible_testkit::count;
 
 fn run_counted<M: PredictionModel>(
     ctrl: &mut SuboptimalMpc<M>,

@@ -2,13 +2,8 @@
 //! counting global allocator over 1000 lockstep round trips, call by call.
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use feasible_ipc::{ControllerEndpoint, PlantEndpoint, State, TargetSender};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 #[test]
 fn per_step_calls_do_not_allocate() {
