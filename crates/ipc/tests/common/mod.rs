@@ -139,7 +139,12 @@ pub fn child_spec() -> RunSpec {
 pub fn spawn_child(role: &str, spec: &RunSpec) -> Child {
     let exe = std::env::current_exe().unwrap();
     Command::new(exe)
-        .args(["--exact", "processes::child_entry", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "processes::child_entry",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(ROLE_VAR, role)
         .env(RUN_VAR, spec.run_id())
         .env(PREFIX_VAR, file_prefix(spec.run_id()))
