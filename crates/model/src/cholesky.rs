@@ -1,6 +1,7 @@
 //! In-place Cholesky factorisation `M = L L'` of a small dense SPD matrix, and
 //! the solve `M x = b`, without allocating (nalgebra's `Cholesky` takes the
-//! matrix by value, which would force a clone per control step).
+//! matrix by value, which would force a clone per control step). Public for the
+//! plants, which factor mass matrices on their own per-step paths.
 
 use nalgebra::DMatrix;
 
@@ -8,7 +9,7 @@ use crate::error::ModelError;
 
 /// Overwrites the lower triangle of `m` with `L` (`M = L L'`); the strict upper
 /// triangle is left untouched. Fails if a pivot is not positive (or not finite).
-pub(crate) fn factor_in_place(m: &mut DMatrix<f64>, what: &'static str) -> Result<(), ModelError> {
+pub fn factor_in_place(m: &mut DMatrix<f64>, what: &'static str) -> Result<(), ModelError> {
     let n = m.nrows().min(m.ncols());
     for j in 0..n {
         let mut d = m[(j, j)];
@@ -35,9 +36,11 @@ pub(crate) fn factor_in_place(m: &mut DMatrix<f64>, what: &'static str) -> Resul
     Ok(())
 }
 
-/// Solves `L L' x = b` in place (`b` becomes `x`), `L` from [`factor_in_place`].
-pub(crate) fn solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
-    let n = l.nrows().min(b.len());
+/// Solves `L L' x = b` in place (`b` becomes `x`), `L` from [`factor_in_place`]. Only
+/// the leading `n` entries of `b` take part, `n` the smallest of `l`'s two sizes and
+/// `b.len()` (never an index out of range; callers pass a square `l` as long as `b`).
+pub fn solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows().min(l.ncols()).min(b.len());
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {

@@ -42,7 +42,7 @@
 //! # Ok(()) }
 //! ```
 
-mod cholesky;
+pub mod cholesky;
 mod coriolis;
 mod dynamics;
 mod error;
@@ -56,6 +56,7 @@ mod joint;
 mod linearize;
 mod link;
 mod parameters;
+mod rk4;
 mod robot;
 pub mod spatial;
 mod urdf;
@@ -71,5 +72,6 @@ pub use joint::{Joint, JointKind, JointLimits, Mimic};
 pub use linearize::{DiscreteMap, Linearization};
 pub use link::{Geometry, Link, LinkInertial, Shape};
 pub use parameters::{DEFAULT_FRICTION_VELOCITY, Parameters, Payload, STANDARD_GRAVITY};
+pub use rk4::Rk4;
 pub use robot::Robot;
 pub use workspace::DynamicsWorkspace;

@@ -21,6 +21,7 @@ use crate::dynamics::check_len;
 use crate::error::ModelError;
 use crate::expm::zoh;
 use crate::parameters::Parameters;
+use crate::rk4::Rk4;
 use crate::robot::Robot;
 use crate::workspace::DynamicsWorkspace;
 
@@ -145,8 +146,7 @@ pub struct DiscreteMap {
     q: Vec<f64>,
     qd: Vec<f64>,
     tau: Vec<f64>,
-    k: [Vec<f64>; 4],
-    stage: Vec<f64>,
+    rk4: Rk4,
 }
 
 impl DiscreteMap {
@@ -189,8 +189,7 @@ impl DiscreteMap {
             q: vec![0.0; n],
             qd: vec![0.0; n],
             tau: vec![0.0; n],
-            k: std::array::from_fn(|_| vec![0.0; 2 * n]),
-            stage: vec![0.0; 2 * n],
+            rk4: Rk4::new(2 * n),
         })
     }
 
@@ -288,47 +287,28 @@ impl DiscreteMap {
         Ok(())
     }
 
-    fn derivative(&mut self, x: &[f64], stage: usize) -> Result<(), ModelError> {
-        let n = self.robot.dof();
-        for i in 0..n {
-            self.q[i] = x[i] + self.q_target[i];
-            self.qd[i] = x[n + i];
-        }
-        let k = &mut self.k[stage];
-        k[..n].copy_from_slice(&self.qd);
-        self.robot.forward_dynamics(
-            &self.params,
-            &self.q,
-            &self.qd,
-            &self.tau,
-            &mut self.ws,
-            &mut k[n..],
-        )
-    }
-
+    /// One RK4 step of `x = (q - q*, qd)` under the held `tau`.
     fn rk4_step(&mut self, x: &mut [f64], h: f64) -> Result<(), ModelError> {
-        let mut stage = std::mem::take(&mut self.stage);
-        let result = (|| {
-            self.derivative(x, 0)?;
-            for (s, (xi, k)) in stage.iter_mut().zip(x.iter().zip(&self.k[0])) {
-                *s = xi + 0.5 * h * k;
+        let n = self.robot.dof();
+        let DiscreteMap {
+            robot,
+            params,
+            q_target,
+            ws,
+            q,
+            qd,
+            tau,
+            rk4,
+            ..
+        } = self;
+        rk4.step(x, h, |x, dx| {
+            // `x` and `dx` have `2 n` entries (`step` checked `x`; the scratch is `2 n`).
+            for i in 0..n {
+                q[i] = x[i] + q_target[i];
+                qd[i] = x[n + i];
             }
-            self.derivative(&stage, 1)?;
-            for (s, (xi, k)) in stage.iter_mut().zip(x.iter().zip(&self.k[1])) {
-                *s = xi + 0.5 * h * k;
-            }
-            self.derivative(&stage, 2)?;
-            for (s, (xi, k)) in stage.iter_mut().zip(x.iter().zip(&self.k[2])) {
-                *s = xi + h * k;
-            }
-            self.derivative(&stage, 3)?;
-            for (i, xi) in x.iter_mut().enumerate() {
-                *xi += h / 6.0
-                    * (self.k[0][i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
-            }
-            Ok(())
-        })();
-        self.stage = stage;
-        result
+            dx[..n].copy_from_slice(qd);
+            robot.forward_dynamics(params, q, qd, tau, ws, &mut dx[n..])
+        })
     }
 }

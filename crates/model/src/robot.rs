@@ -459,6 +459,18 @@ impl Robot {
         self.dof_names.iter().position(|n| n == name)
     }
 
+    /// The coordinate that drives joint `ji` (an index into [`Robot::joints`]):
+    /// `(dof, multiplier, offset)` with `q_joint = multiplier * q[dof] + offset`, following
+    /// mimic chains. `None` for a joint with no coordinate (fixed, locked, or the follower
+    /// of a locked leader) and for an index out of range.
+    pub fn joint_coordinate(&self, ji: usize) -> Option<(usize, f64, f64)> {
+        let joints = self.joints();
+        let dof_of = |j: usize| joints.get(j).and_then(|jt| self.dof_index(&jt.name));
+        let (driver, m, o) =
+            follow_mimic_chain(joints, &self.joint_by_name, ji, |j| dof_of(j).is_some())?;
+        Some((dof_of(driver)?, m, o))
+    }
+
     /// Whether some moving joint is a mimic follower (then `q` has fewer entries
     /// than there are moving joints).
     pub fn has_mimic_joints(&self) -> bool {
@@ -490,17 +502,36 @@ fn push_children(desc: &Description, link: usize, stack: &mut Vec<usize>) {
     }
 }
 
-/// Follows a mimic chain to its root leader: `(leader joint, multiplier, offset)`.
+/// Follows a mimic chain to its root leader: `(leader joint, multiplier, offset)`;
+/// `None` for a joint that mimics nothing.
 fn resolve(
     desc: &Description,
     j: usize,
     by_name: &HashMap<String, usize>,
 ) -> Option<(usize, f64, f64)> {
+    follow_mimic_chain(&desc.joints, by_name, j, |_| false).filter(|&(leader, _, _)| leader != j)
+}
+
+/// Walks joint `j`'s mimic chain towards its root and returns `(joint, multiplier,
+/// offset)`, `q_j = multiplier * q_joint + offset`, for the first joint on the chain (`j`
+/// included) that `stop` accepts or that mimics nothing. `None` if a leader is missing or
+/// the chain is longer than the joint count (a loop). The one mimic walk of the
+/// workspace: the reduction here (on the description, before the robot exists) and
+/// [`Robot::joint_coordinate`] (on the built robot) both use it.
+fn follow_mimic_chain(
+    joints: &[Joint],
+    by_name: &HashMap<String, usize>,
+    j: usize,
+    stop: impl Fn(usize) -> bool,
+) -> Option<(usize, f64, f64)> {
     let (mut m, mut o) = (1.0, 0.0);
     let mut current = j;
     // The loader rejected mimic loops; the bound keeps this total anyway.
-    for _ in 0..=desc.joints.len() {
-        let joint = desc.joints.get(current)?;
+    for _ in 0..=joints.len() {
+        let joint = joints.get(current)?;
+        if stop(current) {
+            return Some((current, m, o));
+        }
         match &joint.mimic {
             Some(mimic) => {
                 // q_current = mult * q_next + off, composed onto q_j = m * q_current + o.
@@ -508,7 +539,7 @@ fn resolve(
                 m *= mimic.multiplier;
                 current = *by_name.get(&mimic.leader)?;
             }
-            None => return (current != j).then_some((current, m, o)),
+            None => return Some((current, m, o)),
         }
     }
     None

@@ -14,7 +14,7 @@
 //! (so the impulse reaches the other joints through the coupled inertia, as a
 //! physical stop does; rapier treats limits as unilateral constraints too).
 
-use feasible_model::Robot;
+use feasible_model::{Rk4, Robot};
 
 use crate::error::PlantError;
 use crate::plant::{Plant, check_advance, check_state};
@@ -33,12 +33,7 @@ pub struct AnalyticPlant {
     t: f64,
     lower: Vec<f64>,
     upper: Vec<f64>,
-    // RK4 scratch.
-    xs: Vec<f64>,
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
+    rk4: Rk4,
     tau: Vec<f64>,
     m: nalgebra::DMatrix<f64>,
     col: Vec<f64>,
@@ -73,11 +68,7 @@ impl AnalyticPlant {
             t: 0.0,
             lower: robot.position_lower(),
             upper: robot.position_upper(),
-            xs: vec![0.0; 2 * n],
-            k1: vec![0.0; 2 * n],
-            k2: vec![0.0; 2 * n],
-            k3: vec![0.0; 2 * n],
-            k4: vec![0.0; 2 * n],
+            rk4: Rk4::new(2 * n),
             tau: vec![0.0; n],
             m: nalgebra::DMatrix::zeros(n, n),
             col: vec![0.0; n],
@@ -110,26 +101,12 @@ impl AnalyticPlant {
         core.forward_dynamics(q, qd, tau, dqd)
     }
 
+    /// One RK4 step of the state under the held `tau` (the model's RK4, as the
+    /// prediction map steps).
     fn rk4(&mut self, h: f64) -> Result<(), PlantError> {
-        let core = &mut self.core;
-        Self::rhs(core, &self.tau, &self.x, &mut self.k1)?;
-        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k1) {
-            *s = x + 0.5 * h * k;
-        }
-        Self::rhs(core, &self.tau, &self.xs, &mut self.k2)?;
-        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k2) {
-            *s = x + 0.5 * h * k;
-        }
-        Self::rhs(core, &self.tau, &self.xs, &mut self.k3)?;
-        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k3) {
-            *s = x + h * k;
-        }
-        Self::rhs(core, &self.tau, &self.xs, &mut self.k4)?;
-        for (i, x) in self.x.iter_mut().enumerate() {
-            let (a, b, c, d) = (self.k1[i], self.k2[i], self.k3[i], self.k4[i]);
-            *x += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
-        }
-        Ok(())
+        let (core, tau) = (&mut self.core, &self.tau);
+        self.rk4
+            .step(&mut self.x, h, |x, dx| Self::rhs(core, tau, x, dx))
     }
 
     /// Dry friction over a step of length `h`: impulses `|lambda_j| <= F_j h`

@@ -12,14 +12,17 @@
 
 use std::path::PathBuf;
 
-use feasible_model::{DynamicsWorkspace, JointKind, Parameters, Robot};
+use feasible_model::{DynamicsWorkspace, JointKind, Parameters, Robot, cholesky};
 use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
 
-use crate::error::{PlantError, SpecError};
-use crate::signal::Signal;
-use crate::spec::{
-    DisturbanceSpec, Envelope, NominalParameters, ScheduleSpec, TargetSpec, standard_parameters,
-};
+use crate::error::PlantError;
+use crate::spec::{DisturbanceSpec, NominalParameters, ScheduleSpec};
+
+mod disturbance;
+mod schedule;
+
+use disturbance::ResolvedDisturbance;
+use schedule::{ScheduleItem, Schedules};
 
 /// Configuration shared by [`RapierPlant`](crate::RapierPlant) and
 /// [`AnalyticPlant`](crate::AnalyticPlant).
@@ -88,11 +91,6 @@ impl NominalParameters for Robot {
     }
 }
 
-fn inertia6_to_matrix(i: &[f64; 6]) -> Matrix3<f64> {
-    let [xx, yy, zz, xy, xz, yz] = *i;
-    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
-}
-
 /// Combines two bodies rigidly attached in one frame: `(mass, com, inertia about com)`.
 pub(crate) fn combine_inertia(
     a: (f64, Vector3<f64>, Matrix3<f64>),
@@ -108,49 +106,6 @@ pub(crate) fn combine_inertia(
     };
     let i = a.2 + shift(a.0, a.1 - c) + b.2 + shift(b.0, b.1 - c);
     (m, c, i)
-}
-
-#[derive(Debug, Clone)]
-enum Target {
-    Joint(usize),
-    Link {
-        link: usize,
-        force: Vector3<f64>,
-        torque: Vector3<f64>,
-        point: Vector3<f64>,
-    },
-}
-
-#[derive(Debug, Clone)]
-struct ResolvedDisturbance {
-    signal: Signal,
-    target: Target,
-}
-
-#[derive(Debug, Clone)]
-enum ScheduleItem {
-    Payload {
-        mass: f64,
-        com: Vector3<f64>,
-        inertia: Matrix3<f64>,
-        env: Envelope,
-    },
-    MassScale {
-        /// `None`: every link.
-        link: Option<usize>,
-        scale: f64,
-        env: Envelope,
-    },
-    Damping {
-        joint: usize,
-        value: f64,
-        env: Envelope,
-    },
-    Friction {
-        joint: usize,
-        value: f64,
-        env: Envelope,
-    },
 }
 
 /// What a parameter update changed.
@@ -245,219 +200,51 @@ impl RobotCore {
             });
         }
         let robot = robot.clone();
+        let nominal = plant_parameters(plant, &robot, config.gravity)?;
+        let (link_parent_joint, joint_map) = joint_maps(&robot);
+        let disturbances = disturbance::resolve(&robot, config)?;
+        let schedules = schedule::resolve(&robot, &joint_map, config)?;
+        let names = schedule::parameter_names(&robot, &schedules);
+        let mut core = Self::with_scratch(
+            plant,
+            robot,
+            config,
+            nominal,
+            (link_parent_joint, joint_map),
+            disturbances,
+            schedules,
+            names,
+        );
+        core.restart()?;
+        Ok(core)
+    }
+
+    /// The core from its resolved parts, with every per-step buffer sized (nothing
+    /// evaluated yet: [`Self::restart`] does that).
+    #[allow(clippy::too_many_arguments)]
+    fn with_scratch(
+        plant: &'static str,
+        robot: Robot,
+        config: &PlantConfig,
+        nominal: Parameters,
+        (link_parent_joint, joint_map): (Vec<Option<usize>>, Vec<JointMap>),
+        disturbances: Vec<ResolvedDisturbance>,
+        schedules: Schedules,
+        names: Vec<String>,
+    ) -> Self {
         let ndof = robot.dof();
         let nlinks = robot.links().len();
         let njoints = robot.joints().len();
-        let mut nominal = robot.nominal_parameters();
-        nominal
-            .set_gravity(config.gravity)
-            .map_err(|e| model_err(plant, e))?;
-        // Coulomb friction is not part of the smooth dynamics the plants
-        // integrate: rapier applies it as a dry-friction constraint and the
-        // analytic plant as a bounded impulse per step (true stiction), so it
-        // is zeroed in the model parameters and kept in this core.
-        for j in robot.joints() {
-            if j.kind != JointKind::Fixed && j.locked.is_none() && j.friction != 0.0 {
-                nominal
-                    .set_friction(&robot, &j.name, 0.0)
-                    .map_err(|e| model_err(plant, e))?;
-            }
-        }
-        let mut link_parent_joint = vec![None; nlinks];
-        let mut joint_map = Vec::with_capacity(njoints);
-        for (ji, j) in robot.joints().iter().enumerate() {
-            if let Some(slot) = link_parent_joint.get_mut(j.child) {
-                *slot = Some(ji);
-            }
-            let moving = j.kind != JointKind::Fixed && j.locked.is_none();
-            let coord = if moving {
-                resolve_coord(&robot, ji)
-            } else {
-                None
-            };
-            joint_map.push(JointMap {
-                parent: j.parent,
-                coord,
-                revolute: j.kind != JointKind::Prismatic,
-            });
-        }
-        // Disturbances.
-        let mut disturbances = Vec::with_capacity(config.disturbances.len());
-        for (i, d) in config.disturbances.iter().enumerate() {
-            let field = format!("plant.disturbance[{i}]");
-            let signal = Signal::from_spec(d, &config.base_dir).map_err(|e| e.within(&field))?;
-            let target = match d.target().map_err(|e| e.within(&field))? {
-                TargetSpec::Joint(name) => {
-                    Target::Joint(robot.dof_index(name).ok_or_else(|| SpecError::Field {
-                        field: format!("{field}.joint"),
-                        reason: format!(
-                            "`{name}` is not an independent joint of robot `{}` (joints: {})",
-                            robot.name(),
-                            robot.joint_names().join(", ")
-                        ),
-                    })?)
-                }
-                TargetSpec::Link {
-                    link,
-                    force,
-                    torque,
-                    point,
-                } => Target::Link {
-                    link: robot.link_index(link).ok_or_else(|| SpecError::Field {
-                        field: format!("{field}.link"),
-                        reason: format!("no link `{link}` in robot `{}`", robot.name()),
-                    })?,
-                    force: Vector3::from(force),
-                    torque: Vector3::from(torque),
-                    point: Vector3::from(point),
-                },
-            };
-            disturbances.push(ResolvedDisturbance { signal, target });
-        }
-        // Schedules.
-        let mut schedule = Vec::with_capacity(config.schedules.len());
-        let mut payload_link = None;
-        let mut scaled_links = Vec::new();
-        let mut scheduled_joints = Vec::new();
-        for (i, s) in config.schedules.iter().enumerate() {
-            let field = format!("plant.schedule[{i}]");
-            s.validate_fields().map_err(|e| e.within(&field))?;
-            let link_idx = |name: &str| {
-                robot.link_index(name).ok_or_else(|| SpecError::Field {
-                    field: format!("{field}.link"),
-                    reason: format!("no link `{name}` in robot `{}`", robot.name()),
-                })
-            };
-            let joint_idx = |name: &str| -> Result<usize, SpecError> {
-                let ji = robot.joint_index(name).ok_or_else(|| SpecError::Field {
-                    field: format!("{field}.joint"),
-                    reason: format!("no joint `{name}` in robot `{}`", robot.name()),
-                })?;
-                match joint_map.get(ji) {
-                    Some(m) if m.coord.is_some() => Ok(ji),
-                    _ => Err(SpecError::Field {
-                        field: format!("{field}.joint"),
-                        reason: format!("joint `{name}` is fixed or locked"),
-                    }),
-                }
-            };
-            let item = match s {
-                ScheduleSpec::Payload {
-                    link,
-                    mass_kg,
-                    com_m,
-                    inertia,
-                    profile,
-                } => {
-                    let l = link_idx(link)?;
-                    if payload_link.is_some_and(|p| p != l) {
-                        return Err(SpecError::Field {
-                            field: format!("{field}.link"),
-                            reason: "the model carries one payload link; all payload schedules must name the same link".into(),
-                        }
-                        .into());
-                    }
-                    payload_link = Some(l);
-                    ScheduleItem::Payload {
-                        mass: *mass_kg,
-                        com: Vector3::from(*com_m),
-                        inertia: inertia6_to_matrix(inertia),
-                        env: profile.clone(),
-                    }
-                }
-                ScheduleSpec::MassScale {
-                    link,
-                    scale,
-                    profile,
-                } => {
-                    let l = if link == "*" {
-                        for k in 0..nlinks {
-                            if !scaled_links.contains(&k) {
-                                scaled_links.push(k);
-                            }
-                        }
-                        None
-                    } else {
-                        let k = link_idx(link)?;
-                        if !scaled_links.contains(&k) {
-                            scaled_links.push(k);
-                        }
-                        Some(k)
-                    };
-                    ScheduleItem::MassScale {
-                        link: l,
-                        scale: *scale,
-                        env: profile.clone(),
-                    }
-                }
-                ScheduleSpec::Damping {
-                    joint,
-                    value,
-                    profile,
-                } => {
-                    let j = joint_idx(joint)?;
-                    if !scheduled_joints.contains(&j) {
-                        scheduled_joints.push(j);
-                    }
-                    ScheduleItem::Damping {
-                        joint: j,
-                        value: *value,
-                        env: profile.clone(),
-                    }
-                }
-                ScheduleSpec::Friction {
-                    joint,
-                    value,
-                    profile,
-                } => {
-                    let j = joint_idx(joint)?;
-                    if !scheduled_joints.contains(&j) {
-                        scheduled_joints.push(j);
-                    }
-                    ScheduleItem::Friction {
-                        joint: j,
-                        value: *value,
-                        env: profile.clone(),
-                    }
-                }
-            };
-            schedule.push(item);
-        }
-        scaled_links.sort_unstable();
-        // Reported parameter names.
-        let mut names = Vec::new();
-        if !schedule.is_empty() {
-            names.push("theta_norm".to_string());
-        }
-        if let Some(l) = payload_link {
-            let ln = robot.links().get(l).map_or("?", |l| l.name.as_str());
-            for s in ["mass_kg", "com_x_m", "com_y_m", "com_z_m"] {
-                names.push(format!("payload.{ln}.{s}"));
-            }
-        }
-        for &l in &scaled_links {
-            if robot.links().get(l).is_some_and(|l| l.inertial.is_some()) {
-                names.push(format!(
-                    "mass_scale.{}",
-                    robot.links().get(l).map_or("?", |l| l.name.as_str())
-                ));
-            }
-        }
-        for &j in &scheduled_joints {
-            let jn = robot.joints().get(j).map_or("?", |j| j.name.as_str());
-            names.push(format!("damping.{jn}"));
-            names.push(format!("friction.{jn}"));
-        }
         let values = vec![0.0; names.len()];
         let ws = DynamicsWorkspace::new(&robot);
-        let mut core = RobotCore {
+        RobotCore {
             params: [nominal.clone(), nominal],
             cur: 0,
             disturbances,
-            schedule,
-            payload_link,
-            scaled_links,
-            scheduled_joints,
+            schedule: schedules.items,
+            payload_link: schedules.payload_link,
+            scaled_links: schedules.scaled_links,
+            scheduled_joints: schedules.scheduled_joints,
             link_parent_joint,
             joint_map,
             link_poses: vec![Isometry3::identity(); nlinks],
@@ -482,9 +269,7 @@ impl RobotCore {
             plant,
             ws,
             robot,
-        };
-        core.restart()?;
-        Ok(core)
+        }
     }
 
     /// Mass matrix under the current parameters into `m`.
@@ -537,191 +322,6 @@ impl RobotCore {
             1
         };
         (n, period_s / n as f64)
-    }
-
-    fn evaluate_schedule(&mut self, t: f64) -> Result<bool, PlantError> {
-        if self.schedule.is_empty() {
-            return Ok(false);
-        }
-        self.scale_buf.iter_mut().for_each(|s| *s = 1.0);
-        for (j, (d, f)) in self
-            .damping_buf
-            .iter_mut()
-            .zip(self.friction_buf.iter_mut())
-            .enumerate()
-        {
-            let joint = self.robot.joints().get(j);
-            *d = joint.map_or(0.0, |j| j.damping);
-            *f = joint.map_or(0.0, |j| j.friction);
-        }
-        let mut payload: (f64, Vector3<f64>, Matrix3<f64>) =
-            (0.0, Vector3::zeros(), Matrix3::zeros());
-        let mut theta_sq = 0.0;
-        for item in &self.schedule {
-            match item {
-                ScheduleItem::Payload {
-                    mass,
-                    com,
-                    inertia,
-                    env,
-                } => {
-                    let e = env.at(t);
-                    payload = combine_inertia(payload, (e * mass, *com, inertia * e));
-                }
-                ScheduleItem::MassScale { link, scale, env } => {
-                    let dev = env.at(t) * (scale - 1.0);
-                    match link {
-                        Some(l) => {
-                            if let Some(s) = self.scale_buf.get_mut(*l) {
-                                *s += dev;
-                            }
-                        }
-                        None => self.scale_buf.iter_mut().for_each(|s| *s += dev),
-                    }
-                }
-                ScheduleItem::Damping { joint, value, env } => {
-                    let nominal = self.robot.joints().get(*joint).map_or(0.0, |j| j.damping);
-                    if let Some(d) = self.damping_buf.get_mut(*joint) {
-                        *d += env.at(t) * (value - nominal);
-                    }
-                }
-                ScheduleItem::Friction { joint, value, env } => {
-                    let nominal = self.robot.joints().get(*joint).map_or(0.0, |j| j.friction);
-                    if let Some(f) = self.friction_buf.get_mut(*joint) {
-                        *f += env.at(t) * (value - nominal);
-                    }
-                }
-            }
-        }
-        // theta: payload standard parameters, mass-scale deviations, joint deltas.
-        if self.payload_link.is_some() {
-            let p = &payload;
-            let sp = standard_parameters(
-                p.0,
-                [p.1.x, p.1.y, p.1.z],
-                [
-                    p.2[(0, 0)],
-                    p.2[(1, 1)],
-                    p.2[(2, 2)],
-                    p.2[(0, 1)],
-                    p.2[(0, 2)],
-                    p.2[(1, 2)],
-                ],
-            );
-            theta_sq += sp.iter().map(|v| v * v).sum::<f64>();
-        }
-        for &l in &self.scaled_links {
-            let s = self.scale_buf.get(l).copied().unwrap_or(1.0);
-            if let Some(nom) = self
-                .robot
-                .links()
-                .get(l)
-                .and_then(|link| self.robot.link_inertial(&link.name))
-            {
-                let sp = standard_parameters(nom.0, nom.1, nom.2);
-                theta_sq += (s - 1.0).powi(2) * sp.iter().map(|v| v * v).sum::<f64>();
-            }
-        }
-        for &j in &self.scheduled_joints {
-            if let Some(joint) = self.robot.joints().get(j) {
-                let dd = self.damping_buf.get(j).copied().unwrap_or(0.0) - joint.damping;
-                let df = self.friction_buf.get(j).copied().unwrap_or(0.0) - joint.friction;
-                theta_sq += dd * dd + df * df;
-            }
-        }
-        let inertia_changed = payload != self.payload_buf || self.scale_buf != self.prev_scale;
-        let changed = inertia_changed
-            || self.damping_buf != self.prev_damping
-            || self.friction_buf != self.prev_friction;
-        self.inertia_changed = inertia_changed;
-        self.payload_buf = payload;
-        self.prev_scale.copy_from_slice(&self.scale_buf);
-        self.prev_damping.copy_from_slice(&self.damping_buf);
-        self.prev_friction.copy_from_slice(&self.friction_buf);
-        // Report.
-        let mut slots = self.values.iter_mut();
-        let mut put = |v: f64| {
-            if let Some(slot) = slots.next() {
-                *slot = v;
-            }
-        };
-        put(theta_sq.sqrt());
-        if self.payload_link.is_some() {
-            put(payload.0);
-            put(payload.1.x);
-            put(payload.1.y);
-            put(payload.1.z);
-        }
-        for &l in &self.scaled_links {
-            if self
-                .robot
-                .links()
-                .get(l)
-                .is_some_and(|l| l.inertial.is_some())
-            {
-                put(self.scale_buf.get(l).copied().unwrap_or(1.0));
-            }
-        }
-        for &j in &self.scheduled_joints {
-            put(self.damping_buf.get(j).copied().unwrap_or(0.0));
-            put(self.friction_buf.get(j).copied().unwrap_or(0.0));
-        }
-        Ok(changed)
-    }
-
-    /// Writes the evaluated schedule into `params[idx]` (scheduled items only).
-    fn write_params(&mut self, idx: usize) -> Result<(), PlantError> {
-        if self.schedule.is_empty() {
-            return Ok(());
-        }
-        let plant = self.plant;
-        let robot = &self.robot;
-        let params = &mut self.params[idx & 1];
-        if let Some(l) = self.payload_link {
-            let name = robot.links().get(l).map_or("", |l| l.name.as_str());
-            let (m, c, i) = &self.payload_buf;
-            let inertia = [
-                [i[(0, 0)], i[(0, 1)], i[(0, 2)]],
-                [i[(1, 0)], i[(1, 1)], i[(1, 2)]],
-                [i[(2, 0)], i[(2, 1)], i[(2, 2)]],
-            ];
-            params
-                .set_payload(robot, name, *m, [c.x, c.y, c.z], inertia)
-                .map_err(|e| model_err(plant, e))?;
-        }
-        for &l in &self.scaled_links {
-            let name = robot.links().get(l).map_or("", |l| l.name.as_str());
-            let s = self.scale_buf.get(l).copied().unwrap_or(1.0).max(0.0);
-            params
-                .set_link_mass_scale(robot, name, s)
-                .map_err(|e| model_err(plant, e))?;
-        }
-        for &j in &self.scheduled_joints {
-            let name = robot.joints().get(j).map_or("", |j| j.name.as_str());
-            let d = self.damping_buf.get(j).copied().unwrap_or(0.0).max(0.0);
-            // Coulomb friction stays out of the model's parameters: both plants
-            // apply it as dry friction (see `joint_damping_friction`).
-            params
-                .set_damping(robot, name, d)
-                .map_err(|e| model_err(plant, e))?;
-        }
-        Ok(())
-    }
-
-    /// Evaluates `alpha(t)`; if it changed, makes it current (the previous
-    /// parameters stay available for [`Self::remap_velocity`]).
-    pub fn update_parameters(&mut self, t: f64) -> Result<Change, PlantError> {
-        if !self.evaluate_schedule(t)? {
-            return Ok(Change::None);
-        }
-        let next = 1 - (self.cur & 1);
-        self.write_params(next)?;
-        self.cur = next;
-        Ok(if self.inertia_changed {
-            Change::Inertia
-        } else {
-            Change::Joints
-        })
     }
 
     /// Momentum-consistent velocity across the last parameter change:
@@ -793,92 +393,6 @@ impl RobotCore {
         }
     }
 
-    /// Evaluates the disturbances over the substep `[t0, t1)` of period `k` at
-    /// configuration `q`: fills `tau_d` (generalized force, link wrenches mapped
-    /// by `J^T`) and `wrenches` (for plants that apply them physically).
-    pub fn disturbance(&mut self, k: u64, t0: f64, t1: f64, q: &[f64]) -> Result<(), PlantError> {
-        self.tau_d.iter_mut().for_each(|v| *v = 0.0);
-        self.tau_joint.iter_mut().for_each(|v| *v = 0.0);
-        self.wrenches.clear();
-        if self.disturbances.is_empty() {
-            return Ok(());
-        }
-        let needs_poses = self
-            .disturbances
-            .iter()
-            .any(|d| matches!(d.target, Target::Link { .. }));
-        if needs_poses {
-            self.robot
-                .world_from_links(q, &mut self.ws, &mut self.link_poses)
-                .map_err(|e| model_err(self.plant, e))?;
-        }
-        for d in &mut self.disturbances {
-            let s = d.signal.mean(k, t0, t1);
-            match &d.target {
-                Target::Joint(i) => {
-                    if let Some(t) = self.tau_d.get_mut(*i) {
-                        *t += s;
-                    }
-                    if let Some(t) = self.tau_joint.get_mut(*i) {
-                        *t += s;
-                    }
-                }
-                Target::Link {
-                    link,
-                    force,
-                    torque,
-                    point,
-                } => {
-                    let pose = self
-                        .link_poses
-                        .get(*link)
-                        .copied()
-                        .unwrap_or_else(Isometry3::identity);
-                    let w = LinkWrench {
-                        link: *link,
-                        force: force * s,
-                        torque: torque * s,
-                        point_world: (pose * nalgebra::Point3::from(*point)).coords,
-                    };
-                    self.wrenches.push(w);
-                }
-            }
-        }
-        for w in &self.wrenches {
-            // Walk from the link to the root through the joints.
-            let mut link = w.link;
-            for _ in 0..self.joint_map.len() + 1 {
-                let Some(ji) = self.link_parent_joint.get(link).copied().flatten() else {
-                    break;
-                };
-                let (Some(jm), Some(joint)) = (self.joint_map.get(ji), self.robot.joints().get(ji))
-                else {
-                    break;
-                };
-                if let Some((dof, mult)) = jm.coord {
-                    let parent_pose = self
-                        .link_poses
-                        .get(jm.parent)
-                        .copied()
-                        .unwrap_or_else(Isometry3::identity);
-                    let frame = parent_pose * joint.parent_from_joint;
-                    let axis = frame.rotation * joint.axis;
-                    let gf = if jm.revolute {
-                        let r = w.point_world - frame.translation.vector;
-                        axis.dot(&(w.torque + r.cross(&w.force)))
-                    } else {
-                        axis.dot(&w.force)
-                    };
-                    if let Some(t) = self.tau_d.get_mut(dof) {
-                        *t += mult * gf;
-                    }
-                }
-                link = jm.parent;
-            }
-        }
-        Ok(())
-    }
-
     /// Starts a period's disturbance accounting.
     pub fn begin_period(&mut self) {
         self.applied.iter_mut().for_each(|a| *a = 0.0);
@@ -902,8 +416,57 @@ impl RobotCore {
     /// `(dof, multiplier, offset)` of the coordinate driving joint `ji`, if it moves.
     pub fn joint_coord(&self, ji: usize) -> Option<(usize, f64, f64)> {
         self.joint_map.get(ji)?.coord?;
-        resolve_coord_offset(&self.robot, ji)
+        self.robot.joint_coordinate(ji)
     }
+}
+
+/// The robot's nominal parameters under `gravity`, as the plants integrate them.
+fn plant_parameters(
+    plant: &'static str,
+    robot: &Robot,
+    gravity: [f64; 3],
+) -> Result<Parameters, PlantError> {
+    let mut nominal = robot.nominal_parameters();
+    nominal
+        .set_gravity(gravity)
+        .map_err(|e| model_err(plant, e))?;
+    // Coulomb friction is not part of the smooth dynamics the plants
+    // integrate: rapier applies it as a dry-friction constraint and the
+    // analytic plant as a bounded impulse per step (true stiction), so it
+    // is zeroed in the model parameters and kept in this core.
+    for j in robot.joints() {
+        if j.kind != JointKind::Fixed && j.locked.is_none() && j.friction != 0.0 {
+            nominal
+                .set_friction(robot, &j.name, 0.0)
+                .map_err(|e| model_err(plant, e))?;
+        }
+    }
+    Ok(nominal)
+}
+
+/// For each link the joint it hangs from, and for each joint its parent link, the
+/// coordinate that drives it (if it moves) and its kind: the walk from a link to the
+/// root that maps link wrenches to generalized forces.
+fn joint_maps(robot: &Robot) -> (Vec<Option<usize>>, Vec<JointMap>) {
+    let mut link_parent_joint = vec![None; robot.links().len()];
+    let mut joint_map = Vec::with_capacity(robot.joints().len());
+    for (ji, j) in robot.joints().iter().enumerate() {
+        if let Some(slot) = link_parent_joint.get_mut(j.child) {
+            *slot = Some(ji);
+        }
+        let moving = j.kind != JointKind::Fixed && j.locked.is_none();
+        let coord = if moving {
+            robot.joint_coordinate(ji).map(|(dof, m, _)| (dof, m))
+        } else {
+            None
+        };
+        joint_map.push(JointMap {
+            parent: j.parent,
+            coord,
+            revolute: j.kind != JointKind::Prismatic,
+        });
+    }
+    (link_parent_joint, joint_map)
 }
 
 /// In-place Cholesky solve of `m x = b` (`m` overwritten, `b` becomes `x`). No allocation.
@@ -912,31 +475,13 @@ pub(crate) fn cholesky_solve(m: &mut DMatrix<f64>, b: &mut [f64]) -> Result<(), 
     cholesky_solve_factored(m, b)
 }
 
-/// In-place Cholesky factorisation `m = L L'` (lower triangle of `m` becomes `L`).
+/// In-place Cholesky factorisation `m = L L'` (lower triangle of `m` becomes `L`), by
+/// the model's factorisation; the plants report its failure as a reason string.
 pub(crate) fn cholesky_factor(m: &mut DMatrix<f64>) -> Result<(), &'static str> {
-    let n = m.nrows();
-    if m.ncols() != n {
+    if m.ncols() != m.nrows() {
         return Err("mass matrix is not square");
     }
-    for j in 0..n {
-        let mut d = m[(j, j)];
-        for k in 0..j {
-            d -= m[(j, k)] * m[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return Err("mass matrix is not positive definite");
-        }
-        let d = d.sqrt();
-        m[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = m[(i, j)];
-            for k in 0..j {
-                s -= m[(i, k)] * m[(j, k)];
-            }
-            m[(i, j)] = s / d;
-        }
-    }
-    Ok(())
+    cholesky::factor_in_place(m, "mass matrix").map_err(|_| "mass matrix is not positive definite")
 }
 
 /// Solves `L L' x = b` with the factor from [`cholesky_factor`], in place.
@@ -945,51 +490,6 @@ pub(crate) fn cholesky_solve_factored(l: &DMatrix<f64>, b: &mut [f64]) -> Result
     if l.nrows() != n || l.ncols() != n {
         return Err("mass matrix has the wrong size");
     }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
+    cholesky::solve_in_place(l, b);
     Ok(())
-}
-
-/// `(dof, multiplier, offset)`: `q_joint = multiplier * q[dof] + offset` (following mimic chains).
-fn resolve_coord_offset(robot: &Robot, ji: usize) -> Option<(usize, f64, f64)> {
-    let mut j = robot.joints().get(ji)?;
-    let (mut mult, mut offset) = (1.0, 0.0);
-    for _ in 0..32 {
-        if let Some(d) = robot.dof_index(&j.name) {
-            return Some((d, mult, offset));
-        }
-        let m = j.mimic.as_ref()?;
-        // q_j = m q_l + o, q_l = mult_l q + off_l  =>  compose.
-        offset += mult * m.offset;
-        mult *= m.multiplier;
-        j = robot.joints().get(robot.joint_index(&m.leader)?)?;
-    }
-    None
-}
-
-/// `(dof, multiplier)` of the coordinate that drives joint `ji` (following mimic chains).
-fn resolve_coord(robot: &Robot, ji: usize) -> Option<(usize, f64)> {
-    let mut j = robot.joints().get(ji)?;
-    let mut mult = 1.0;
-    for _ in 0..32 {
-        if let Some(d) = robot.dof_index(&j.name) {
-            return Some((d, mult));
-        }
-        let m = j.mimic.as_ref()?;
-        mult *= m.multiplier;
-        j = robot.joints().get(robot.joint_index(&m.leader)?)?;
-    }
-    None
 }

@@ -68,3 +68,42 @@ fn vendor_style_files_load() {
     assert_eq!(j.kind, JointKind::Revolute);
     assert!((j.axis.norm() - 1.0).abs() < 1e-15 && (j.axis.z - 1.0).abs() < 1e-15);
 }
+
+#[test]
+fn joint_coordinates_follow_mimic_chains() {
+    let robot = Robot::from_urdf_file(path("tests/urdf/panda_like.urdf")).expect("panda_like");
+    let joint = |name: &str| robot.joint_index(name).expect("joint");
+    let finger1 = robot
+        .dof_index("panda_finger_joint1")
+        .expect("finger 1 is a coordinate");
+    // An independent joint drives itself; the mimic follows its leader (the URDF's default
+    // multiplier 1 and offset 0).
+    assert_eq!(
+        robot.joint_coordinate(joint("panda_finger_joint1")),
+        Some((finger1, 1.0, 0.0))
+    );
+    assert_eq!(
+        robot.joint_coordinate(joint("panda_finger_joint2")),
+        Some((finger1, 1.0, 0.0))
+    );
+    // mobile_like's right finger: q = -1 * q_left + 0.02.
+    let mobile = Robot::from_urdf_file(path("tests/urdf/mobile_like.urdf")).expect("mobile_like");
+    let left = mobile.dof_index("l_finger_joint").expect("left finger");
+    let right = mobile.joint_index("r_finger_joint").expect("right finger");
+    assert_eq!(mobile.joint_coordinate(right), Some((left, -1.0, 0.02)));
+    // A locked leader takes its follower's coordinate with it; an index past the joints
+    // has none.
+    let locked = robot
+        .lock(&[("panda_finger_joint1", 0.02)])
+        .expect("lock the leader");
+    let j2 = locked.joint_index("panda_finger_joint2").expect("joint");
+    assert_eq!(locked.joint_coordinate(j2), None);
+    assert_eq!(robot.joint_coordinate(robot.joints().len()), None);
+    // A fixed joint has no coordinate.
+    let fixed = robot
+        .joints()
+        .iter()
+        .position(|j| j.kind == JointKind::Fixed)
+        .expect("a fixed joint");
+    assert_eq!(robot.joint_coordinate(fixed), None);
+}
