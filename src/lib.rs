@@ -8,5 +8,6 @@
 pub mod args;
 pub mod commands;
 pub mod exit;
+pub mod logging;
 pub mod simloop;
 pub mod supervise;

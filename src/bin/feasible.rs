@@ -37,6 +37,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    feasible::logging::init();
     let cli: Cli = feasible::args::parse_or_exit("feasible");
     let result: Result<u8, Failure> = match &cli.command {
         Command::Inspect(a) => inspect::run(a),

@@ -6,6 +6,7 @@ use feasible::exit;
 use feasible::simloop::{self, SimLoopArgs};
 
 fn main() -> ExitCode {
+    feasible::logging::init();
     let args: SimLoopArgs = feasible::args::parse_or_exit("sim-loop");
     exit::report("sim-loop", simloop::run(&args))
 }

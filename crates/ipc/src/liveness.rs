@@ -156,7 +156,9 @@ fn monitor_loop(s: &Shared, config: &Config, node_name: &str, min_interval: Dura
                 s.failures.fetch_add(1, Ordering::AcqRel);
                 if !reported_failure {
                     reported_failure = true;
-                    eprintln!("feasible-ipc: liveness check of {node_name:?} failed: {e}");
+                    // Through the `log` facade: the application decides where it goes
+                    // (its binaries print it on stderr as it stands).
+                    log::warn!("feasible-ipc: liveness check of {node_name:?} failed: {e}");
                 }
             }
         }
