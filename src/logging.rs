@@ -32,3 +32,20 @@ pub fn init() {
         log::set_max_level(LevelFilter::Warn);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metadata(level: Level, target: &str) -> Metadata<'_> {
+        Metadata::builder().level(level).target(target).build()
+    }
+
+    #[test]
+    fn prints_the_workspaces_warnings_and_errors_only() {
+        assert!(Stderr.enabled(&metadata(Level::Warn, "feasible_ipc::liveness")));
+        assert!(Stderr.enabled(&metadata(Level::Error, "feasible")));
+        assert!(!Stderr.enabled(&metadata(Level::Info, "feasible_ipc::liveness")));
+        assert!(!Stderr.enabled(&metadata(Level::Warn, "iceoryx2::node")));
+    }
+}

@@ -122,11 +122,7 @@ impl AnalyticPlant {
         }
         let n = self.tau.len();
         let (q, qd) = self.x.split_at_mut(n);
-        self.core.mass_matrix(q, &mut self.m)?;
-        crate::robot_core::cholesky_factor(&mut self.m).map_err(|reason| PlantError::Dynamics {
-            plant: PLANT,
-            reason: reason.into(),
-        })?;
+        factor_mass_matrix(&mut self.core, q, &mut self.m)?;
         self.friction.iter_mut().for_each(|f| f.3 = 0.0);
         for _ in 0..8 {
             for k in 0..self.friction.len() {
@@ -135,16 +131,7 @@ impl AnalyticPlant {
                 if bound <= 0.0 {
                     continue;
                 }
-                self.col.iter_mut().for_each(|c| *c = 0.0);
-                if let Some(c) = self.col.get_mut(dof) {
-                    *c = mult;
-                }
-                crate::robot_core::cholesky_solve_factored(&self.m, &mut self.col).map_err(
-                    |reason| PlantError::Dynamics {
-                        plant: PLANT,
-                        reason: reason.into(),
-                    },
-                )?;
+                inverse_mass_column(&self.m, dof, mult, &mut self.col)?;
                 // Joint velocity mult * qd[dof]; effective inverse inertia mult^2 (M^-1)_dd.
                 let w = mult * self.col.get(dof).copied().unwrap_or(0.0);
                 if w <= 0.0 {
@@ -178,11 +165,7 @@ impl AnalyticPlant {
             return Ok(());
         }
         let (q, qd) = self.x.split_at_mut(n);
-        self.core.mass_matrix(q, &mut self.m)?;
-        crate::robot_core::cholesky_factor(&mut self.m).map_err(|reason| PlantError::Dynamics {
-            plant: PLANT,
-            reason: reason.into(),
-        })?;
+        factor_mass_matrix(&mut self.core, q, &mut self.m)?;
         // Projected Gauss-Seidel over the active stops (a few sweeps suffice for
         // the handful of joints that can touch a stop at once).
         for _ in 0..8 {
@@ -192,16 +175,7 @@ impl AnalyticPlant {
                     continue;
                 }
                 active = true;
-                self.col.iter_mut().for_each(|c| *c = 0.0);
-                if let Some(c) = self.col.get_mut(i) {
-                    *c = 1.0;
-                }
-                crate::robot_core::cholesky_solve_factored(&self.m, &mut self.col).map_err(
-                    |reason| PlantError::Dynamics {
-                        plant: PLANT,
-                        reason: reason.into(),
-                    },
-                )?;
+                inverse_mass_column(&self.m, i, 1.0, &mut self.col)?;
                 let minv_ii = self.col[i];
                 if minv_ii > 0.0 {
                     let lambda = qd[i] / minv_ii;
@@ -217,6 +191,37 @@ impl AnalyticPlant {
         }
         Ok(())
     }
+}
+
+/// The mass matrix at `q` under the current parameters, factored in place into `m` for
+/// [`inverse_mass_column`] (the impulse solves of friction and joint stops).
+fn factor_mass_matrix(
+    core: &mut RobotCore,
+    q: &[f64],
+    m: &mut nalgebra::DMatrix<f64>,
+) -> Result<(), PlantError> {
+    core.mass_matrix(q, m)?;
+    crate::robot_core::cholesky_factor(m).map_err(|reason| PlantError::Dynamics {
+        plant: PLANT,
+        reason: reason.into(),
+    })
+}
+
+/// `col = M^-1 (scale e_i)`, `M` factored by [`factor_mass_matrix`] into `m`.
+fn inverse_mass_column(
+    m: &nalgebra::DMatrix<f64>,
+    i: usize,
+    scale: f64,
+    col: &mut [f64],
+) -> Result<(), PlantError> {
+    col.iter_mut().for_each(|c| *c = 0.0);
+    if let Some(c) = col.get_mut(i) {
+        *c = scale;
+    }
+    crate::robot_core::cholesky_solve_factored(m, col).map_err(|reason| PlantError::Dynamics {
+        plant: PLANT,
+        reason: reason.into(),
+    })
 }
 
 impl Plant for AnalyticPlant {

@@ -1,7 +1,7 @@
 //! What the two robot plants share: the plant configuration, the resolved
-//! disturbances and parameter schedules, the model evaluations they need
-//! (link poses for external wrenches, mass matrices for the momentum-consistent
-//! parameter change), and the per-period bookkeeping.
+//! disturbances (module `disturbance`) and parameter schedules (module `schedule`), the
+//! model evaluations they need (link poses for external wrenches, mass matrices for the
+//! momentum-consistent parameter change), and the per-period bookkeeping.
 //!
 //! Parameter changes follow the paper's model (eq. 1), which carries the term
 //! `(dB/dt) qd` of time-varying parameters: across a change of `alpha` the
