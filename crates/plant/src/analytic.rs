@@ -14,7 +14,7 @@
 //! (so the impulse reaches the other joints through the coupled inertia, as a
 //! physical stop does; rapier treats limits as unilateral constraints too).
 
-use feasible_model::Robot;
+use feasible_model::{Rk4, Robot};
 
 use crate::error::PlantError;
 use crate::plant::{Plant, check_advance, check_state};
@@ -33,12 +33,7 @@ pub struct AnalyticPlant {
     t: f64,
     lower: Vec<f64>,
     upper: Vec<f64>,
-    // RK4 scratch.
-    xs: Vec<f64>,
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
+    rk4: Rk4,
     tau: Vec<f64>,
     m: nalgebra::DMatrix<f64>,
     col: Vec<f64>,
@@ -73,11 +68,7 @@ impl AnalyticPlant {
             t: 0.0,
             lower: robot.position_lower(),
             upper: robot.position_upper(),
-            xs: vec![0.0; 2 * n],
-            k1: vec![0.0; 2 * n],
-            k2: vec![0.0; 2 * n],
-            k3: vec![0.0; 2 * n],
-            k4: vec![0.0; 2 * n],
+            rk4: Rk4::new(2 * n),
             tau: vec![0.0; n],
             m: nalgebra::DMatrix::zeros(n, n),
             col: vec![0.0; n],
@@ -110,26 +101,12 @@ impl AnalyticPlant {
         core.forward_dynamics(q, qd, tau, dqd)
     }
 
+    /// One RK4 step of the state under the held `tau` (the model's RK4, as the
+    /// prediction map steps).
     fn rk4(&mut self, h: f64) -> Result<(), PlantError> {
-        let core = &mut self.core;
-        Self::rhs(core, &self.tau, &self.x, &mut self.k1)?;
-        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k1) {
-            *s = x + 0.5 * h * k;
-        }
-        Self::rhs(core, &self.tau, &self.xs, &mut self.k2)?;
-        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k2) {
-            *s = x + 0.5 * h * k;
-        }
-        Self::rhs(core, &self.tau, &self.xs, &mut self.k3)?;
-        for ((s, x), k) in self.xs.iter_mut().zip(&self.x).zip(&self.k3) {
-            *s = x + h * k;
-        }
-        Self::rhs(core, &self.tau, &self.xs, &mut self.k4)?;
-        for (i, x) in self.x.iter_mut().enumerate() {
-            let (a, b, c, d) = (self.k1[i], self.k2[i], self.k3[i], self.k4[i]);
-            *x += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
-        }
-        Ok(())
+        let (core, tau) = (&mut self.core, &self.tau);
+        self.rk4
+            .step(&mut self.x, h, |x, dx| Self::rhs(core, tau, x, dx))
     }
 
     /// Dry friction over a step of length `h`: impulses `|lambda_j| <= F_j h`
@@ -145,11 +122,7 @@ impl AnalyticPlant {
         }
         let n = self.tau.len();
         let (q, qd) = self.x.split_at_mut(n);
-        self.core.mass_matrix(q, &mut self.m)?;
-        crate::robot_core::cholesky_factor(&mut self.m).map_err(|reason| PlantError::Dynamics {
-            plant: PLANT,
-            reason: reason.into(),
-        })?;
+        factor_mass_matrix(&mut self.core, q, &mut self.m)?;
         self.friction.iter_mut().for_each(|f| f.3 = 0.0);
         for _ in 0..8 {
             for k in 0..self.friction.len() {
@@ -158,16 +131,7 @@ impl AnalyticPlant {
                 if bound <= 0.0 {
                     continue;
                 }
-                self.col.iter_mut().for_each(|c| *c = 0.0);
-                if let Some(c) = self.col.get_mut(dof) {
-                    *c = mult;
-                }
-                crate::robot_core::cholesky_solve_factored(&self.m, &mut self.col).map_err(
-                    |reason| PlantError::Dynamics {
-                        plant: PLANT,
-                        reason: reason.into(),
-                    },
-                )?;
+                inverse_mass_column(&self.m, dof, mult, &mut self.col)?;
                 // Joint velocity mult * qd[dof]; effective inverse inertia mult^2 (M^-1)_dd.
                 let w = mult * self.col.get(dof).copied().unwrap_or(0.0);
                 if w <= 0.0 {
@@ -201,11 +165,7 @@ impl AnalyticPlant {
             return Ok(());
         }
         let (q, qd) = self.x.split_at_mut(n);
-        self.core.mass_matrix(q, &mut self.m)?;
-        crate::robot_core::cholesky_factor(&mut self.m).map_err(|reason| PlantError::Dynamics {
-            plant: PLANT,
-            reason: reason.into(),
-        })?;
+        factor_mass_matrix(&mut self.core, q, &mut self.m)?;
         // Projected Gauss-Seidel over the active stops (a few sweeps suffice for
         // the handful of joints that can touch a stop at once).
         for _ in 0..8 {
@@ -215,16 +175,7 @@ impl AnalyticPlant {
                     continue;
                 }
                 active = true;
-                self.col.iter_mut().for_each(|c| *c = 0.0);
-                if let Some(c) = self.col.get_mut(i) {
-                    *c = 1.0;
-                }
-                crate::robot_core::cholesky_solve_factored(&self.m, &mut self.col).map_err(
-                    |reason| PlantError::Dynamics {
-                        plant: PLANT,
-                        reason: reason.into(),
-                    },
-                )?;
+                inverse_mass_column(&self.m, i, 1.0, &mut self.col)?;
                 let minv_ii = self.col[i];
                 if minv_ii > 0.0 {
                     let lambda = qd[i] / minv_ii;
@@ -240,6 +191,37 @@ impl AnalyticPlant {
         }
         Ok(())
     }
+}
+
+/// The mass matrix at `q` under the current parameters, factored in place into `m` for
+/// [`inverse_mass_column`] (the impulse solves of friction and joint stops).
+fn factor_mass_matrix(
+    core: &mut RobotCore,
+    q: &[f64],
+    m: &mut nalgebra::DMatrix<f64>,
+) -> Result<(), PlantError> {
+    core.mass_matrix(q, m)?;
+    crate::robot_core::cholesky_factor(m).map_err(|reason| PlantError::Dynamics {
+        plant: PLANT,
+        reason: reason.into(),
+    })
+}
+
+/// `col = M^-1 (scale e_i)`, `M` factored by [`factor_mass_matrix`] into `m`.
+fn inverse_mass_column(
+    m: &nalgebra::DMatrix<f64>,
+    i: usize,
+    scale: f64,
+    col: &mut [f64],
+) -> Result<(), PlantError> {
+    col.iter_mut().for_each(|c| *c = 0.0);
+    if let Some(c) = col.get_mut(i) {
+        *c = scale;
+    }
+    crate::robot_core::cholesky_solve_factored(m, col).map_err(|reason| PlantError::Dynamics {
+        plant: PLANT,
+        reason: reason.into(),
+    })
 }
 
 impl Plant for AnalyticPlant {

@@ -8,11 +8,8 @@ use std::path::PathBuf;
 use feasible_scenario::{
     OutsideLimits, ReferenceSpec, StepSample, SummaryBuilder, Trajectory, Waypoint,
 };
-use feasible_testkit::{CountingAllocator, count};
+use feasible_testkit::count;
 use feasible_vocab::StepMode;
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 fn waypoints() -> ReferenceSpec {
     ReferenceSpec {

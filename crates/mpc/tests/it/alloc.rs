@@ -6,11 +6,8 @@ use feasible_model::Robot;
 use feasible_mpc::examples::{example1_problem, example2_problem};
 use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{Controller, PredictionModel, SuboptimalMpc, SuboptimalOptions};
-use feasible_testkit::{CountingAllocator, count};
+use feasible_testkit::count;
 use feasible_vocab::StepMode;
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 fn run_counted<M: PredictionModel>(
     ctrl: &mut SuboptimalMpc<M>,

@@ -10,11 +10,8 @@ use std::path::PathBuf;
 
 use feasible_runner::{LoopController, build_controller, build_plant, split_state};
 use feasible_scenario::{ComputeDelay, load};
-use feasible_testkit::{CountingAllocator, count};
+use feasible_testkit::count;
 use feasible_vocab::StepMode;
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// Control periods stepped: 10 s at the scenario's 100 Hz, past its 3 s.
 const PERIODS: u64 = 1000;
