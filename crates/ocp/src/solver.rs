@@ -169,6 +169,10 @@ pub struct Solver {
     scratch_u: Vec<f64>,
     best_x: Vec<f64>,
     best_u: Vec<f64>,
+    /// The inputs of the last direction's primal step, when it is longer than the
+    /// iterate's (see `mehrotra_step`); offered to the caller's test before the iterate.
+    trial_u: Vec<f64>,
+    trial: bool,
 }
 
 impl Solver {
@@ -275,6 +279,8 @@ impl Solver {
             scratch_u: vec![0.0; nn * m],
             best_x: vec![0.0; xs],
             best_u: vec![0.0; nn * m],
+            trial_u: vec![0.0; nn * m],
+            trial: false,
             prob: problem,
         })
     }
@@ -413,6 +419,12 @@ impl Solver {
             }
             iterations += 1;
             self.mehrotra_step(mu);
+            if self.trial && accept(&self.trial_u) {
+                self.u.copy_from_slice(&self.trial_u);
+                self.rollout();
+                status = Status::Accepted;
+                break;
+            }
         }
         if !matches!(
             status,
@@ -453,12 +465,7 @@ impl Solver {
             }
             Start::Inputs(u) => {
                 self.u.copy_from_slice(u);
-                for k in 0..nn {
-                    let (lo, hi) = self.x.split_at_mut((k + 1) * n);
-                    let xn = &mut hi[..n];
-                    mat_vec(&self.prob.a, &lo[k * n..], xn);
-                    mat_vec_add(&self.prob.b, 1.0, &self.u[k * m..(k + 1) * m], xn);
-                }
+                self.rollout();
             }
         }
         self.y.fill(0.0);
@@ -471,6 +478,19 @@ impl Solver {
         for i in 0..self.s.len() {
             // rc = c(z) + s with s = 0 here, so -rc is the slack of the row.
             self.s[i] = (-self.rc[i]).max(1.0);
+        }
+    }
+}
+
+impl Solver {
+    /// States `x_1..x_N` from `x_0` and the inputs.
+    fn rollout(&mut self) {
+        let (n, m, nn) = (self.n, self.m, self.nn);
+        for k in 0..nn {
+            let (lo, hi) = self.x.split_at_mut((k + 1) * n);
+            let xn = &mut hi[..n];
+            mat_vec(&self.prob.a, &lo[k * n..], xn);
+            mat_vec_add(&self.prob.b, 1.0, &self.u[k * m..(k + 1) * m], xn);
         }
     }
 }

@@ -184,6 +184,19 @@ impl Solver {
         } else {
             1.0
         };
+        // The step is cut where a multiplier would turn negative, typically an inactive
+        // row's multiplier heading for zero; the primal part alone may go further. Its
+        // inputs, the step as far as the slacks allow (at most the full step, on which
+        // the linearised rows hold exactly), are a candidate for the caller's test: with
+        // the full primal step the states are the inputs' rollout and the linear rows are
+        // met, so a plan that passes the controller's checks often appears one iteration
+        // earlier than the iterate does.
+        let primal = self.max_primal_step().min(1.0);
+        self.trial = primal > alpha;
+        if self.trial {
+            self.trial_u.copy_from_slice(&self.u);
+            axpy(primal, &self.du, &mut self.trial_u);
+        }
         axpy(alpha, &self.dx, &mut self.x);
         axpy(alpha, &self.du, &mut self.u);
         axpy(alpha, &self.dy, &mut self.y);
@@ -213,6 +226,17 @@ impl Solver {
             }
             self.rc[id] += q;
         }
+    }
+
+    /// Largest step in `(0, 1]` keeping `s` non-negative.
+    fn max_primal_step(&self) -> f64 {
+        let mut a = 1.0f64;
+        for (s, ds) in self.s.iter().zip(&self.ds) {
+            if *ds < 0.0 {
+                a = a.min(-s / ds);
+            }
+        }
+        a
     }
 
     /// Largest step in `(0, 1]` keeping `s` and `lam` non-negative.
