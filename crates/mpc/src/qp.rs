@@ -26,19 +26,8 @@
 //! KKT system dense either: clarabel expands a large second-order cone into two sparse
 //! columns.
 //!
-//! Where a solve's time goes (arm7, N = 20, measured with `perf` and clarabel's own QDLDL
-//! on our KKT pattern): the KKT is 1557 x 1557 without the decrease cone (8002 nonzeros in
-//! its upper triangle, nnz(L) = 11 378 after AMD, largest column count 25) and 1967 x 1967
-//! with it (9634, nnz(L) = 13 949). A numeric factorisation is sum_j c_j^2 / 2 ~ 87k (110k)
-//! multiply-adds over the column counts `c_j`, but QDLDL's scalar up-looking loop runs at
-//! ~1.3 ns per multiply-add, ~110-150 us per factorisation; a triangular solve pair is
-//! ~20 us. Each interior-point iteration factors once and solves three times (constant
-//! part, affine and combined step), each solve followed by up to 2 passes of iterative
-//! refinement (a KKT mat-vec and a solve each). With the exact settings that is ~460 us
-//! (restart) and ~600 us (decrease) per iteration: factorisation 27%, triangular solves
-//! 32%, refinement mat-vecs 16% of the time. faer's LDL (`direct_solve_method = "faer"`,
-//! feature `faer-sparse`) was no faster on this pattern (it picks its simplicial
-//! factorisation for such a sparse matrix) and adds ~45 crates; it is not enabled.
+//! Where a solve's time goes (clarabel's QDLDL factorisation and triangular solves, about
+//! three quarters of it) is measured in `BENCHMARKS.md`, "Recompute (clarabel)".
 //!
 //! Fast solves ([`Accuracy::Fast`], `SuboptimalOptions::fast_solve`): the suboptimal
 //! controller only needs *a* plan that
@@ -48,8 +37,7 @@
 //! by 1e-3 of their width, the ellipsoid radius and the decrease budget by 1e-3 of
 //! themselves) so that the reduced-accuracy plan still passes the check at
 //! [`CHECK_TOL`](crate::constraint::CHECK_TOL) once rolled out on the model; if it does not
-//! (or the tightened problem is infeasible), the exact problem is solved. arm7, N = 20:
-//! time-0 restart 9 iterations at ~240 us instead of 13 at ~460 us.
+//! (or the tightened problem is infeasible), the exact problem is solved.
 //!
 //! Early stop ([`ConicMpc::set_early_stop`], `SuboptimalOptions::early_stop`): a fast solve
 //! may also stop at the first iterate whose relative primal residual (clarabel's
@@ -60,8 +48,7 @@
 //! tightening the inputs, rolled out on the model, are feasible; the controller checks them
 //! exactly like any plan (an `x_N` just outside an ellipsoid `W` is first moved inside by
 //! a minimum-norm input correction) and falls back to the full fast solve, then the exact
-//! one. arm7, N = 20: decrease problem 4 iterations instead of 9 (1.40 ms instead of
-//! 2.83 ms), restart 6 instead of 9 (1.51 ms instead of 2.20 ms).
+//! one. What each saves is in `BENCHMARKS.md`, "Settings tried, and the fast solve".
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -174,17 +161,16 @@ impl std::fmt::Debug for ConicMpc {
     }
 }
 
-struct Builder {
-    trip: Vec<(usize, usize, f64)>,
-    b: Vec<f64>,
-    cones: Vec<SupportedConeT<f64>>,
+/// Constraint rows `A z + s = b` under assembly: `A`'s nonzero triplets and `b`.
+#[derive(Default)]
+pub(crate) struct ConicRows {
+    pub(crate) trip: Vec<(usize, usize, f64)>,
+    pub(crate) b: Vec<f64>,
 }
 
-impl Builder {
-    fn row(&mut self) -> usize {
-        self.b.len()
-    }
-    fn push_row(&mut self, entries: &[(usize, f64)], rhs: f64) {
+impl ConicRows {
+    /// Appends the row `sum_c v_c z_c + s = rhs` (zero coefficients are not stored).
+    pub(crate) fn push_row(&mut self, entries: &[(usize, f64)], rhs: f64) {
         let r = self.b.len();
         for &(c, v) in entries {
             if v != 0.0 {
@@ -193,37 +179,44 @@ impl Builder {
         }
         self.b.push(rhs);
     }
+}
+
+/// The rows with their cones, in order.
+struct Builder {
+    rows: ConicRows,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl Builder {
+    fn row(&mut self) -> usize {
+        self.rows.b.len()
+    }
+    fn push_row(&mut self, entries: &[(usize, f64)], rhs: f64) {
+        self.rows.push_row(entries, rhs);
+    }
     fn cone(&mut self, c: SupportedConeT<f64>) {
         self.cones.push(c);
     }
 }
 
+/// The matrix of `(row, column, value)` triplets, repeated positions summed (clarabel's
+/// own assembly, which sorts by column and row).
 pub(crate) fn csc_from_triplets(
     rows: usize,
     cols: usize,
-    trip: &mut [(usize, usize, f64)],
+    trip: &[(usize, usize, f64)],
 ) -> CscMatrix<f64> {
-    trip.sort_by_key(|x| (x.1, x.0));
-    let mut colptr = vec![0usize; cols + 1];
-    let mut rowval = Vec::with_capacity(trip.len());
-    let mut nzval = Vec::with_capacity(trip.len());
-    let mut last: Option<(usize, usize)> = None;
-    for &(r, c, v) in trip.iter() {
-        if last == Some((r, c)) {
-            if let Some(z) = nzval.last_mut() {
-                *z += v;
-            }
-            continue;
-        }
-        last = Some((r, c));
-        colptr[c + 1] += 1;
-        rowval.push(r);
-        nzval.push(v);
+    let (mut ri, mut ci, mut v) = (
+        Vec::with_capacity(trip.len()),
+        Vec::with_capacity(trip.len()),
+        Vec::with_capacity(trip.len()),
+    );
+    for &(r, c, x) in trip {
+        ri.push(r);
+        ci.push(c);
+        v.push(x);
     }
-    for c in 0..cols {
-        colptr[c + 1] += colptr[c];
-    }
-    CscMatrix::new(rows, cols, colptr, rowval, nzval)
+    CscMatrix::new_from_triplets(rows, cols, ri, ci, v)
 }
 
 /// Upper Cholesky factor `U` with `M = U'U` (for writing `v'Mv = ||U v||^2`).
@@ -285,8 +278,7 @@ impl ConicMpc {
         let a = model.a();
         let bm = model.b();
         let mut bl = Builder {
-            trip: Vec::new(),
-            b: Vec::new(),
+            rows: ConicRows::default(),
             cones: Vec::new(),
         };
         // Zero cone: dynamics.
@@ -419,9 +411,9 @@ impl ConicMpc {
             }
         }
         ptrip.retain(|t| t.2 != 0.0);
-        let pm = csc_from_triplets(nz, nz, &mut ptrip);
+        let pm = csc_from_triplets(nz, nz, &ptrip);
         let rows = bl.row();
-        let am = csc_from_triplets(rows, nz, &mut bl.trip);
+        let am = csc_from_triplets(rows, nz, &bl.rows.trip);
         let q = vec![0.0; nz];
         let mut settings = DefaultSettings::<f64> {
             verbose: false,
@@ -438,21 +430,21 @@ impl ConicMpc {
         };
         if spec.accuracy == Accuracy::Fast {
             // Reduced accuracy (module docs, "Fast solves"): gap tolerances 1e-4 and
-            // feasibility 1e-5 instead of 1e-8, no iterative refinement, no equilibration.
-            // arm7 N = 20, time-0 restart: 9 iterations instead of 13, ~240 us each
-            // instead of ~460 us.
+            // feasibility 1e-5 instead of 1e-8, no iterative refinement, no equilibration:
+            // fewer and cheaper iterations (`BENCHMARKS.md`, "Settings tried").
             settings.tol_gap_abs = 1e-4;
             settings.tol_gap_rel = 1e-4;
             settings.tol_feas = 1e-5;
             settings.iterative_refinement_enable = false;
             settings.equilibrate_enable = false;
         }
-        let solver = DefaultSolver::new(&pm, &q, &am, &bl.b, &bl.cones, settings).map_err(|e| {
-            MpcError::Numerical {
-                what: "clarabel set-up",
-                why: format!("{e:?}"),
-            }
-        })?;
+        let solver =
+            DefaultSolver::new(&pm, &q, &am, &bl.rows.b, &bl.cones, settings).map_err(|e| {
+                MpcError::Numerical {
+                    what: "clarabel set-up",
+                    why: format!("{e:?}"),
+                }
+            })?;
         Ok(Self {
             solver,
             n,
@@ -460,7 +452,7 @@ impl ConicMpc {
             horizon,
             a: a.clone(),
             q_cost: cost.q().clone(),
-            b: bl.b,
+            b: bl.rows.b,
             q,
             dec_row,
             dec_margin: DECREASE_MARGIN + fast,

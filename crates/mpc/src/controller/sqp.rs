@@ -17,7 +17,6 @@
 //! This path allocates (it builds a fresh conic problem per iteration); it only runs when
 //! the warm start was rejected.
 
-use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::DMatrix;
 
@@ -25,6 +24,7 @@ use super::plan::MpcProblem;
 use crate::constraint::{DECREASE_MARGIN, SOLVER_MARGIN, Terminal, TerminalSet};
 use crate::cost::quad_form;
 use crate::model::PredictionModel;
+use crate::qp::{ConicRows, csc_from_triplets};
 
 /// Settings of the SQP search.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,39 +69,6 @@ pub(crate) struct SqpPlanner {
     cand_x: Vec<f64>,
     fx: Vec<f64>,
     fu: Vec<f64>,
-}
-
-struct Rows {
-    trip: Vec<(usize, usize, f64)>,
-    b: Vec<f64>,
-}
-
-impl Rows {
-    fn push(&mut self, coeffs: &[(usize, f64)], rhs: f64) {
-        let r = self.b.len();
-        for &(c, v) in coeffs {
-            if v != 0.0 {
-                self.trip.push((r, c, v));
-            }
-        }
-        self.b.push(rhs);
-    }
-}
-
-fn to_csc(rows: usize, cols: usize, trip: &mut [(usize, usize, f64)]) -> CscMatrix<f64> {
-    trip.sort_by_key(|a| (a.1, a.0));
-    let mut colptr = vec![0usize; cols + 1];
-    let mut rowval = Vec::with_capacity(trip.len());
-    let mut nzval = Vec::with_capacity(trip.len());
-    for &(r, c, v) in trip.iter() {
-        colptr[c + 1] += 1;
-        rowval.push(r);
-        nzval.push(v);
-    }
-    for c in 0..cols {
-        colptr[c + 1] += colptr[c];
-    }
-    CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
 impl SqpPlanner {
@@ -285,26 +252,23 @@ impl SqpPlanner {
             next.view_mut((0, j * m), (n, m)).copy_from(&fu);
             tj[j + 1] = next;
         }
-        let mut rows = Rows {
-            trip: Vec::new(),
-            b: Vec::new(),
-        };
+        let mut rows = ConicRows::default();
         // Hard input box and trust region.
         for j in 0..nh {
             for i in 0..m {
                 let c = j * m + i;
                 let u = self.ubar[c];
-                rows.push(
+                rows.push_row(
                     &[(c, 1.0)],
                     (p.bounds.u_max[i] - SOLVER_MARGIN - u).min(delta).max(0.0),
                 );
-                rows.push(
+                rows.push_row(
                     &[(c, -1.0)],
                     (u - p.bounds.u_min[i] - SOLVER_MARGIN).min(delta).max(0.0),
                 );
             }
         }
-        rows.push(&[(t, -1.0)], 0.0);
+        rows.push_row(&[(t, -1.0)], 0.0);
         let lin = |j: usize, i: usize| -> Vec<(usize, f64)> {
             (0..nd).map(|c| (c, tj[j][(i, c)])).collect()
         };
@@ -317,13 +281,13 @@ impl SqpPlanner {
             for i in 0..n {
                 let xb = self.xbar[j * n + i];
                 if p.bounds.x_max[i].is_finite() {
-                    rows.push(
+                    rows.push_row(
                         &with_slack(lin(j, i), 1.0),
                         p.bounds.x_max[i] - SOLVER_MARGIN - xb,
                     );
                 }
                 if p.bounds.x_min[i].is_finite() {
-                    rows.push(
+                    rows.push_row(
                         &with_slack(lin(j, i), -1.0),
                         xb - p.bounds.x_min[i] - SOLVER_MARGIN,
                     );
@@ -334,8 +298,8 @@ impl SqpPlanner {
         match &p.terminal {
             Terminal::Origin => {
                 for (i, xi) in xn.iter().enumerate() {
-                    rows.push(&with_slack(lin(nh, i), 1.0), -xi);
-                    rows.push(&with_slack(lin(nh, i), -1.0), *xi);
+                    rows.push_row(&with_slack(lin(nh, i), 1.0), -xi);
+                    rows.push_row(&with_slack(lin(nh, i), -1.0), *xi);
                 }
             }
             Terminal::Set {
@@ -348,7 +312,7 @@ impl SqpPlanner {
                         .map(|c| (c, (0..n).map(|i| hr[i] * tj[nh][(i, c)]).sum()))
                         .collect();
                     let hx: f64 = (0..n).map(|i| hr[i] * xn[i]).sum();
-                    rows.push(&with_slack(coeffs, 1.0), b[r] * (1.0 - SOLVER_MARGIN) - hx);
+                    rows.push_row(&with_slack(coeffs, 1.0), b[r] * (1.0 - SOLVER_MARGIN) - hx);
                 }
             }
             Terminal::Set { .. } => {}
@@ -360,10 +324,10 @@ impl SqpPlanner {
             let ut = &u * &tj[nh];
             let xnv = nalgebra::DVector::from_column_slice(&xn);
             let ux = &u * xnv;
-            rows.push(&[(t, -1.0)], alpha.sqrt() * (1.0 - SOLVER_MARGIN));
+            rows.push_row(&[(t, -1.0)], alpha.sqrt() * (1.0 - SOLVER_MARGIN));
             for r in 0..n {
                 let coeffs: Vec<(usize, f64)> = (0..nd).map(|c| (c, -ut[(r, c)])).collect();
-                rows.push(&coeffs, ux[r]);
+                rows.push_row(&coeffs, ux[r]);
             }
             cones.push(SupportedConeT::SecondOrderConeT(n + 1));
         }
@@ -373,14 +337,14 @@ impl SqpPlanner {
             let uq = p.cost.q().clone().cholesky()?.l().transpose();
             let ur = p.cost.r().clone().cholesky()?.l().transpose();
             let r0 = rows.b.len();
-            rows.push(&[(t, -1.0)], c + 1.0);
-            rows.push(&[(t, -1.0)], c - 1.0);
+            rows.push_row(&[(t, -1.0)], c + 1.0);
+            rows.push_row(&[(t, -1.0)], c - 1.0);
             for (j, tjj) in tj.iter().enumerate().take(nh) {
                 for r in 0..m {
                     let coeffs: Vec<(usize, f64)> =
                         (0..m).map(|l| (j * m + l, -2.0 * ur[(r, l)])).collect();
                     let v: f64 = (0..m).map(|l| ur[(r, l)] * self.ubar[j * m + l]).sum();
-                    rows.push(&coeffs, 2.0 * v);
+                    rows.push_row(&coeffs, 2.0 * v);
                 }
                 if j >= 1 {
                     let ut = &uq * tjj;
@@ -388,14 +352,14 @@ impl SqpPlanner {
                         let coeffs: Vec<(usize, f64)> =
                             (0..nd).map(|c| (c, -2.0 * ut[(r, c)])).collect();
                         let v: f64 = (0..n).map(|l| uq[(r, l)] * self.xbar[j * n + l]).sum();
-                        rows.push(&coeffs, 2.0 * v);
+                        rows.push_row(&coeffs, 2.0 * v);
                     }
                 }
             }
             cones.push(SupportedConeT::SecondOrderConeT(rows.b.len() - r0));
         }
         let nrows = rows.b.len();
-        let a = to_csc(nrows, cols, &mut rows.trip);
+        let a = csc_from_triplets(nrows, cols, &rows.trip);
         let mut q = vec![0.0; cols];
         let mut ptrip: Vec<(usize, usize, f64)>;
         if cost_objective {
@@ -427,7 +391,7 @@ impl SqpPlanner {
         } else {
             ptrip = (0..nd).map(|c| (c, c, 1.0)).collect();
         }
-        let pmat = to_csc(cols, cols, &mut ptrip);
+        let pmat = csc_from_triplets(cols, cols, &ptrip);
         q[t] = self.opts.penalty;
         let settings = DefaultSettings::<f64> {
             verbose: false,

@@ -44,14 +44,14 @@
 //! warm start this is done only when `||x_N||_inf <= 1e-9` (rounding), never to absorb a
 //! disturbance.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use feasible_vocab::{Fallback, StepMode};
 use nalgebra::DMatrix;
 
 use super::plan::{MpcProblem, PlanEval};
 use super::riccati::{RICCATI_FAST_TOLERANCE, RICCATI_TOLERANCE, RiccatiPlanner};
-use super::sqp::{SqpOptions, SqpPlanner};
+use super::sqp::SqpPlanner;
 use super::{Controller, StepReport, check_state};
 use crate::constraint::{Terminal, TerminalSet};
 use crate::cost::quad_form;
@@ -66,128 +66,15 @@ const LOCAL_LANES: usize = 8;
 /// Largest `||x_N||_inf` of a shifted plan that is treated as rounding and projected away.
 const WARM_POLISH_LIMIT: f64 = 1e-9;
 
-/// Which solver runs the recompute of a linear model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
-pub enum RecomputeSolver {
-    /// The structure-exploiting interior-point method of `feasible-ocp` (a Riccati
-    /// recursion per Newton step), with clarabel as the fallback when it fails or its plan
-    /// fails the check; a polytope `W`, which it cannot express, uses clarabel alone.
-    #[default]
-    Riccati,
-    /// clarabel only (the conic form of [`crate::qp`]).
-    Clarabel,
-}
-/// Tuning of the suboptimal controllers.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SuboptimalOptions {
-    /// `mu in (0, 1]` of the decrease condition.
-    pub mu: f64,
-    /// Iteration cap of each clarabel solve.
-    pub max_solver_iterations: u32,
-    /// Iteration budget of the optional improvement step (0 = off). Linear models only.
-    pub improve_iterations: u32,
-    /// SQP settings (nonlinear models).
-    pub sqp: SqpOptions,
-    /// Declared fallback when no feasible plan exists.
-    pub fallback: Fallback,
-    /// Try the solver-free candidates before the solver when the shifted plan fails (see
-    /// the module docs); `false` gives the plain algorithm (solver straight away). With a
-    /// linear model and an ellipsoid `W`, a candidate whose `x_N` ends outside `W` is first
-    /// corrected onto level [`EARLY_REPAIR_LEVEL`] (minimum-norm input correction) and
-    /// checked again: in `feasible bench` (arm7, N = 20) this settles the time-0 restart,
-    /// which otherwise is the run's one clarabel solve.
-    pub candidates: bool,
-    /// Linear models: solve the conic problem first at reduced accuracy on constraints
-    /// tightened by [`crate::qp::FAST_MARGIN`] ([`crate::qp::Accuracy::Fast`]), and only if
-    /// that plan fails the check on the model, at full accuracy. `false` (the default):
-    /// full accuracy only. What is accepted is checked the same way either way, but the
-    /// tightening changes which plan is found, and so the trajectory: with it on, the arm7
-    /// `random-noise` scenario restarts once at t = 0.30 s (its plans differ from the first
-    /// solve on; at 0.30 s, near `W` (level 1.16) with `phi = 1.79`, the noise leaves no
-    /// plan meeting the bound `phi - mu L = 1.731`, the exact solve included, and the
-    /// restart finds 1.745), which its `failures = 0` expectation (measured on the exact
-    /// path) counts; the closed-loop cost is the same (330.19 against 330.40) and `W` is
-    /// entered at 0.33 s either way. Under a persistent disturbance (arm3 `payload-drop`)
-    /// the decrease sits at its limit, the tightened problem is infeasible and most fast
-    /// solves fall back to the exact one.
-    /// `feasible bench` turns it on (`feasible_bench::BenchSettings::fast_solve`).
-    pub fast_solve: bool,
-    /// With [`Self::fast_solve`]: stop the fast solve early, as soon as clarabel's iterate
-    /// is primal feasible to [`EARLY_TOL_DECREASE`] (decrease problem) or
-    /// [`EARLY_TOL_RESTART`] (restart problem), whatever its duality gap
-    /// ([`ConicMpc::set_early_stop`]); the iterate's inputs are rolled out and checked on the
-    /// model like every plan, and if they fail, the fast solve runs to its tolerances, then
-    /// the exact one. `false` (the default): no early stop. Counts in
-    /// [`SuboptimalMpc::early_stop_counts`]. Each early plan that fails the check divides
-    /// its problem's tolerance by 10 for the rest of the controller's life (down to
-    /// [`EARLY_TOL_FLOOR`]), so a problem on which the constants are too loose (arm7 N = 10
-    /// restart, arm7 N = 40 decrease) pays the wasted early solve a few times, not every
-    /// time. An early plan whose `x_N` ends just outside an ellipsoid `W` is first repaired
-    /// (`EARLY_REPAIR_LEVEL`). Off by default: the early iterate is further from the
-    /// proximity optimum than the converged plan, so the cost falls more slowly along the
-    /// closed loop. In `scenarios/arm7/random-noise.toml` (with `fast_solve`) it entered `W`
-    /// at 0.36 s instead of 0.33 s, and the closed-loop cost `sum x'Qx + u'Ru` over the 3 s
-    /// was 354.3 instead of 330.4 (+7 %); its expectations still pass. With both options on
-    /// by default, 16 of the 17 scenarios pass. The exception is `arm7/mass-error`, whose
-    /// restarts move from 0.35 s to 0.34 s and 0.36 s, so `fails_at_s = 0.35` fails.
-    pub early_stop: bool,
-    /// The recompute's solver (linear models; nonlinear models use the SQP search).
-    /// [`RecomputeSolver::Riccati`] solves to [`RICCATI_TOLERANCE`]
-    /// ([`RICCATI_FAST_TOLERANCE`] with [`Self::fast_solve`]); with [`Self::early_stop`] it
-    /// offers every iterate to the plan check and stops at the first that passes. When it
-    /// fails, or its plan fails the check, the clarabel stages above run
-    /// ([`StepReport::fallback_solve`]); when it declares the problem infeasible, they do
-    /// not (its verdicts agree with clarabel's on the seeded instances of `feasible-ocp`'s
-    /// tests).
-    pub solver: RecomputeSolver,
-    /// Time the recompute of one step may take, from the start of the step (`None`: no
-    /// limit). The Riccati solve stops when it runs out and its best iterate is checked like
-    /// any plan; no clarabel solve starts after it. A step whose search ends after the
-    /// budget is flagged ([`StepReport::over_budget`]); the step then takes what the
-    /// algorithm allows without a solve: a feasible plan already checked (`restarted`), or
-    /// the declared [`Fallback`] (`failed`). A clarabel solve is not interrupted, so a step
-    /// that falls back to it can end past its budget; it is flagged the same way.
-    pub budget: Option<Duration>,
-}
+mod options;
+mod search;
 
-/// Early-stop tolerance (clarabel's relative primal residual) of the decrease problem.
-/// arm7 N = 20 after a push: the iterate passes the exact check from 1e-2 on (4 of the 9
-/// iterations of the fast solve); 1e-3 keeps a factor 10 (same 4 iterations there).
-pub const EARLY_TOL_DECREASE: f64 = 1e-3;
-
-/// Early-stop tolerance of the restart problem (no decrease cone). arm7 N = 20 at time 0:
-/// the proximity target (the local-law rollout) ends outside `W`, the terminal ellipsoid is
-/// active at the solution, and the rolled-out iterate at 1e-3 (6 of 9 iterations) leaves
-/// `W` (level 1.19); the terminal repair (`EARLY_REPAIR_LEVEL`) moves its `x_N` back inside
-/// and the plan passes. Without the repair it would need 1e-5 (8 iterations).
-pub const EARLY_TOL_RESTART: f64 = 1e-3;
-
-/// Terminal level an early plan's `x_N` is moved onto when it ended just outside `W`.
-pub const EARLY_REPAIR_LEVEL: f64 = 0.99;
-
-/// Largest terminal level of an early plan that is repaired (beyond it, the full solve).
-pub const EARLY_REPAIR_MAX_LEVEL: f64 = 4.0;
-
-/// Smallest early-stop tolerance after failed early plans (see
-/// [`SuboptimalOptions::early_stop`]).
-pub const EARLY_TOL_FLOOR: f64 = 1e-8;
-
-impl Default for SuboptimalOptions {
-    fn default() -> Self {
-        Self {
-            mu: 0.5,
-            max_solver_iterations: 100,
-            improve_iterations: 0,
-            sqp: SqpOptions::default(),
-            fallback: Fallback::SaturatedGuess,
-            candidates: true,
-            fast_solve: false,
-            early_stop: false,
-            solver: RecomputeSolver::Riccati,
-            budget: None,
-        }
-    }
-}
+use options::validate_opts;
+pub use options::{
+    EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL, EARLY_TOL_DECREASE, EARLY_TOL_FLOOR,
+    EARLY_TOL_RESTART, RecomputeSolver, SuboptimalOptions,
+};
+use search::meets;
 
 enum Planner {
     Conic {
@@ -252,75 +139,6 @@ impl<M> std::fmt::Debug for SuboptimalMpc<M> {
             .field("opts", &self.opts)
             .finish()
     }
-}
-
-/// Which conic solve [`SuboptimalMpc::search_checked`] runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Stage {
-    /// The fast solve stopped at the first primal-feasible iterate.
-    Early,
-    /// The fast solve to its (reduced) tolerances.
-    Fast,
-    /// The full-accuracy solve.
-    Exact,
-}
-
-/// The plan passes (7), the stability constraint and, when there is a bound, the decrease.
-fn meets(e: &PlanEval, bound: Option<f64>, tol: f64) -> bool {
-    e.feasible && bound.is_none_or(|b| e.phi <= b + tol)
-}
-
-/// [`SuboptimalMpc::polish`] on borrowed parts (usable while the planner is borrowed).
-fn polish_plan<M: PredictionModel>(
-    g: Option<&DMatrix<f64>>,
-    problem: &MpcProblem<M>,
-    x0: &[f64],
-    plan: &mut [f64],
-    states: &mut [f64],
-    limit: f64,
-) {
-    let Some(g) = g else { return };
-    let (n, nh) = (problem.nx(), problem.horizon);
-    if !crate::model::rollout(&problem.model, x0, plan, states) {
-        return;
-    }
-    let x_n = &states[nh * n..(nh + 1) * n];
-    if x_n.iter().any(|v| v.abs() > limit) {
-        return;
-    }
-    let rows = g.nrows();
-    let gs = g.as_slice();
-    for (r, v) in plan.iter_mut().enumerate().take(rows) {
-        let mut s = 0.0;
-        for (c, xc) in x_n.iter().enumerate() {
-            s += gs[r + c * rows] * xc;
-        }
-        *v -= s;
-    }
-}
-
-/// What the Riccati solve of one recompute came to.
-enum RiccatiVerdict {
-    /// A plan in `work` that passed the check.
-    Accepted(PlanEval),
-    /// The bound is out of reach before any solve (below `x_0'Qx_0` once tightened).
-    Unreachable,
-    /// The solver declared the problem infeasible. clarabel is still asked: on a decrease
-    /// bound at the edge of feasibility (arm7 `mass-error`, `random-noise`) the solver's
-    /// diverging-duals test fired where clarabel found plans that passed the check.
-    Infeasible,
-    /// No plan that passes the check: clarabel is asked (the fallback).
-    Failed,
-}
-
-fn validate_opts(opts: &SuboptimalOptions) -> Result<(), MpcError> {
-    if !(opts.mu > 0.0 && opts.mu <= 1.0) {
-        return Err(MpcError::Invalid {
-            what: "SuboptimalOptions.mu",
-            why: format!("must lie in (0, 1], got {}", opts.mu),
-        });
-    }
-    Ok(())
 }
 
 /// `Γ'(ΓΓ')^{-1}` with `Γ = [A^{N-1}B, .., AB, B]` (stage-major columns).
@@ -533,259 +351,6 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         &self.problem
     }
 
-    /// Project `plan` so that `x_N = 0` exactly (linear classical only; allocation-free),
-    /// if `||x_N||_inf <= limit` (the warm start uses a rounding-level limit so that a
-    /// disturbance is never silently absorbed into a "warm start").
-    fn polish(&self, x0: &[f64], plan: &mut [f64], states: &mut [f64], limit: f64) {
-        polish_plan(self.polish.as_ref(), &self.problem, x0, plan, states, limit);
-    }
-
-    /// The Riccati solve of the recompute into `work`, each iterate offered to the plan
-    /// check when [`SuboptimalOptions::early_stop`] is on. Returns the verdict, the Newton
-    /// steps, the time, and whether the budget ran out.
-    fn riccati_search(
-        &mut self,
-        x: &[f64],
-        bound: Option<f64>,
-        tol: f64,
-    ) -> (RiccatiVerdict, u32, f64, bool) {
-        let early = self.opts.early_stop;
-        let budget = self
-            .deadline
-            .map(|d| d.saturating_duration_since(Instant::now()));
-        let Self {
-            planner,
-            problem,
-            polish,
-            work,
-            work_states,
-            guess,
-            ..
-        } = self;
-        let Planner::Conic {
-            riccati: Some(rp), ..
-        } = planner
-        else {
-            return (RiccatiVerdict::Failed, 0, 0.0, false);
-        };
-        let mut accepted: Option<PlanEval> = None;
-        let out = rp.solve(x, guess, bound, budget, |u| {
-            if !early || u.len() != work.len() {
-                return false;
-            }
-            work.copy_from_slice(u);
-            polish_plan(
-                polish.as_ref(),
-                problem,
-                x,
-                work,
-                work_states,
-                f64::INFINITY,
-            );
-            let e = problem.evaluate(x, work, work_states);
-            let ok = meets(&e, bound, tol);
-            if ok {
-                accepted = Some(e);
-            }
-            ok
-        });
-        let out_of_time = out.status == Some(Status::OverBudget);
-        let verdict = match (out.status, accepted) {
-            (Some(Status::Accepted), Some(e)) => RiccatiVerdict::Accepted(e),
-            (None, _) if out.unreachable => RiccatiVerdict::Unreachable,
-            (None, _) => RiccatiVerdict::Failed,
-            (Some(Status::Infeasible), _) => RiccatiVerdict::Infeasible,
-            (Some(_), _) => {
-                let u = rp.inputs(bound.is_some());
-                if u.len() == self.work.len() {
-                    self.work.copy_from_slice(u);
-                    match self.accept_work(x, bound, tol, f64::INFINITY) {
-                        Some(e) => RiccatiVerdict::Accepted(e),
-                        None => RiccatiVerdict::Failed,
-                    }
-                } else {
-                    RiccatiVerdict::Failed
-                }
-            }
-        };
-        (verdict, out.iterations, out.time_s, out_of_time)
-    }
-
-    /// Run the configured planner from `guess` into `work`; returns (found, early, iters,
-    /// time). `stage`: which conic solve (the fast ones fall back to the exact solver if
-    /// there is none).
-    fn plan_search(
-        &mut self,
-        x: &[f64],
-        bound: Option<f64>,
-        stage: Stage,
-    ) -> (bool, bool, u32, f64) {
-        let fast = stage != Stage::Exact;
-        match &mut self.planner {
-            Planner::Conic {
-                decrease,
-                restart,
-                fast: fast_solvers,
-                ..
-            } => {
-                let solver = match (fast_solvers, bound.is_some()) {
-                    (Some((d, _)), true) if fast => d,
-                    (Some((_, r)), false) if fast => r,
-                    (_, true) => decrease,
-                    (_, false) => restart,
-                };
-                if fast {
-                    let tol = self.early_tol[usize::from(bound.is_none())];
-                    solver.set_early_stop((stage == Stage::Early).then_some(tol));
-                }
-                let o = solver.solve(x, &self.guess, bound, &mut self.work);
-                (o.solved, o.early, o.iterations, o.solve_time_s)
-            }
-            Planner::Sqp(sqp) => {
-                let o = sqp.find(&self.problem, x, &self.guess, bound, &mut self.work);
-                (o.0, false, o.1, 0.0)
-            }
-        }
-    }
-
-    /// Search a plan meeting `bound` (or any feasible plan without one) and check it on the
-    /// model: the fast conic solve first (if configured), then the full-accuracy one if the
-    /// fast plan was not found or failed the check. Returns (accepted plan, iters, time).
-    fn search_checked(
-        &mut self,
-        x: &[f64],
-        bound: Option<f64>,
-        tol: f64,
-    ) -> (Option<PlanEval>, u32, f64) {
-        let has_fast = matches!(self.planner, Planner::Conic { fast: Some(_), .. });
-        let early_on = has_fast && self.opts.early_stop;
-        let (mut iters, mut time) = (0, 0.0);
-        if matches!(
-            self.planner,
-            Planner::Conic {
-                riccati: Some(_),
-                ..
-            }
-        ) {
-            let (verdict, it, t, out_of_time) = self.riccati_search(x, bound, tol);
-            iters += it;
-            time += t;
-            let past = self.deadline.is_some_and(|d| Instant::now() >= d);
-            if out_of_time || past {
-                self.report.over_budget = true;
-            }
-            match verdict {
-                RiccatiVerdict::Accepted(e) => return (Some(e), iters, time),
-                RiccatiVerdict::Unreachable => return (None, iters, time),
-                _ if out_of_time || past => return (None, iters, time),
-                RiccatiVerdict::Infeasible | RiccatiVerdict::Failed => {
-                    self.report.fallback_solve = true
-                }
-            }
-        }
-        // An early-stop solve that ran to clarabel's own termination (converged, infeasible
-        // or failed) is exactly the fast solve: that is then not run again.
-        let mut skip_fast = !has_fast;
-        for stage in [Stage::Early, Stage::Fast, Stage::Exact] {
-            if (stage == Stage::Fast && skip_fast) || (stage == Stage::Early && !early_on) {
-                continue;
-            }
-            let (found, early, it, t) = self.plan_search(x, bound, stage);
-            iters += it;
-            time += t;
-            let mut accepted = if found {
-                self.accept_work(x, bound, tol, f64::INFINITY)
-            } else {
-                None
-            };
-            if accepted.is_none() && early && found {
-                accepted = self.repair_terminal(x, bound, tol);
-            }
-            if early && found {
-                self.early_tried += 1;
-                self.early_passed += u64::from(accepted.is_some());
-                if accepted.is_none() {
-                    // Stop later next time on this problem (never below EARLY_TOL_FLOOR:
-                    // the fast solve's own feasibility tolerance is 1e-5).
-                    let t = &mut self.early_tol[usize::from(bound.is_none())];
-                    *t = (*t * 0.1).max(EARLY_TOL_FLOOR);
-                }
-            }
-            if self.deadline.is_some_and(|d| Instant::now() >= d) {
-                self.report.over_budget = true;
-            }
-            if let Some(e) = accepted {
-                return (Some(e), iters, time);
-            }
-            if self.report.over_budget {
-                break;
-            }
-            if stage == Stage::Early && !early {
-                skip_fast = true;
-            }
-        }
-        (None, iters, time)
-    }
-
-    /// Polish (classical, linear) and check the plan in `work` on the model.
-    fn check_work(&mut self, x: &[f64], polish_limit: f64) -> PlanEval {
-        let mut work = std::mem::take(&mut self.work);
-        let mut ws = std::mem::take(&mut self.work_states);
-        self.polish(x, &mut work, &mut ws, polish_limit);
-        let e = self.problem.evaluate(x, &work, &mut ws);
-        self.work = work;
-        self.work_states = ws;
-        e
-    }
-
-    /// An early plan in `work` (rolled out in `work_states`) whose `x_N` ended just outside
-    /// the ellipsoid `W` (level in `(1, EARLY_REPAIR_MAX_LEVEL)`): move `x_N` onto the level
-    /// [`EARLY_REPAIR_LEVEL`] along its ray with the minimum-norm input correction
-    /// `du = -Γ'(ΓΓ')^{-1} (1 - s) x_N`, `s = sqrt(level* / level)` (the model is linear, so
-    /// the new rollout's `x_N` is exactly `s x_N`), and check the result like any plan.
-    fn repair_terminal(&mut self, x: &[f64], bound: Option<f64>, tol: f64) -> Option<PlanEval> {
-        self.repair_terminal_below(x, EARLY_REPAIR_MAX_LEVEL)
-            .filter(|e| meets(e, bound, tol))
-    }
-
-    /// The terminal correction of [`Self::repair_terminal`] for a plan in `work` (rolled
-    /// out in `work_states`) whose `x_N` has a level in `(1, max_level)`; returns the check
-    /// of the corrected plan (`None`: no correction applies, `work` is unchanged).
-    fn repair_terminal_below(&mut self, x: &[f64], max_level: f64) -> Option<PlanEval> {
-        let g = self.terminal_fix.as_ref()?;
-        let (n, nh) = (self.problem.nx(), self.problem.horizon);
-        let x_n = self.work_states.get(nh * n..(nh + 1) * n)?;
-        let level = self.problem.terminal.level(x_n);
-        if !(level > 1.0 && level < max_level) {
-            return None;
-        }
-        let shrink = 1.0 - (EARLY_REPAIR_LEVEL / level).sqrt();
-        for (c, xc) in x_n.iter().enumerate() {
-            self.dx[c] = shrink * xc;
-        }
-        let rows = g.nrows();
-        let gs = g.as_slice();
-        for (r, v) in self.work.iter_mut().enumerate().take(rows) {
-            let mut s = 0.0;
-            for (c, d) in self.dx.iter().enumerate() {
-                s += gs[r + c * rows] * d;
-            }
-            *v -= s;
-        }
-        Some(self.check_work(x, f64::INFINITY))
-    }
-
-    fn accept_work(
-        &mut self,
-        x: &[f64],
-        bound: Option<f64>,
-        tol: f64,
-        polish_limit: f64,
-    ) -> Option<PlanEval> {
-        let e = self.check_work(x, polish_limit);
-        meets(&e, bound, tol).then_some(e)
-    }
-
     /// Candidate C1 into `work`: the shifted plan with the local law acting on the
     /// deviation from the previous prediction, `u_j = v_{j+1|k-1} - K (x_j - x_{j+1|k-1})`
     /// (the last stage becomes `h_L(x_{N-1})`), saturated into `U`, rolled out on the model.
@@ -891,9 +456,84 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
     }
 }
 
+impl<M: PredictionModel> SuboptimalMpc<M> {
+    /// The initial guess into `guess`: the shifted plan closed by `h_L(x_{N|k-1})`, or at
+    /// the first step (or after a reset) the local-law rollout from `x`.
+    fn initial_guess(&mut self, x: &[f64]) {
+        let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        if self.has_prev {
+            self.guess[..(nh - 1) * m].copy_from_slice(&self.report.plan[m..]);
+            self.ubuf.iter_mut().for_each(|v| *v = 0.0);
+            self.problem
+                .terminal
+                .local_law(&self.report.predicted[nh * n..(nh + 1) * n], &mut self.ubuf);
+            self.guess[(nh - 1) * m..].copy_from_slice(&self.ubuf);
+        } else {
+            self.problem
+                .local_law_plan(x, &mut self.guess, &mut self.guess_states);
+        }
+    }
+
+    /// The plan applied when no feasible plan was found ([`SuboptimalOptions::fallback`]),
+    /// into `work`, evaluated (it fails the check: the step reports `Failed`).
+    fn fallback_plan(&mut self, x: &[f64]) -> PlanEval {
+        let (m, nh) = (self.problem.nu(), self.problem.horizon);
+        match self.opts.fallback {
+            Fallback::SaturatedGuess => {
+                self.work.copy_from_slice(&self.guess);
+                for j in 0..nh {
+                    self.problem
+                        .bounds
+                        .saturate_u(&mut self.work[j * m..(j + 1) * m]);
+                }
+            }
+            Fallback::SaturatedLocalLaw => {
+                self.problem
+                    .local_law_plan(x, &mut self.work, &mut self.work_states)
+            }
+        }
+        self.problem.evaluate(x, &self.work, &mut self.work_states)
+    }
+
+    /// The optional improvement of an accepted plan in `work` under an iteration budget
+    /// (`SuboptimalOptions::improve_iterations`): kept only if it passes the check with
+    /// the same bound and lowers `phi`, so a failing plan is never accepted. Returns the
+    /// solver's iterations and time.
+    fn improve(
+        &mut self,
+        x: &[f64],
+        bound: Option<f64>,
+        tol: f64,
+        eval: &mut PlanEval,
+    ) -> (u32, f64) {
+        let Planner::Conic {
+            improve: Some(imp), ..
+        } = &mut self.planner
+        else {
+            return (0, 0.0);
+        };
+        self.guess.copy_from_slice(&self.work);
+        self.guess_states.copy_from_slice(&self.work_states);
+        let o = imp.solve(x, &self.guess, bound, &mut self.work);
+        let better = o.solved
+            && self
+                .accept_work(x, bound, tol, f64::INFINITY)
+                .filter(|e| e.phi < eval.phi)
+                .map(|e| *eval = e)
+                .is_some();
+        if better {
+            self.report.improved = true;
+        } else {
+            self.work.copy_from_slice(&self.guess);
+            self.work_states.copy_from_slice(&self.guess_states);
+        }
+        (o.iterations, o.solve_time_s)
+    }
+}
+
 impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
     fn step(&mut self, x: &[f64]) -> Result<&StepReport, MpcError> {
-        let (n, m, nh) = (self.problem.nx(), self.problem.nu(), self.problem.horizon);
+        let n = self.problem.nx();
         check_state(x, n)?;
         let k = self.k;
         self.k += 1;
@@ -926,18 +566,7 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             .has_prev
             .then_some(self.prev_phi - self.opts.mu * self.prev_l);
         let tol = 1e-9 * (1.0 + self.prev_phi.abs());
-        // The initial guess: shifted plan closed by h_L(x_{N|k-1}), or the local-law rollout.
-        if self.has_prev {
-            self.guess[..(nh - 1) * m].copy_from_slice(&self.report.plan[m..]);
-            self.ubuf.iter_mut().for_each(|v| *v = 0.0);
-            self.problem
-                .terminal
-                .local_law(&self.report.predicted[nh * n..(nh + 1) * n], &mut self.ubuf);
-            self.guess[(nh - 1) * m..].copy_from_slice(&self.ubuf);
-        } else {
-            self.problem
-                .local_law_plan(x, &mut self.guess, &mut self.guess_states);
-        }
+        self.initial_guess(x);
         let mut iters = 0u32;
         let mut time = 0.0;
         let mut outcome: Option<(StepMode, PlanEval)> = None;
@@ -962,38 +591,9 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             && bound.is_some_and(|b| b + tol >= quad_form(self.problem.cost.q(), x));
         let has_law = self.problem.terminal.set().is_some();
         if candidates && has_law && outcome.is_none() {
-            // C1 (needs the previous prediction), then C2: the local-law rollout from x.
-            for c in 0..2 {
-                if c == 0 && !self.has_prev {
-                    continue;
-                }
-                if c == 0 {
-                    self.corrected_shift(x);
-                } else {
-                    let (work, ws) = (&mut self.work, &mut self.work_states);
-                    self.problem.local_law_plan(x, work, ws);
-                }
-                // Both candidates wrote their own rollout on the model (dual-mode: no
-                // x_N = 0 projection applies).
-                let mut e = self.problem.check_rolled(&self.work, &self.work_states);
-                if !e.feasible
-                    && let Some(r) = self.repair_terminal_below(x, f64::INFINITY)
-                {
-                    // x_N ended outside the ellipsoid W: the minimum-norm input correction
-                    // onto level EARLY_REPAIR_LEVEL, rolled out and checked like any plan
-                    // (arm7 N = 20 at time 0: the local-law rollout ends at level 9.0 with
-                    // every other constraint met, and the corrected plan is feasible).
-                    e = r;
-                }
-                if reachable && meets(&e, bound, tol) {
-                    outcome = Some((StepMode::Recomputed, e));
-                    break;
-                }
-                if e.feasible && spare.is_none() {
-                    self.keep_spare();
-                    spare = Some(e);
-                }
-            }
+            outcome = self
+                .candidate_search(x, bound, tol, reachable, &mut spare)
+                .map(|e| (StepMode::Recomputed, e));
         }
         if outcome.is_none() && reachable {
             let (found, it, t) = self.search_checked(x, bound, tol);
@@ -1016,54 +616,17 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
         }
         let (mode, mut eval) = match outcome {
             Some(o) => o,
-            None => {
-                match self.opts.fallback {
-                    Fallback::SaturatedGuess => {
-                        self.work.copy_from_slice(&self.guess);
-                        for j in 0..nh {
-                            self.problem
-                                .bounds
-                                .saturate_u(&mut self.work[j * m..(j + 1) * m]);
-                        }
-                    }
-                    Fallback::SaturatedLocalLaw => {
-                        self.problem
-                            .local_law_plan(x, &mut self.work, &mut self.work_states)
-                    }
-                }
-                let e = self.problem.evaluate(x, &self.work, &mut self.work_states);
-                (StepMode::Failed, e)
-            }
+            None => (StepMode::Failed, self.fallback_plan(x)),
         };
-        // Optional improvement under an iteration budget; never accepts a failing plan.
-        if mode != StepMode::Failed
-            && !self.report.over_budget
-            && let Planner::Conic {
-                improve: Some(imp), ..
-            } = &mut self.planner
-        {
+        if mode != StepMode::Failed && !self.report.over_budget {
             let b = if mode == StepMode::Restarted {
                 None
             } else {
                 bound
             };
-            self.guess.copy_from_slice(&self.work);
-            self.guess_states.copy_from_slice(&self.work_states);
-            let o = imp.solve(x, &self.guess, b, &mut self.work);
-            iters += o.iterations;
-            time += o.solve_time_s;
-            let better = o.solved
-                && self
-                    .accept_work(x, b, tol, f64::INFINITY)
-                    .filter(|e| e.phi < eval.phi)
-                    .map(|e| eval = e)
-                    .is_some();
-            if better {
-                self.report.improved = true;
-            } else {
-                self.work.copy_from_slice(&self.guess);
-                self.work_states.copy_from_slice(&self.guess_states);
-            }
+            let (it, t) = self.improve(x, b, tol, &mut eval);
+            iters += it;
+            time += t;
         }
         self.report.solver_iterations = iters;
         self.report.solver_time_s = time;

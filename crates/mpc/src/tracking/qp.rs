@@ -146,7 +146,7 @@ impl TrackingQp {
         let sps = d.p.view((0, 0), (m, m)).into_owned();
         let hqs = &sqs * (h as f64) + &sps + d.t;
         add_block(&iqs, &iqs, &hqs, 2.0, &mut pt);
-        let pm = csc_from_triplets(nz, nz, &mut pt);
+        let pm = csc_from_triplets(nz, nz, &pt);
 
         // Constraints.
         let mut at: Vec<(usize, usize, f64)> = Vec::new();
@@ -253,7 +253,7 @@ impl TrackingQp {
         }
         row += nn;
         cones.push(SupportedConeT::SecondOrderConeT(nn + 1));
-        let am = csc_from_triplets(row, nz, &mut at);
+        let am = csc_from_triplets(row, nz, &at);
         let mut m_index = vec![(0usize, 0usize); h * m * m];
         for j in 0..h {
             let r0 = poly_row + 2 * m * j;
