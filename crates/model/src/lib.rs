@@ -57,6 +57,7 @@ mod linearize;
 mod link;
 mod parameters;
 mod rk4;
+pub mod rng;
 mod robot;
 pub mod spatial;
 mod urdf;

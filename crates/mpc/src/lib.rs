@@ -48,7 +48,9 @@ pub mod lqr;
 pub mod moas;
 pub mod model;
 pub mod qp;
-pub mod rng;
+/// The deterministic generator of the benchmark and the tracking controller's sizing
+/// (shared with the plants' random disturbances).
+pub use feasible_model::rng;
 pub mod robot_certify;
 pub mod robot_model;
 pub mod robot_problem;

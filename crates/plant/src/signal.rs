@@ -9,28 +9,10 @@
 use std::f64::consts::TAU;
 use std::path::Path;
 
+use feasible_model::rng::SplitMix64;
+
 use crate::error::SpecError;
 use crate::spec::{CsvSequence, DisturbanceSpec, load_csv_sequence};
-
-/// SplitMix64: a small, seedable, portable generator (Steele, Lea, Flood 2014).
-#[derive(Debug, Clone)]
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[-1, 1)`.
-    fn next_symmetric(&mut self) -> f64 {
-        let unit = (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-        2.0 * unit - 1.0
-    }
-}
 
 /// State of a bounded random signal (advanced forward in time, restarted if asked for the past).
 #[derive(Debug, Clone)]
@@ -50,7 +32,7 @@ struct RandomState {
 
 impl RandomState {
     fn restart(&mut self) {
-        self.rng = SplitMix64(self.seed);
+        self.rng = SplitMix64::new(self.seed);
         self.index = -1;
         self.value = 0.0;
     }
@@ -64,7 +46,7 @@ impl RandomState {
             self.restart();
         }
         while self.index < j {
-            let w = self.amplitude * self.rng.next_symmetric();
+            let w = self.amplitude * self.rng.sym();
             // A convex combination of values within [-A, A] stays within it.
             self.value += self.gain * (w - self.value);
             self.index += 1;
@@ -141,7 +123,7 @@ impl Signal {
                     seed: s.seed,
                     sample_period_s: s.sample_period_s,
                     gain,
-                    rng: SplitMix64(s.seed),
+                    rng: SplitMix64::new(s.seed),
                     index: -1,
                     value: 0.0,
                     end_s: s.end_s.unwrap_or(f64::INFINITY),

@@ -208,7 +208,7 @@ impl RobotTracking {
             .iter()
             .map(|v| v * (1.0 - opts.velocity_margin))
             .collect();
-        let mut sampler = crate::rng::SplitMix64(0x005E_ED0F_7AC4);
+        let mut sampler = crate::rng::SplitMix64::new(0x005E_ED0F_7AC4);
         let mut q = vec![0.0; m];
         let mut qd = vec![0.0; m];
         let zero = vec![0.0; m];

@@ -1,20 +1,18 @@
 //! SplitMix64 (Steele, Lea and Flood, *Fast splittable pseudorandom number generators*,
-//! OOPSLA 2014): a small deterministic generator, so that what is sampled (the benchmark's
-//! disturbance, the configurations that size the tracking controller's acceleration box) is
-//! the same on every run.
+//! OOPSLA 2014): a small deterministic generator, so that what is sampled (a plant's random
+//! disturbance, the benchmark's kicks, the configurations that size the tracking
+//! controller's acceleration box) is the same on every run and on every machine.
 
 /// The generator's state.
 #[derive(Debug, Clone)]
-pub struct SplitMix64(pub(crate) u64);
+pub struct SplitMix64(u64);
 
 impl SplitMix64 {
     /// A generator seeded with `seed` (the same seed gives the same sequence).
     pub fn new(seed: u64) -> Self {
         Self(seed)
     }
-}
 
-impl SplitMix64 {
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
