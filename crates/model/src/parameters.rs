@@ -1,6 +1,6 @@
-//! [`Parameters`]: the time-varying dynamic parameters `alpha(t)` of the
-//! manipulator model `B(q, alpha) qdd + C(q, qd, alpha) qd + h(q, alpha) +
-//! f(q, qd, alpha) = u + d(t)`: a payload at a named link, per-link mass scaling,
+//! [`Parameters`]: the time-varying dynamic parameters `p(t)` of the
+//! manipulator model `B(q, p) qdd + C(q, qd, p) qd + h(q, p) +
+//! f(q, qd, p) = u + d(t)`: a payload at a named link, per-link mass scaling,
 //! per-joint damping and Coulomb friction, and gravity.
 
 use nalgebra::{Matrix3, Vector3};
@@ -35,7 +35,7 @@ impl Payload {
     }
 }
 
-/// The model parameters `alpha` passed to every dynamics call.
+/// The model parameters `p` passed to every dynamics call.
 ///
 /// Start from [`Robot::nominal_parameters`] (the URDF values) and change what
 /// varies. Setters validate and name the offending field.

@@ -81,7 +81,7 @@ impl AnalyticPlant {
         &self.core.robot
     }
 
-    /// The current parameters `alpha(t)` given to the model (Coulomb friction
+    /// The current parameters `p(t)` given to the model (Coulomb friction
     /// zeroed: it is applied as dry friction; see [`Plant::parameter_values`]).
     pub fn parameters(&self) -> &feasible_model::Parameters {
         self.core.params()

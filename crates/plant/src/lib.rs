@@ -8,8 +8,8 @@
 //!   Rawlings): linear `x+ = A x + B u`, Example 2's `x+ = x^2 + u^3 + p_{k+1}`
 //!   (eq. 20) and the mismatched `x+ = x^3 + 0.5 u^3 + p_{k+1}` (eq. 21);
 //! * robot plants for a manipulator obeying (second paper, eq. 1)
-//!   `B(q, alpha(t)) qdd + C(q, qd, alpha(t)) qd + h(q, alpha(t)) + f(q, qd, alpha(t)) + (dB/dt) qd = u + d(t)`,
-//!   with parameters `alpha(t)` scheduled inside a ball of radius `theta_M`
+//!   `B(q, p(t)) qdd + C(q, qd, p(t)) qd + h(q, p(t)) + f(q, qd, p(t)) + (dB/dt) qd = u + d(t)`,
+//!   with parameters `p(t)` scheduled inside a ball of radius `theta_M`
 //!   around their nominal values and bounded disturbances `d(t)`:
 //!   [`RapierPlant`] (rapier's reduced-coordinate multibody, built from the
 //!   same parsed `Robot` as the controller) and [`AnalyticPlant`] (the

@@ -221,7 +221,7 @@ impl RapierPlant {
         &self.core.robot
     }
 
-    /// The current parameters `alpha(t)` given to the model (Coulomb friction
+    /// The current parameters `p(t)` given to the model (Coulomb friction
     /// zeroed: rapier applies it as dry friction; see [`Plant::parameter_values`]).
     pub fn parameters(&self) -> &feasible_model::Parameters {
         self.core.params()

@@ -4,9 +4,9 @@
 //! momentum-consistent parameter change), and the per-period bookkeeping.
 //!
 //! Parameter changes follow the paper's model (eq. 1), which carries the term
-//! `(dB/dt) qd` of time-varying parameters: across a change of `alpha` the
-//! generalized momentum `B(q, alpha) qd` is continuous. Both plants therefore
-//! map the velocity `qd+ = B(q, alpha+)^-1 B(q, alpha-) qd-` whenever the
+//! `(dB/dt) qd` of time-varying parameters: across a change of `p` the
+//! generalized momentum `B(q, p) qd` is continuous. Both plants therefore
+//! map the velocity `qd+ = B(q, p+)^-1 B(q, p-) qd-` whenever the
 //! scheduled parameters change between two plant steps (a payload picked up in
 //! motion slows the arm, as an inelastic capture does).
 
@@ -35,7 +35,7 @@ pub struct PlantConfig {
     pub gravity: [f64; 3],
     /// Disturbance profiles `d(t)` (summed).
     pub disturbances: Vec<DisturbanceSpec>,
-    /// Parameter schedules `alpha(t)` (superposed).
+    /// Parameter schedules `p(t)` (superposed).
     pub schedules: Vec<ScheduleSpec>,
     /// Folder against which relative CSV paths are resolved.
     pub base_dir: PathBuf,
@@ -306,7 +306,7 @@ impl RobotCore {
             d.signal.restart();
         }
         self.evaluate_schedule(0.0)?;
-        // Both buffers hold alpha(0), so the first step sees no change.
+        // Both buffers hold p(0), so the first step sees no change.
         self.write_params(0)?;
         self.write_params(1)?;
         self.applied.iter_mut().for_each(|a| *a = 0.0);
@@ -325,7 +325,7 @@ impl RobotCore {
     }
 
     /// Momentum-consistent velocity across the last parameter change:
-    /// solves `B(q, alpha+) qd+ = B(q, alpha-) qd-` in place.
+    /// solves `B(q, p+) qd+ = B(q, p-) qd-` in place.
     pub fn remap_velocity(&mut self, q: &[f64], qd: &mut [f64]) -> Result<(), PlantError> {
         let plant = self.plant;
         let cur = self.cur & 1;

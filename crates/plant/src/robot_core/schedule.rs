@@ -1,5 +1,5 @@
 //! The plant's parameter schedules (payload, link mass scale, joint damping and friction
-//! over time) resolved against the robot, their evaluation `alpha(t)` with the reported
+//! over time) resolved against the robot, their evaluation `p(t)` with the reported
 //! parameter values, and the write into the model parameters.
 
 use feasible_model::Robot;
@@ -376,7 +376,7 @@ impl RobotCore {
         Ok(())
     }
 
-    /// Evaluates `alpha(t)`; if it changed, makes it current (the previous
+    /// Evaluates `p(t)`; if it changed, makes it current (the previous
     /// parameters stay available for [`Self::remap_velocity`]).
     pub fn update_parameters(&mut self, t: f64) -> Result<Change, PlantError> {
         if !self.evaluate_schedule(t)? {

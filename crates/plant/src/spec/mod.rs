@@ -1,6 +1,6 @@
 //! Serde data types for the perturbations a scenario applies to the plant:
 //! disturbance profiles `d(t)` (`[[plant.disturbance]]`), parameter schedules
-//! `alpha(t)` (`[[plant.schedule]]`) and the radius `theta_m` of the ball
+//! `p(t)` (`[[plant.schedule]]`) and the radius `theta_m` of the ball
 //! around the nominal parameters that the schedules must stay in.
 //!
 //! ```toml

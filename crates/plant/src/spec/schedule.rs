@@ -1,4 +1,4 @@
-//! Parameter schedules `alpha(t)` as scenario data.
+//! Parameter schedules `p(t)` as scenario data.
 //!
 //! Each schedule moves one group of parameters from its nominal value towards a
 //! declared target, weighted by an envelope `e(t)` (`profile = { kind = ... }`):
@@ -12,8 +12,8 @@
 //! * `damping` / `friction`: joint viscous damping (N m s/rad) / Coulomb friction
 //!   (N m) moved to `nominal + e(t) (value - nominal)`.
 //!
-//! The deviation `theta(t) = alpha(t) - alpha_N` is measured as in the second
-//! paper (alpha enters the equations linearly): per link the ten standard
+//! The deviation `theta(t) = p(t) - p_N` is measured as in the second
+//! paper (p enters the equations linearly): per link the ten standard
 //! inertial parameters `(m, m c, I_o)` (mass, first moment, inertia about the
 //! link origin, in link axes; SI units), per joint damping and friction; the
 //! ball is `||theta(t)||_2 <= theta_m` over the run.
@@ -521,7 +521,7 @@ pub fn validate_schedules(
         return Err(SpecError::Field {
             field: "plant.theta_m".into(),
             reason: format!(
-                "the schedules leave the parameter ball: ||alpha(t) - alpha_N|| = {peak:.6} > theta_m = {theta_m} at t = {at:.6} s"
+                "the schedules leave the parameter ball: ||p(t) - p_N|| = {peak:.6} > theta_m = {theta_m} at t = {at:.6} s"
             ),
         });
     }
