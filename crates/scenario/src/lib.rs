@@ -48,6 +48,7 @@ pub mod nonfinite;
 /// two agree). Validation refuses a robot with more.
 pub const MAX_JOINTS: usize = 16;
 mod raw;
+mod read;
 mod reference_csv;
 mod robot;
 mod spec;
@@ -185,50 +186,109 @@ pub fn check(paths: &[PathBuf]) -> Vec<(PathBuf, Result<ScenarioSummary, Scenari
 
 /// TOML text -> the spanned raw schema, with errors located.
 fn parse(text: &str, path: &Path) -> Result<raw::RawScenario, ScenarioError> {
-    let locate = |span: Option<std::ops::Range<usize>>| -> (Location, usize) {
-        let offset = span.map_or(0, |s| s.start);
+    let at = |offset: usize| {
         let (line, column) = line_col(text, offset);
-        (
-            Location {
-                file: path.to_path_buf(),
-                line,
-                column,
-            },
-            offset,
-        )
+        Location {
+            file: path.to_path_buf(),
+            line,
+            column,
+        }
     };
     // Syntax first, so that syntax errors are told apart from schema errors.
-    if let Err(e) = toml::de::DeTable::parse(text) {
-        let (at, offset) = locate(e.span());
-        let field = field_on_line(text, offset);
-        return Err(ScenarioError::Syntax {
-            at,
-            field,
-            message: e.message().trim().to_owned(),
-        });
-    }
-    toml::from_str::<raw::RawScenario>(text).map_err(|e| {
-        let (at, offset) = locate(e.span());
-        let locator = Locator::new(text);
-        // An error of the whole document (a missing top-level key) is at no key's path:
-        // the first key's path would name the wrong field (`name.description`).
-        let whole = e
-            .span()
-            .is_none_or(|s| s.start == 0 && s.end >= text.trim_end().len());
-        let path_here = if whole {
-            String::new()
-        } else {
-            locator.path_at(offset)
-        };
-        let mut err = classify(e.message().trim(), at, path_here);
-        // Inside tagged tables (`[[plant.disturbance]]`) serde reports the table's
-        // position; move an unknown key's error onto the key itself.
-        if let ScenarioError::UnknownField { at, field, .. } = &mut err
-            && let Some(span) = locator.span_of(field)
-        {
-            (at.line, at.column) = line_col(text, span.start);
+    let document = match toml::de::DeTable::parse(text) {
+        Ok(document) => document,
+        Err(e) => {
+            let offset = e.span().map_or(0, |s| s.start);
+            return Err(ScenarioError::Syntax {
+                at: at(offset),
+                field: field_on_line(text, offset),
+                message: e.message().trim().to_owned(),
+            });
         }
-        err
+    };
+    let e = match serde_path_to_error::deserialize(read::Node::root(document)) {
+        Ok(raw) => return Ok(raw),
+        Err(e) => e,
+    };
+    let here = read::dotted(e.path());
+    let read::Fault { kind, message } = e.into_inner();
+    let locator = Locator::new(text);
+    // Where a field is written: its key, or its value; for a field the file lacks (or
+    // one inside a table serde buffered, as for `kind`-tagged tables), the nearest
+    // enclosing entry that is written; the top of the file for the document itself.
+    let place = |field: &str, key: bool| {
+        let mut field = field;
+        loop {
+            let span = if key {
+                locator.span_of(field)
+            } else {
+                locator.value_span_of(field)
+            };
+            if let Some(span) = span {
+                return at(span.start);
+            }
+            match field.rfind(['.', '[']) {
+                Some(i) => field = field.get(..i).unwrap_or(""),
+                None => return at(0),
+            }
+        }
+    };
+    let join = |name: &str| {
+        if here.is_empty() {
+            name.to_owned()
+        } else {
+            format!("{here}.{name}")
+        }
+    };
+    Err(match kind {
+        read::FaultKind::UnknownField(name) => {
+            // serde's path ends at the refused key when serde read it as a key of the
+            // table; inside a buffered (`kind`-tagged) table it ends at the table. A
+            // key that is not written as such (a datetime's private key) is at its value.
+            let below = join(&name);
+            let (field, on_key) = if locator.span_of(&below).is_some() {
+                (below, true)
+            } else {
+                let on_key = here.rsplit('.').next() == Some(name.as_str());
+                (here, on_key)
+            };
+            ScenarioError::UnknownField {
+                at: place(&field, on_key),
+                field,
+                message,
+            }
+        }
+        // Reported at the table that lacks the key (its header, or `{`).
+        read::FaultKind::MissingField(name) => ScenarioError::MissingField {
+            at: place(&here, false),
+            field: join(&name),
+        },
+        // A variant written as a table (`kind = { name = ... }`) is its one key.
+        read::FaultKind::UnknownVariant => match locator.sole_key(&here) {
+            Some(key) => {
+                let field = join(&key);
+                ScenarioError::UnknownVariant {
+                    at: place(&field, true),
+                    field,
+                    message,
+                }
+            }
+            None => ScenarioError::UnknownVariant {
+                at: place(&here, false),
+                field: here,
+                message,
+            },
+        },
+        read::FaultKind::WrongType => ScenarioError::WrongType {
+            at: place(&here, false),
+            field: here,
+            message,
+        },
+        read::FaultKind::BadValue => ScenarioError::BadValue {
+            at: place(&here, false),
+            field: here,
+            message,
+        },
     })
 }
 
@@ -248,55 +308,4 @@ fn field_on_line(text: &str, offset: usize) -> String {
     content
         .split_once('=')
         .map_or(String::new(), |(k, _)| k.trim().to_owned())
-}
-
-/// Text between the first pair of backticks.
-fn backticked(message: &str) -> Option<&str> {
-    let start = message.find('`')? + 1;
-    let len = message.get(start..)?.find('`')?;
-    message.get(start..start + len)
-}
-
-/// Map a serde/toml message to the matching variant.
-fn classify(message: &str, at: Location, path_here: String) -> ScenarioError {
-    let message = message.to_owned();
-    if message.starts_with("unknown field") {
-        let name = backticked(&message).unwrap_or("").to_owned();
-        let field = if path_here.is_empty() {
-            name
-        } else if path_here.ends_with(&name) {
-            path_here
-        } else {
-            format!("{path_here}.{name}")
-        };
-        return ScenarioError::UnknownField { at, field, message };
-    }
-    if message.starts_with("missing field") {
-        let name = backticked(&message).unwrap_or("").to_owned();
-        let field = if path_here.is_empty() {
-            name
-        } else {
-            format!("{path_here}.{name}")
-        };
-        return ScenarioError::MissingField { at, field };
-    }
-    if message.starts_with("unknown variant") {
-        return ScenarioError::UnknownVariant {
-            at,
-            field: path_here,
-            message,
-        };
-    }
-    if message.starts_with("invalid type") {
-        return ScenarioError::WrongType {
-            at,
-            field: path_here,
-            message,
-        };
-    }
-    ScenarioError::BadValue {
-        at,
-        field: path_here,
-        message,
-    }
 }

@@ -1,8 +1,7 @@
-//! Turning byte offsets of a TOML document into `line:column` and dotted key paths.
+//! Turning byte offsets of a TOML document into `line:column`, and key paths into spans.
 //!
-//! toml reports errors with a byte span; a person wants `file:line:col` and the
-//! field (`controller.mu`). The key path is found by walking the spanned document
-//! tree (`toml::de::DeTable`) for the deepest key or value containing the offset.
+//! A person wants `file:line:col` for a field (`controller.mu`); the spanned document
+//! tree (`toml::de::DeTable`) gives the byte span of the key or value at a key path.
 
 use std::ops::Range;
 
@@ -24,7 +23,7 @@ pub(crate) fn line_col(src: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// A parsed, spanned view of the document used to name the field at an offset.
+/// A parsed, spanned view of the document, to find where a field is written.
 pub(crate) struct Locator<'i> {
     root: Option<DeTable<'i>>,
 }
@@ -36,39 +35,63 @@ impl<'i> Locator<'i> {
         Self { root }
     }
 
-    /// Dotted key path (`model.A[1]`) of the deepest key or value containing `offset`.
-    ///
-    /// Returns an empty string when the offset lies outside every key and value
-    /// (for instance at the top of the file).
-    pub(crate) fn path_at(&self, offset: usize) -> String {
-        let mut path = String::new();
-        if let Some(root) = &self.root {
-            walk_table(root, offset, &mut path);
-        }
-        path
-    }
-
     /// Byte span of the key at a dotted path (`controller.terminal.kind`,
     /// `plant.disturbance[0].bound`); for a path ending in an index, the item's span.
     pub(crate) fn span_of(&self, dotted: &str) -> Option<Range<usize>> {
+        self.entry(dotted).map(|(key, value)| key.unwrap_or(value))
+    }
+
+    /// Byte span of the value at a dotted path (for a `[table]`, its header).
+    pub(crate) fn value_span_of(&self, dotted: &str) -> Option<Range<usize>> {
+        self.entry(dotted).map(|(_, value)| value)
+    }
+
+    /// The one key of the table at a dotted path, if it is a table of one entry.
+    pub(crate) fn sole_key(&self, dotted: &str) -> Option<String> {
+        let mut table = self.root.as_ref()?;
+        let mut segments = dotted.split('.').peekable();
+        while let Some(segment) = segments.next() {
+            let (key, indices) = split_indices(segment)?;
+            let (_, mut value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == key)?;
+            for &i in &indices {
+                value = match value.get_ref() {
+                    DeValue::Array(items) => items.get(i)?,
+                    _ => return None,
+                };
+            }
+            table = match value.get_ref() {
+                DeValue::Table(t) => t,
+                _ => return None,
+            };
+            if segments.peek().is_none() {
+                let mut keys = table.keys();
+                return match (keys.next(), keys.next()) {
+                    (Some(only), None) => Some(only.get_ref().to_string()),
+                    _ => None,
+                };
+            }
+        }
+        None
+    }
+
+    /// The key's span (none for a path ending in an index) and the value's span.
+    fn entry(&self, dotted: &str) -> Option<(Option<Range<usize>>, Range<usize>)> {
         let mut table = self.root.as_ref()?;
         let mut segments = dotted.split('.').peekable();
         while let Some(segment) = segments.next() {
             let (key, indices) = split_indices(segment)?;
             let (k, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == key)?;
             let last = segments.peek().is_none();
-            if last && indices.is_empty() {
-                return Some(k.span());
-            }
             let mut value = v;
-            for i in indices {
+            for &i in &indices {
                 value = match value.get_ref() {
                     DeValue::Array(items) => items.get(i)?,
                     _ => return None,
                 };
             }
             if last {
-                return Some(value.span());
+                let key_span = indices.is_empty().then(|| k.span());
+                return Some((key_span, value.span()));
             }
             table = match value.get_ref() {
                 DeValue::Table(t) => t,
@@ -94,76 +117,6 @@ fn split_indices(segment: &str) -> Option<(&str, Vec<usize>)> {
     rest.is_empty().then_some((key, indices))
 }
 
-fn contains(span: &Range<usize>, offset: usize) -> bool {
-    span.start <= offset && offset < span.end.max(span.start + 1)
-}
-
-fn push_key(path: &mut String, key: &str) {
-    if !path.is_empty() {
-        path.push('.');
-    }
-    path.push_str(key);
-}
-
-fn walk_table(table: &DeTable<'_>, offset: usize, path: &mut String) -> bool {
-    for (key, value) in table.iter() {
-        if contains(&key.span(), offset) {
-            push_key(path, key.get_ref());
-            return true;
-        }
-        if contains(&value.span(), offset) {
-            push_key(path, key.get_ref());
-            walk_value(value.get_ref(), offset, path);
-            return true;
-        }
-    }
-    // Standard tables (`[controller]`) have spans that need not cover their
-    // keys; descend into every table value and keep the first hit.
-    for (key, value) in table.iter() {
-        if let DeValue::Table(inner) = value.get_ref() {
-            let mut sub = path.clone();
-            push_key(&mut sub, key.get_ref());
-            if walk_table(inner, offset, &mut sub) {
-                *path = sub;
-                return true;
-            }
-        }
-        if let DeValue::Array(items) = value.get_ref() {
-            // Arrays of tables (`[[plant.disturbance]]`).
-            for (i, item) in items.iter().enumerate() {
-                if let DeValue::Table(inner) = item.get_ref() {
-                    let mut sub = path.clone();
-                    push_key(&mut sub, key.get_ref());
-                    sub.push_str(&format!("[{i}]"));
-                    if contains(&item.span(), offset) || walk_table(inner, offset, &mut sub) {
-                        *path = sub;
-                        return true;
-                    }
-                }
-            }
-        }
-    }
-    false
-}
-
-fn walk_value(value: &DeValue<'_>, offset: usize, path: &mut String) {
-    match value {
-        DeValue::Table(t) => {
-            walk_table(t, offset, path);
-        }
-        DeValue::Array(items) => {
-            for (i, item) in items.iter().enumerate() {
-                if contains(&item.span(), offset) {
-                    path.push_str(&format!("[{i}]"));
-                    walk_value(item.get_ref(), offset, path);
-                    return;
-                }
-            }
-        }
-        _ => {}
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,14 +134,15 @@ mod tests {
     }
 
     #[test]
-    fn path_at_finds_nested_keys_and_array_items() {
+    fn value_span_of_finds_values_and_table_headers() {
         let src = "name = \"x\"\n[model]\nkind = \"linear\"\nA = [[1.0, 2.0], [3.0, 4.0]]\n";
         let loc = Locator::new(src);
-        let offset_kind = src.find("kind").unwrap_or(0);
-        assert_eq!(loc.path_at(offset_kind), "model.kind");
-        let offset_three = src.find("3.0").unwrap_or(0);
-        assert_eq!(loc.path_at(offset_three), "model.A[1][0]");
-        assert_eq!(loc.path_at(1), "name");
+        let span = loc.value_span_of("model.A[1][0]");
+        assert_eq!(span.map(|s| s.start), src.find("3.0"));
+        let span = loc.value_span_of("model.kind");
+        assert_eq!(span.map(|s| s.start), src.find("\"linear"));
+        assert!(loc.value_span_of("model.A[2]").is_none());
+        assert!(loc.value_span_of("").is_none());
     }
 
     #[test]
