@@ -32,9 +32,10 @@ pub fn number_list(s: &str) -> Result<NumberList, String> {
 /// Parses the command line; on an error prints it as one line on stderr and exits
 /// with code 2 (help and version requests print as usual and exit 0).
 pub fn parse_or_exit<P: clap::Parser>(program: &str) -> P {
+    use clap::error::ErrorKind;
     match P::try_parse() {
         Ok(parsed) => parsed,
-        Err(e) if !e.use_stderr() => {
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
             let _ = e.print();
             std::process::exit(0);
         }
@@ -45,23 +46,69 @@ pub fn parse_or_exit<P: clap::Parser>(program: &str) -> P {
     }
 }
 
-/// A clap error as one line: its first paragraph (the message and, for missing
-/// arguments, the indented list of them), without the usage and help hints.
+/// A clap error as one line, built from its kind and the context clap attaches (the
+/// argument, the value, the accepted values, the validator's message): clap's rendered
+/// text is laid out for a terminal, with usage and tips, and is not parsed back.
 fn one_line(e: &clap::Error) -> String {
-    if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-        return "a subcommand is required".to_owned();
+    use clap::error::{ContextKind, ErrorKind};
+    let get = |kind| e.get(kind).map(ToString::to_string).unwrap_or_default();
+    let arg = get(ContextKind::InvalidArg);
+    let value = get(ContextKind::InvalidValue);
+    let mut line = match e.kind() {
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => {
+            return "a subcommand is required".to_owned();
+        }
+        ErrorKind::UnknownArgument => format!("unexpected argument '{arg}' found"),
+        ErrorKind::InvalidSubcommand => format!(
+            "unrecognized subcommand '{}'",
+            get(ContextKind::InvalidSubcommand)
+        ),
+        ErrorKind::InvalidValue if value.is_empty() => {
+            format!("a value is required for '{arg}' but none was supplied")
+        }
+        ErrorKind::InvalidValue => format!("invalid value '{value}' for '{arg}'"),
+        ErrorKind::ValueValidation => {
+            let why = std::error::Error::source(e).map_or_else(String::new, |s| format!(": {s}"));
+            format!("invalid value '{value}' for '{arg}'{why}")
+        }
+        ErrorKind::MissingRequiredArgument => {
+            format!("the following required arguments were not provided: {arg}")
+        }
+        ErrorKind::ArgumentConflict => format!(
+            "the argument '{arg}' cannot be used with '{}'",
+            get(ContextKind::PriorArg)
+        ),
+        ErrorKind::NoEquals => format!("equal sign is needed when assigning values to '{arg}'"),
+        ErrorKind::TooManyValues => format!("unexpected value '{value}' for '{arg}' found"),
+        ErrorKind::TooFewValues | ErrorKind::WrongNumberOfValues => {
+            format!("wrong number of values for '{arg}'")
+        }
+        ErrorKind::UnexpectedMultipleUsage => {
+            format!("the argument '{arg}' cannot be used multiple times")
+        }
+        // The kind's own description ("invalid UTF-8 was detected in one or more
+        // arguments", ...), with the argument when clap names one.
+        kind => {
+            let what = kind.as_str().unwrap_or("invalid arguments").to_owned();
+            if arg.is_empty() {
+                what
+            } else {
+                format!("{what}: '{arg}'")
+            }
+        }
+    };
+    for (hint, kind) in [
+        ("possible values", ContextKind::ValidValue),
+        ("did you mean", ContextKind::SuggestedValue),
+        ("did you mean", ContextKind::SuggestedArg),
+        ("did you mean", ContextKind::SuggestedSubcommand),
+    ] {
+        let text = get(kind);
+        if !text.is_empty() {
+            line.push_str(&format!(" ({hint}: {text})"));
+        }
     }
-    let text = e.render().to_string();
-    let paragraph: Vec<&str> = text
-        .lines()
-        .skip_while(|l| l.trim().is_empty())
-        .take_while(|l| !l.trim().is_empty())
-        .map(str::trim)
-        .collect();
-    if paragraph.is_empty() {
-        return "invalid arguments".to_owned();
-    }
-    paragraph.join(" ").trim_start_matches("error: ").to_owned()
+    line
 }
 
 /// Parses a strictly positive, finite number (a sample time).
@@ -295,6 +342,64 @@ fn parse_finite(s: &str) -> Result<f64, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A small command with one of each argument shape the binaries use.
+    #[derive(Debug, clap::Parser)]
+    #[command(name = "t", version)]
+    struct Cli {
+        #[arg(long, value_parser = positive)]
+        dt: Option<f64>,
+        #[arg(long, value_enum)]
+        role: Option<Role>,
+        #[arg(long, required = true)]
+        run_id: Option<String>,
+        #[arg(long)]
+        out: Option<String>,
+    }
+
+    #[derive(Debug, Clone, clap::ValueEnum)]
+    enum Role {
+        Plant,
+        Controller,
+    }
+
+    fn message(args: &[&str]) -> String {
+        use clap::Parser;
+        let mut argv = vec!["t", "--run-id", "x"];
+        if args.first() == Some(&"--no-run-id") {
+            argv.truncate(1);
+        } else {
+            argv.extend_from_slice(args);
+        }
+        match Cli::try_parse_from(argv) {
+            Ok(cli) => panic!("parsed {cli:?}"),
+            Err(e) => one_line(&e),
+        }
+    }
+
+    #[test]
+    fn clap_errors_are_one_line_naming_the_argument() {
+        assert_eq!(message(&["--bogus"]), "unexpected argument '--bogus' found");
+        assert_eq!(
+            message(&["--dt", "0"]),
+            "invalid value '0' for '--dt <DT>': must be > 0, got 0"
+        );
+        assert_eq!(
+            message(&["--role", "x"]),
+            "invalid value 'x' for '--role <ROLE>' (possible values: plant, controller)"
+        );
+        assert_eq!(
+            message(&["--out"]),
+            "a value is required for '--out <OUT>' but none was supplied"
+        );
+        assert_eq!(
+            message(&["--no-run-id"]),
+            "the following required arguments were not provided: --run-id <RUN_ID>"
+        );
+        for args in [&["--bogus"][..], &["--dt", "x"], &["--role", "x"]] {
+            assert!(!message(args).contains('\n'), "{args:?}");
+        }
+    }
 
     #[test]
     fn parses_name_value_and_rejects_faults() {

@@ -1,5 +1,6 @@
-//! Running a shard's runs on worker threads: each finished run is journaled at once, a
-//! progress bar counts them, and SIGINT/SIGTERM stops the campaign between runs.
+//! Running a shard's runs on a pool of worker threads (rayon): each finished run is
+//! journaled at once, a progress bar counts them, and SIGINT/SIGTERM stops the campaign
+//! between runs.
 //!
 //! Signals are latched by iceoryx2's handler, the one `sim-loop` and the IPC endpoints
 //! use: it is installed before the first run, and the main thread polls it while it waits
@@ -8,8 +9,9 @@
 //! state outside the process to clean up).
 
 use std::io::IsTerminal;
+use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -32,8 +34,14 @@ fn signalled() -> Option<Stop> {
     crate::supervise::take_interrupt()
 }
 
-/// Runs the runs `todo` (indices into the plan) on `jobs` threads; every finished row goes
-/// to `journal` and into `rows`. Returns the signal that stopped it, if one did.
+/// Runs the runs `todo` (indices into the plan) on a pool of `jobs` threads; every
+/// finished row goes to `journal` and into `rows`. Returns the signal that stopped it, if
+/// one did.
+///
+/// Each run is one task of the pool, queued in run order (first in, first out), so the
+/// runs start in run order whatever the number of threads; rows arrive in the order the
+/// runs finish, and the caller sorts them by run. A run that panics is a row with its
+/// error like a run that aborts: every run handed out comes back as a row.
 pub fn run_shard(
     plan: &Arc<Plan>,
     todo: Vec<u64>,
@@ -43,57 +51,56 @@ pub fn run_shard(
     shard_runs: u64,
 ) -> anyhow::Result<Option<Stop>> {
     let progress = progress_bar(shard_runs, rows);
-    let todo = Arc::new(todo);
-    let next = Arc::new(AtomicUsize::new(0));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.clamp(1, todo.len().max(1)))
+        .thread_name(|i| format!("campaign-{i}"))
+        .build()?;
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = mpsc::channel::<CampaignRun>();
-    for _ in 0..jobs.clamp(1, todo.len().max(1)) {
-        let (plan, todo, next, stop, tx) = (
-            Arc::clone(plan),
-            Arc::clone(&todo),
-            Arc::clone(&next),
-            Arc::clone(&stop),
-            tx.clone(),
-        );
-        // Detached, not scoped: on a signal the main thread returns without waiting for
-        // the runs in flight.
-        std::thread::spawn(move || {
-            while !stop.load(Ordering::Relaxed) {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&run) = todo.get(i) else { break };
-                if tx.send(one_run(&plan, run)).is_err() {
-                    break;
-                }
+    for run in todo {
+        let (plan, stop, tx) = (Arc::clone(plan), Arc::clone(&stop), tx.clone());
+        pool.spawn_fifo(move || {
+            if !stop.load(Ordering::Relaxed) {
+                let _ = tx.send(guarded_run(&plan, run));
             }
         });
     }
     drop(tx);
+    // On a signal the pool is dropped without waiting: the runs in flight are abandoned
+    // with the process, and the queued ones see `stop` and return at once.
     let mut passed = rows.iter().filter(|r| r.passed).count();
     let outcome = loop {
         if let Some(sig) = signalled() {
-            stop.store(true, Ordering::Relaxed);
-            break Some(sig);
+            break Ok(Some(sig));
         }
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(row) => {
-                journal.append(&row)?;
+                if let Err(e) = journal.append(&row) {
+                    break Err(e);
+                }
                 passed += usize::from(row.passed);
                 rows.push(row);
                 progress.inc(1);
                 progress.set_message(format!("{passed} passed"));
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
-            Err(mpsc::RecvTimeoutError::Disconnected) => break None,
+            Err(mpsc::RecvTimeoutError::Disconnected) => break Ok(None),
         }
     };
+    stop.store(true, Ordering::Relaxed);
     progress.finish_and_clear();
-    Ok(outcome)
+    outcome
 }
 
 /// A bar on stderr when it is a terminal (runs done, passed, ETA); nothing otherwise, so
 /// that logs and CI output get no control characters.
 fn progress_bar(total: u64, done: &[CampaignRun]) -> ProgressBar {
-    let bar = if std::io::stderr().is_terminal() {
+    bar_on(std::io::stderr().is_terminal(), total, done)
+}
+
+/// The bar, drawn on stderr only when `terminal`; hidden bars draw nothing at all.
+fn bar_on(terminal: bool, total: u64, done: &[CampaignRun]) -> ProgressBar {
+    let bar = if terminal {
         ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr())
     } else {
         ProgressBar::hidden()
@@ -111,19 +118,38 @@ fn progress_bar(total: u64, done: &[CampaignRun]) -> ProgressBar {
     bar
 }
 
-/// One closed loop, in process; an aborted run is a row with its error.
-fn one_run(plan: &Plan, run: u64) -> CampaignRun {
+/// [`one_run`], with a panic in it made an aborted row: a panic is a fault of this
+/// program, but the campaign still accounts for the run (and the pool's thread lives on).
+fn guarded_run(plan: &Plan, run: u64) -> CampaignRun {
+    std::panic::catch_unwind(AssertUnwindSafe(|| one_run(plan, run))).unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_owned())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".to_owned());
+        aborted(plan, run, &format!("panicked: {what}"))
+    })
+}
+
+/// The row of a run that aborted with `text`.
+fn aborted(plan: &Plan, run: u64, text: &str) -> CampaignRun {
     let (value, seed) = plan.at(run);
-    let value = value.unwrap_or(seed as f64);
-    let aborted = |text: &str| CampaignRun {
+    CampaignRun {
         run: Some(run),
-        value,
+        value: value.unwrap_or(seed as f64),
         seed: Some(seed),
         passed: false,
         failures: vec![format!("the run aborted: {}", one_line(text))],
         error: Some(one_line(text)),
         ..CampaignRun::default()
-    };
+    }
+}
+
+/// One closed loop, in process; an aborted run is a row with its error.
+fn one_run(plan: &Plan, run: u64) -> CampaignRun {
+    let (value, seed) = plan.at(run);
+    let value = value.unwrap_or(seed as f64);
+    let aborted = |text: &str| aborted(plan, run, text);
     let scenario = match plan.scenario(run) {
         Ok(s) => s,
         Err(e) => return aborted(&e),
@@ -168,4 +194,22 @@ fn one_line(s: &str) -> String {
         .filter(|l| !l.is_empty())
         .collect::<Vec<_>>()
         .join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_a_terminal_the_bar_is_hidden() {
+        let done = [CampaignRun {
+            passed: true,
+            ..CampaignRun::default()
+        }];
+        let bar = bar_on(false, 4, &done);
+        assert!(bar.is_hidden());
+        // Hidden, it still counts (the count is not drawn, but kept).
+        bar.inc(1);
+        assert_eq!(bar.position(), 2);
+    }
 }

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
 use feasible_vocab::{Campaign, CampaignRun};
+use serde::Serialize;
 
 use crate::exit::Failure;
 
@@ -49,56 +50,105 @@ pub const PNG: &str = "campaign.png";
 /// The journal of finished runs.
 pub const JOURNAL: &str = "runs.jsonl";
 
-/// The CSV header line (with its newline).
-pub fn csv_header() -> String {
-    let mut out = CSV_COLUMNS.join(",");
-    out.push('\n');
-    out
+/// One `campaign.csv` row, the cells of [`CSV_COLUMNS`] in order (the CSV writer
+/// quotes a cell only when it holds a comma, a quote or a line break).
+///
+/// Numbers are printed in their shortest exact form (Rust's `Display`, which the
+/// writer's own float format is not: it would print `1.0` and `1e-5` for `1` and
+/// `0.00001`), so a row is the same on any machine that computed the same run.
+#[derive(Serialize)]
+struct CsvRow<'a> {
+    run: Option<u64>,
+    #[serde(serialize_with = "shortest")]
+    value: f64,
+    seed: Option<u64>,
+    passed: bool,
+    #[serde(serialize_with = "shortest_or_empty")]
+    entered_w_s: Option<f64>,
+    #[serde(serialize_with = "shortest_or_empty")]
+    max_state_violation: Option<f64>,
+    #[serde(serialize_with = "shortest_or_empty")]
+    max_input_violation: Option<f64>,
+    local: u64,
+    warm_start: u64,
+    recomputed: u64,
+    restarted: u64,
+    failed: u64,
+    failure_count: Option<u64>,
+    #[serde(serialize_with = "shortest_or_empty")]
+    final_state_norm: Option<f64>,
+    failed_expectations: String,
+    error: &'a str,
 }
 
-/// One run as a CSV line (with its newline): empty cells for missing numbers, text quoted.
-/// Numbers are printed in their shortest exact form, so a row is the same on any machine
-/// that computed the same run.
-pub fn csv_row(r: &CampaignRun) -> String {
-    let num = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
-    let cells = [
-        r.run.map_or_else(String::new, |n| n.to_string()),
-        format!("{}", r.value),
-        r.seed.map_or_else(String::new, |s| s.to_string()),
-        r.passed.to_string(),
-        num(r.entered_w_s),
-        num(r.max_state_violation),
-        num(r.max_input_violation),
-        r.counts.local.to_string(),
-        r.counts.warm_start.to_string(),
-        r.counts.recomputed.to_string(),
-        r.counts.restarted.to_string(),
-        r.counts.failed.to_string(),
-        r.failure_count.map_or_else(String::new, |n| n.to_string()),
-        num(r.final_state_norm),
-        quote(&r.failures.join("; ")),
-        quote(r.error.as_deref().unwrap_or("")),
-    ];
-    let mut line = cells.join(",");
-    line.push('\n');
-    line
+impl<'a> CsvRow<'a> {
+    fn of(r: &'a CampaignRun) -> Self {
+        CsvRow {
+            run: r.run,
+            value: r.value,
+            seed: r.seed,
+            passed: r.passed,
+            entered_w_s: r.entered_w_s,
+            max_state_violation: r.max_state_violation,
+            max_input_violation: r.max_input_violation,
+            local: r.counts.local,
+            warm_start: r.counts.warm_start,
+            recomputed: r.counts.recomputed,
+            restarted: r.counts.restarted,
+            failed: r.counts.failed,
+            failure_count: r.failure_count,
+            final_state_norm: r.final_state_norm,
+            failed_expectations: r.failures.join("; "),
+            error: r.error.as_deref().unwrap_or(""),
+        }
+    }
+}
+
+fn shortest<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.collect_str(v)
+}
+
+/// A missing number is an empty cell.
+fn shortest_or_empty<S: serde::Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(v) => s.collect_str(v),
+        None => s.serialize_none(),
+    }
+}
+
+/// Header and rows are written explicitly (no header inferred from the first row), so
+/// that a campaign without rows still gets its header.
+fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new().has_headers(false).from_writer(w)
+}
+
+fn csv_text(header: bool, rows: &[CampaignRun]) -> anyhow::Result<String> {
+    let mut w = csv_writer(Vec::new());
+    if header {
+        w.write_record(CSV_COLUMNS)?;
+    }
+    for r in rows {
+        w.serialize(CsvRow::of(r))?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| anyhow!("cannot write the CSV: {}", e.error()))?;
+    Ok(String::from_utf8(bytes)?)
+}
+
+/// The CSV header line (with its newline).
+pub fn csv_header() -> anyhow::Result<String> {
+    csv_text(true, &[])
+}
+
+/// One run as a CSV line (with its newline): empty cells for missing numbers.
+pub fn csv_row(r: &CampaignRun) -> anyhow::Result<String> {
+    csv_text(false, std::slice::from_ref(r))
 }
 
 /// The campaign as CSV: a header of [`CSV_COLUMNS`], one row per run in the order given.
-pub fn csv(c: &Campaign) -> String {
-    let mut out = csv_header();
-    for r in &c.runs {
-        out.push_str(&csv_row(r));
-    }
-    out
-}
-
-fn quote(s: &str) -> String {
-    if s.is_empty() {
-        String::new()
-    } else {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    }
+pub fn csv(c: &Campaign) -> anyhow::Result<String> {
+    csv_text(true, &c.runs)
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
@@ -118,7 +168,8 @@ fn tmp_name(path: &Path) -> PathBuf {
 /// order) into `dir`; returns their paths.
 pub fn write_results(dir: &Path, c: &Campaign, size: (u32, u32)) -> Result<[PathBuf; 3], Failure> {
     let csv_path = dir.join(CSV);
-    write_atomic(&csv_path, csv(c).as_bytes()).map_err(Failure::aborted)?;
+    let text = csv(c).map_err(Failure::aborted)?;
+    write_atomic(&csv_path, text.as_bytes()).map_err(Failure::aborted)?;
     let json_path = dir.join(JSON);
     let text = serde_json::to_string_pretty(c).map_err(Failure::aborted)? + "\n";
     write_atomic(&json_path, text.as_bytes()).map_err(Failure::aborted)?;
@@ -151,12 +202,11 @@ impl Journal {
         let jsonl_path = dir.join(JOURNAL);
         let csv_path = dir.join(CSV);
         let mut lines = String::new();
-        let mut csv = csv_header();
         for r in kept {
             lines.push_str(&serde_json::to_string(r)?);
             lines.push('\n');
-            csv.push_str(&csv_row(r));
         }
+        let csv = csv_text(true, kept)?;
         write_atomic(&jsonl_path, lines.as_bytes())?;
         write_atomic(&csv_path, csv.as_bytes())?;
         let open = |p: &Path| {
@@ -181,8 +231,9 @@ impl Journal {
             .write_all(line.as_bytes())
             .and_then(|()| self.jsonl.flush())
             .with_context(|| format!("{}: cannot append", self.jsonl_path.display()))?;
+        let row = csv_row(r)?;
         self.csv
-            .write_all(csv_row(r).as_bytes())
+            .write_all(row.as_bytes())
             .and_then(|()| self.csv.flush())
             .with_context(|| format!("{}: cannot append", self.csv_path.display()))
     }
@@ -365,7 +416,31 @@ mod tests {
         assert!(part.ends_with(",\"partial\":true}"), "{part}");
         let back: Campaign = serde_json::from_str(&part).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(back, c);
-        assert_eq!(csv(&c), format!("{}{}", csv_header(), csv_row(&c.runs[0])));
-        assert!(csv_row(&c.runs[0]).starts_with("4,0.4,4,true,"));
+        let ok = |r: anyhow::Result<String>| r.unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            ok(csv(&c)),
+            format!("{}{}", ok(csv_header()), ok(csv_row(&c.runs[0])))
+        );
+        assert!(ok(csv_row(&c.runs[0])).starts_with("4,0.4,4,true,"));
+    }
+
+    #[test]
+    fn the_row_fields_are_the_columns_and_numbers_print_shortest() {
+        // The header is written from CSV_COLUMNS; the row struct must name the same
+        // columns in the same order.
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut r = row(2, &["plain text", "with, comma"]);
+        r.value = 1.0;
+        r.entered_w_s = Some(0.00001);
+        w.serialize(CsvRow::of(&r))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let bytes = w.into_inner().unwrap_or_else(|e| panic!("{}", e.error()));
+        let text = String::from_utf8(bytes).unwrap_or_else(|e| panic!("{e}"));
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], CSV_COLUMNS.join(","));
+        assert_eq!(
+            lines[1],
+            "2,1,2,false,0.00001,,,0,0,0,0,0,,0.3333333333333333,\"plain text; with, comma\","
+        );
     }
 }
