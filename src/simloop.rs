@@ -11,8 +11,11 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
-use feasible_ipc::RunSpec;
-use feasible_runner::{PlantReport, RunError, RunOptions, default_timeouts};
+use feasible_ipc::{Role, RunSpec};
+use feasible_runner::{
+    Handover, Launch, PlantReport, RunError, RunOptions, SupervisedRun, default_timeouts,
+    supervise_run,
+};
 use feasible_scenario::{RunSummary, Scenario};
 
 use crate::exit::{ABORTED, BAD_INPUT, EXPECTATIONS_FAILED, Failure, OK};
@@ -334,6 +337,9 @@ struct Outcome {
     plant: Option<PlantReport>,
 }
 
+/// Runs the three roles as processes of this executable (`feasible_runner::supervisor`
+/// starts and watches them), writes the summary (`--summary-json`) and turns what
+/// happened into an outcome or a failure with its exit code.
 fn run_processes(
     a: &SimLoopArgs,
     (spec, private): (&RunSpec, TempDir),
@@ -341,188 +347,104 @@ fn run_processes(
     scenario_path: &Path,
     recording: &Path,
 ) -> Result<Outcome, Failure> {
-    // Ctrl-C is latched (iceoryx2's handler) instead of killing the supervisor: the roles
-    // receive it too, stop cleanly, and the recorder finishes the file.
-    let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
-    let run_id = spec.run_id().to_owned();
-    // Shared memory left by a killed run (every role SIGKILLed) belongs to dead nodes:
-    // remove it before the roles start (each role's endpoint does it again).
-    match feasible_ipc::cleanup_stale_resources(spec.config()) {
-        Ok(r) if r.cleaned > 0 || r.failed > 0 => eprintln!(
-            "sim-loop: removed the shared memory of {} dead iceoryx2 node(s) left by a killed \
-             run{}",
-            r.cleaned,
-            if r.failed > 0 {
-                format!(" ({} could not be removed)", r.failed)
-            } else {
-                String::new()
-            }
-        ),
-        Ok(_) => {}
-        Err(e) => eprintln!("sim-loop: cannot clean stale iceoryx2 resources: {e}"),
-    }
     let exe = std::env::current_exe()
         .context("cannot find the sim-loop executable to start the roles")
         .map_err(Failure::aborted)?;
+    let command = |role: Role, handover: &Handover| {
+        role_command(a, (&exe, spec), scenario_path, recording, role, handover)
+    };
     // The roles' hand-over files live in the run's own folder (claimed at the start),
     // removed with it.
-    let summary_path = private.0.join("summary.json");
-    let report_path = private.0.join("plant.json");
-    let role = |name: &str| {
-        let mut c = Command::new(&exe);
-        c.arg(scenario_path)
-            .args(["--role", name, "--run-id", &run_id]);
-        if let Some(d) = a.duration {
-            c.arg("--duration").arg(d.to_string());
-        }
-        if a.realtime {
-            c.arg("--realtime");
-        }
-        c
+    let launch = Launch {
+        spec,
+        scenario,
+        private: &private.0,
+        recording,
+        realtime: a.realtime,
+        restart_controller: a.restart_controller.unwrap_or(0),
     };
-    let mut plant = role("plant");
-    plant.arg("--plant-report").arg(&report_path);
-    let controller_role = || {
-        let mut c = role("controller");
-        if let Some(t) = &a.trace {
-            c.arg("--trace").arg(t);
-        }
-        c
-    };
-    let controller = controller_role();
-    let mut recorder = role("recorder");
-    recorder
-        .arg("--record")
-        .arg(recording)
-        .arg("--summary-json")
-        .arg(&summary_path);
-    let mut roles = Vec::with_capacity(3);
-    for (name, cmd) in [
-        ("recorder", recorder),
-        ("controller", controller),
-        ("plant", plant),
-    ] {
-        match supervise::spawn(name, cmd) {
-            Ok(r) => roles.push(r),
-            Err(e) => {
-                return Err(Failure::aborted(
-                    anyhow!(e).context(format!("cannot start the {name} role")),
-                ));
-            }
-        }
-    }
-    // A generous wall-clock bound: the connect timeout plus 30x the simulated duration.
-    let overall = Duration::from_secs(90) + Duration::from_secs_f64(30.0 * scenario.duration_s);
-    // Who keeps going when a role fails: without the recorder, plant and controller run
-    // to the end (the recorder is never on the control path); in real time, without the
-    // controller, the plant runs to the end on its fallback. Otherwise the survivors get
-    // one second to notice the lost peer themselves.
-    let realtime = a.realtime;
-    let grace = move |failed: &str| match failed {
-        "recorder" => overall,
-        "controller" if realtime => overall,
-        _ => Duration::from_secs(1),
-    };
-    let mut restarts_left = a.restart_controller.unwrap_or(0);
-    let mut restart = |failed: &str| {
-        if failed != "controller" || restarts_left == 0 {
-            return None;
-        }
-        restarts_left -= 1;
-        eprintln!(
-            "sim-loop: the controller died; starting it again ({restarts_left} restart(s) left)"
-        );
-        Some(controller_role())
-    };
-    let (outcomes, interrupt) = supervise::wait_all(roles, overall, &grace, &mut restart);
-    let ctrl_c = interrupt.is_some();
-    let plant_report = PlantReport::read(&report_path).ok();
-    // A controller that died is a survived fault, not a failure, when a restarted
-    // controller joined and the plant finished with it (the plant's report counts the
-    // restart; a controller still lost at the end makes the plant role fail).
-    let plant_ok = outcomes.iter().any(|o| o.name == "plant" && o.success());
-    let survived = plant_ok
-        && plant_report
-            .as_ref()
-            .is_some_and(|r| r.controller_restarts > 0);
-    let failed: Vec<&supervise::RoleOutcome> = outcomes
-        .iter()
-        .filter(|o| {
-            let survived_fault = o.replaced || (survived && o.name == "controller");
-            !o.success() && !survived_fault
-        })
-        .collect();
-    let _ = std::fs::remove_file(&report_path);
-    let recorder_lost = failed.iter().any(|o| o.name == "recorder");
-    let summary_text = std::fs::read_to_string(&summary_path);
-    let _ = std::fs::remove_file(&summary_path);
-    let mut summary_value: Result<serde_json::Value, String> = match &summary_text {
-        Ok(t) => serde_json::from_str::<serde_json::Value>(t)
-            .map_err(|e| format!("cannot read the summary {}: {e}", summary_path.display())),
-        Err(e) => Err(format!(
-            "the recorder wrote no summary {}: {e}",
-            summary_path.display()
-        )),
-    };
-    let summary_from_recorder = summary_value.is_ok();
-    if recorder_lost && summary_value.is_err() {
-        // What is known without the recorder: the plant's side.
-        summary_value = Ok(serde_json::json!({
-            "scenario": scenario.name,
-            "steps": plant_report.as_ref().map_or(0, |r| r.steps),
-            "duration_s": plant_report.as_ref().map_or(0.0, |r| r.steps as f64 * scenario.controller.dt),
-            "plant": scenario.plant.kind.as_str(),
-            "recording": recording,
-        }));
-    }
-    if let Ok(serde_json::Value::Object(o)) = &mut summary_value {
-        if let Some(signal) = interrupt {
-            o.insert("interrupted".into(), serde_json::Value::from(signal.name()));
-        }
-        if recorder_lost {
-            o.insert("recorder_lost".into(), serde_json::Value::Bool(true));
-        }
-        if let Some(r) = plant_report.as_ref().filter(|r| r.realtime)
-            && let Ok(serde_json::Value::Object(extra)) = serde_json::to_value(r)
-        {
-            for (k, v) in extra {
-                if k != "steps" {
-                    o.insert(k, v);
-                }
-            }
-        }
-    }
+    let run = supervise_run(&launch, &command).map_err(|e| Failure::aborted(anyhow!(e)))?;
+    let ctrl_c = run.interrupt.is_some();
     let mut write_failed: Option<anyhow::Error> = None;
-    if let (Some(p), Ok(v)) = (&a.summary_json, &summary_value) {
-        let text = serde_json::to_string_pretty(v).unwrap_or_default();
-        if let Err(e) = std::fs::write(p, text + "\n") {
+    if let (Some(p), Ok(s)) = (&a.summary_json, &run.summary) {
+        let written = s
+            .to_json()
+            .map_err(std::io::Error::other)
+            .and_then(|text| std::fs::write(p, text + "\n"));
+        if let Err(e) = written {
             write_failed = Some(anyhow!("cannot write the summary {}: {e}", p.display()));
         }
     }
-    let summary = summary_value.and_then(|v| {
-        serde_json::from_value::<RunSummary>(v)
-            .map_err(|e| format!("cannot read the recorder's summary: {e}"))
-    });
-    if let Some(e) = write_failed.filter(|_| failed.is_empty() && !ctrl_c) {
-        if let Ok(s) = &summary {
+    if let Some(e) = write_failed.filter(|_| run.failed.is_empty() && !ctrl_c) {
+        if let Ok(s) = run.recorded() {
             print_summary(s, Duration::ZERO);
         }
         return Err(Failure::aborted(e));
     }
-    if failed.is_empty() && !ctrl_c {
-        return summary
-            .map(|summary| Outcome {
-                summary,
-                plant: plant_report,
-            })
-            .map_err(|e| Failure::aborted(anyhow!(e)));
+    if run.failed.is_empty() && !ctrl_c {
+        let summary = run.recorded().map_err(|e| Failure::aborted(anyhow!(e)))?;
+        return Ok(Outcome {
+            summary: summary.clone(),
+            plant: run.plant,
+        });
     }
-    if let Ok(s) = &summary {
+    if let Ok(s) = run.recorded() {
         print_summary(s, Duration::ZERO);
     }
-    print_plant(&plant_report);
+    print_plant(&run.plant);
+    Err(run_aborted(&run, scenario, scenario_path, recording))
+}
+
+/// The command line of one role: this executable with the scenario, `--role`, the run's
+/// id, the options the roles share and the role's own outputs.
+fn role_command(
+    a: &SimLoopArgs,
+    (exe, spec): (&Path, &RunSpec),
+    scenario_path: &Path,
+    recording: &Path,
+    role: Role,
+    handover: &Handover,
+) -> Command {
+    let mut c = Command::new(exe);
+    c.arg(scenario_path)
+        .args(["--role", role.as_str(), "--run-id", spec.run_id()]);
+    if let Some(d) = a.duration {
+        c.arg("--duration").arg(d.to_string());
+    }
+    if a.realtime {
+        c.arg("--realtime");
+    }
+    match role {
+        Role::Plant => {
+            c.arg("--plant-report").arg(&handover.plant_report);
+        }
+        Role::Controller => {
+            if let Some(t) = &a.trace {
+                c.arg("--trace").arg(t);
+            }
+        }
+        Role::Recorder => {
+            c.arg("--record")
+                .arg(recording)
+                .arg("--summary-json")
+                .arg(&handover.summary);
+        }
+    }
+    c
+}
+
+/// The failure of a run whose roles did not all succeed, or that was interrupted: bad
+/// input when a role rejected the scenario, else an abort (or the signal's exit code)
+/// naming what happened, the role that failed first, and the recording.
+fn run_aborted(
+    run: &SupervisedRun,
+    scenario: &Scenario,
+    scenario_path: &Path,
+    recording: &Path,
+) -> Failure {
+    let failed = &run.failed;
     if failed.iter().any(|o| o.code == Some(i32::from(BAD_INPUT))) {
-        return Err(Failure::bad_input(anyhow!(
+        return Failure::bad_input(anyhow!(
             "{}: rejected by the {} role (see its message above)",
             scenario_path.display(),
             failed
@@ -530,7 +452,7 @@ fn run_processes(
                 .map(|o| o.name)
                 .collect::<Vec<_>>()
                 .join(" and ")
-        )));
+        ));
     }
     let mut why: Vec<String> = failed
         .iter()
@@ -540,18 +462,18 @@ fn run_processes(
             (false, None) => format!("the {} role was killed by a signal", o.name),
         })
         .collect();
-    if recorder_lost {
-        let steps = plant_report.as_ref().map_or(0, |r| r.steps);
+    if run.recorder_lost {
+        let steps = run.plant.as_ref().map_or(0, |r| r.steps);
         eprintln!(
             "sim-loop: the recorder was lost: the recording {} is cut short{}; control {} \
              ({steps} of {} steps)",
             recording.display(),
-            if summary_from_recorder {
+            if run.summary_from_recorder {
                 ", and the summary covers only the steps it recorded"
             } else {
                 " and the summary has no step data"
             },
-            if plant_ok {
+            if run.plant_ok {
                 "ran to the end"
             } else {
                 "did not finish"
@@ -570,18 +492,20 @@ fn run_processes(
         .find(|o| o.code.is_none() && !o.killed)
         .or(failed.first())
         .map_or("run", |o| o.name);
-    let reason = match interrupt {
+    let reason = match run.interrupt {
         Some(signal) if why.is_empty() => format!("interrupted by {}", signal.name()),
         Some(signal) => format!("interrupted by {}: {}", signal.name(), why.join("; ")),
         None => why.join("; "),
     };
-    Err(Failure {
-        code: interrupt.map_or(ABORTED, supervise::Interrupt::exit_code),
+    Failure {
+        code: run
+            .interrupt
+            .map_or(ABORTED, supervise::Interrupt::exit_code),
         error: anyhow!(
             "run aborted ({first} first): {reason}; recording: {}",
             recording.display()
         ),
-    })
+    }
 }
 
 /// Prints the plant's real-time figures (nothing for lockstep runs).

@@ -132,6 +132,14 @@ pub enum RunError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A role process could not be started (the supervisor's `spawn`).
+    #[error("cannot start the {role} role")]
+    Spawn {
+        /// The role.
+        role: &'static str,
+        /// Why the process did not start.
+        source: std::io::Error,
+    },
 }
 
 impl RunError {

@@ -45,6 +45,7 @@ mod realtime;
 mod roles;
 mod setup;
 mod sink;
+pub mod supervisor;
 mod trace;
 
 pub use error::RunError;
@@ -65,4 +66,7 @@ pub use setup::{
     ORIGIN_TOLERANCE, build_controller, build_terminal, terminal_level,
 };
 pub use sink::{RunSink, SinkStep, robot_visual, run_meta};
+pub use supervisor::{
+    Handover, Launch, RoleCommand, SupervisedRun, SupervisedSummary, supervise_run,
+};
 pub use trace::{TraceWriter, report_record, with_joints};
