@@ -14,7 +14,9 @@
 //! ```sh
 //! cargo run --release -p feasible-ocp --example recompute -- 1000
 //! # instructions per solve, independent of the load (no clarabel with `--ours`):
-//! valgrind --tool=callgrind target/release/examples/recompute 200 --ours
+//! # (`--only accept` or `--only full` runs one of the two timed loops)
+//! valgrind --tool=callgrind --toggle-collect='*timed*' \
+//!     target/release/examples/recompute 200 --ours --only accept
 //! ```
 #![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs)]
 
@@ -170,14 +172,17 @@ fn main() {
         .filter(|c| model.feasible(&c.x0, &c.guess, c.bound, &mut xs))
         .count();
     println!("shifted plans already passing the test: {start_feasible}");
-    timed(
-        &model,
-        &cases,
-        settings,
-        true,
-        "solve_until(first accepted)",
-    );
-    timed(&model, &cases, settings, false, "solve to convergence");
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .map(String::as_str);
+    if only.is_none_or(|o| o == "accept") {
+        timed(&model, &cases, settings, true, "solve_until(first accepted)");
+    }
+    if only.is_none_or(|o| o == "full") {
+        timed(&model, &cases, settings, false, "solve to convergence");
+    }
     if ours_only {
         return;
     }
