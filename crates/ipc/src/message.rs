@@ -76,7 +76,7 @@ pub struct State {
     pub n_params: u32,
     /// Explicit padding (kept zero) so the layout has no implicit holes.
     pub reserved: u32,
-    /// Current values of the scenario's scheduled parameters `alpha(t)`.
+    /// Current values of the scenario's scheduled parameters `p(t)`.
     pub params: [f64; MAX_JOINTS],
     /// The input the plant applied over the previous step (mean over its integration
     /// steps; `n` entries). Lockstep: the control of the previous step; real time: the

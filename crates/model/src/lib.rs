@@ -10,7 +10,7 @@
 //!
 //! with `B` the symmetric positive definite mass matrix, `C qd` the Coriolis and
 //! centrifugal effort, `h = g(q)` gravity (`-9.81` m/s² along world `z`), `f`
-//! viscous damping plus (smoothed) Coulomb friction, and `alpha(t)` the
+//! viscous damping plus (smoothed) Coulomb friction, and `p(t)` the
 //! time-varying parameters ([`Parameters`]: payload, per-link mass scale,
 //! damping and friction).
 //!

@@ -45,7 +45,7 @@
 //! | `/state/x` | controller state per `<state>`, drawn as points (discrete time) | per step (model) |
 //! | `/control/u` | applied input per `<input>` [N m or N for a joint], held over the step | per step |
 //! | `/disturbance` | disturbance actually applied per `<d>`, held over the step | per step |
-//! | `/parameters` | plant parameter `alpha(t)` per `<param>` | per step |
+//! | `/parameters` | plant parameter `p(t)` per `<param>` | per step |
 //! | `<e>/lower`, `<e>/upper` | constant limit lines of `/state/q`, `/state/q_err`, `/state/qd`, `/state/x`, `/control/u`, one per finite bound, red and thin | first and last step, and at a flush every ≥100 steps |
 //! | `/cost/phi` | plan cost | per step (when given) |
 //! | `/cost/decrease` | achieved decrease | per step (when given) |

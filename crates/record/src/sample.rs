@@ -61,7 +61,7 @@ pub struct RunMeta {
     pub input_names: Vec<String>,
     /// Disturbance channel names (`d`).
     pub disturbance_names: Vec<String>,
-    /// Names of the plant parameters `alpha(t)` that are recorded.
+    /// Names of the plant parameters `p(t)` that are recorded.
     pub parameter_names: Vec<String>,
     /// Position limits per joint (empty: none drawn).
     pub q_bounds: Vec<Interval>,

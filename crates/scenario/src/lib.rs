@@ -4,7 +4,7 @@
 //! predicts with, the controller (the suboptimal MPC algorithms of Scokaert, Mayne
 //! and Rawlings, *Suboptimal MPC — feasibility implies stability*, their optimal
 //! baselines, or LQR), the plant it is run against with its disturbances `d(t)`
-//! and parameter schedules `alpha(t)`, a duration, and an `[expect]` block saying
+//! and parameter schedules `p(t)`, a duration, and an `[expect]` block saying
 //! what the run must show (the terminal set `W` entered by some time, constraints
 //! `x ∈ X`, `u ∈ U` kept, the decrease certificate
 //! `phi(x_k, pi_k) <= phi(x_{k-1}, pi_{k-1}) - mu L(x_{k-1}, u_{k-1})` held, failures

@@ -777,13 +777,13 @@ pub struct PlantSpec {
     pub mass_scale: f64,
     /// A mismatched linear plant `(A, B)`; `None` = the model's.
     pub linear: Option<(DMatrix<f64>, DMatrix<f64>)>,
-    /// Radius `theta_M` of the ball the parameters `alpha(t)` stay in (required with schedules).
+    /// Radius `theta_M` of the ball the parameters `p(t)` stay in (required with schedules).
     pub theta_m: Option<f64>,
     /// Disturbance profiles `d(t)`, validated; CSV paths resolved to the scenario's folder.
     pub disturbance: Vec<DisturbanceSpec>,
-    /// Parameter schedules `alpha(t)`, validated against `theta_m` over the run.
+    /// Parameter schedules `p(t)`, validated against `theta_m` over the run.
     pub schedule: Vec<ScheduleSpec>,
-    /// Largest `||alpha(t) - alpha_N||` the schedules reach over the run (0 without schedules).
+    /// Largest `||p(t) - p_N||` the schedules reach over the run (0 without schedules).
     pub peak_parameter_deviation: f64,
 }
 

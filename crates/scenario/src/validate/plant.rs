@@ -335,7 +335,7 @@ fn validate_schedules(
             Kind::Conflict,
             &first_span,
             "plant.schedule",
-            "parameter schedules alpha(t) need a robot plant (rapier or analytic)",
+            "parameter schedules p(t) need a robot plant (rapier or analytic)",
         );
         return (theta_m, None, 0.0);
     };
