@@ -125,6 +125,9 @@ pub struct Row {
     pub median_us: f64,
     /// 99th percentile, nearest rank (microseconds).
     pub p99_us: f64,
+    /// 99.9th percentile, nearest rank (microseconds): with 1000 samples the second
+    /// largest, the tail a kilohertz loop meets once a second.
+    pub p999_us: f64,
     /// Maximum (microseconds).
     pub max_us: f64,
     /// Mean (microseconds).
@@ -431,6 +434,7 @@ fn stats(robot: &str, horizon: usize, path: &'static str, times: &mut [f64]) -> 
         samples: n,
         median_us: pick(0.5),
         p99_us: pick(0.99),
+        p999_us: pick(0.999),
         max_us: times.last().copied().map_or(f64::NAN, us),
         mean_us: mean,
     }
@@ -923,14 +927,14 @@ impl BenchReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<8} {:>3}  {:<22} {:>7} {:>11} {:>11} {:>11}",
-            "robot", "N", "path", "samples", "median_us", "p99_us", "max_us"
+            "{:<8} {:>3}  {:<22} {:>7} {:>11} {:>11} {:>11} {:>11}",
+            "robot", "N", "path", "samples", "median_us", "p99_us", "p999_us", "max_us"
         );
         for r in &self.rows {
             let _ = writeln!(
                 s,
-                "{:<8} {:>3}  {:<22} {:>7} {:>11.2} {:>11.2} {:>11.2}",
-                r.robot, r.horizon, r.path, r.samples, r.median_us, r.p99_us, r.max_us
+                "{:<8} {:>3}  {:<22} {:>7} {:>11.2} {:>11.2} {:>11.2} {:>11.2}",
+                r.robot, r.horizon, r.path, r.samples, r.median_us, r.p99_us, r.p999_us, r.max_us
             );
         }
         let _ = writeln!(s);
@@ -1080,22 +1084,23 @@ mod tests {
             timed += samples;
             if samples == 0 {
                 // A path that did not occur has no figures (NaN, serialised as null).
-                for key in ["median_us", "p99_us", "max_us"] {
+                for key in ["median_us", "p99_us", "p999_us", "max_us"] {
                     assert!(r[key].is_null(), "{key} in {r}");
                 }
                 continue;
             }
-            for key in ["median_us", "p99_us", "max_us"] {
+            for key in ["median_us", "p99_us", "p999_us", "max_us"] {
                 let v = r[key].as_f64().unwrap();
                 assert!(v.is_finite() && v > 0.0, "{key} = {v} in {r}");
             }
-            // Order statistics: median <= p99 <= max.
-            let (med, p99, max) = (
+            // Order statistics: median <= p99 <= p99.9 <= max.
+            let (med, p99, p999, max) = (
                 r["median_us"].as_f64().unwrap(),
                 r["p99_us"].as_f64().unwrap(),
+                r["p999_us"].as_f64().unwrap(),
                 r["max_us"].as_f64().unwrap(),
             );
-            assert!(med <= p99 && p99 <= max, "{r}");
+            assert!(med <= p99 && p99 <= p999 && p999 <= max, "{r}");
         }
         // The classical baseline solves at every step; the suboptimal rows (all but failed
         // steps) plus both baselines are at least that.

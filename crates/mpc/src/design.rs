@@ -15,7 +15,9 @@ use crate::examples;
 use crate::lqr::{dlqr, dlyap, norm_inf};
 use crate::moas::maximal_output_admissible_set;
 use crate::model::{LinearModel, PredictionModel, ScalarPowerModel};
-use crate::terminal_set::{appendix_ellipsoid, box_certificate, linearize_at_origin};
+use crate::terminal_set::{
+    EllipsoidCertificate, appendix_ellipsoid, box_certificate, linearize_at_origin,
+};
 
 /// A terminal set, as printed by `feasible terminal-set --json`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -93,6 +95,32 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
+impl TerminalDesign {
+    /// The design of an Appendix ellipsoid `{x'Px <= alpha}` with its local law `-Kx`, its
+    /// report saying how it was `verified` (the linear and the robot designs certify it
+    /// differently, and say so there).
+    pub(crate) fn ellipsoid(cert: &EllipsoidCertificate, verified: String) -> TerminalDesign {
+        TerminalDesign {
+            terminal: Terminal::Set {
+                set: crate::constraint::TerminalSet::Ellipsoid {
+                    p: cert.p.clone(),
+                    alpha: cert.alpha,
+                },
+                k: cert.k.clone(),
+            },
+            report: TerminalSetReport {
+                kind: "ellipsoid".into(),
+                k: rows(&cert.k),
+                p: rows(&cert.p),
+                alpha: Some(cert.alpha),
+                disturbance_margin: cert.disturbance_margin.clone(),
+                plant_disturbance_margin: None,
+                verified,
+            },
+        }
+    }
+}
+
 /// Design the terminal set for `model` (LQR of its linearisation at 0 unless `gain` is
 /// given). `plant` (default: the model) is the map used for the disturbance margin of a box.
 pub fn design_terminal(
@@ -125,24 +153,7 @@ pub fn design_terminal(
         }),
         TerminalKind::Ellipsoid => {
             let cert = appendix_ellipsoid(model, cost, bounds)?;
-            Ok(TerminalDesign {
-                terminal: Terminal::Set {
-                    set: crate::constraint::TerminalSet::Ellipsoid {
-                        p: cert.p.clone(),
-                        alpha: cert.alpha,
-                    },
-                    k: cert.k.clone(),
-                },
-                report: TerminalSetReport {
-                    kind: "ellipsoid".into(),
-                    k: rows(&cert.k),
-                    p: rows(&cert.p),
-                    alpha: Some(cert.alpha),
-                    disturbance_margin: cert.disturbance_margin,
-                    plant_disturbance_margin: None,
-                    verified: cert.verified,
-                },
-            })
+            Ok(TerminalDesign::ellipsoid(&cert, cert.verified.clone()))
         }
         TerminalKind::MaximalAdmissible => {
             if model.as_linear().is_none() {

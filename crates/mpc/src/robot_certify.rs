@@ -41,9 +41,9 @@
 use feasible_model::{DiscreteMap, Dual, GravityOffset, Interval, IntervalMap};
 use nalgebra::DMatrix;
 
-use crate::constraint::{BoxConstraints, Terminal, TerminalSet};
+use crate::constraint::BoxConstraints;
 use crate::cost::QuadraticCost;
-use crate::design::{TerminalDesign, TerminalSetReport};
+use crate::design::TerminalDesign;
 use crate::error::MpcError;
 use crate::lqr::{dlqr, dlyap, norm_2, sym_eig_range};
 use crate::model::LinearModel;
@@ -84,6 +84,20 @@ pub struct LevelCheck {
     pub delta_allowed: f64,
     /// Sub-boxes enclosed (meeting `W_alpha`).
     pub boxes: usize,
+}
+
+impl LevelCheck {
+    /// A level whose check could not be carried out (the enclosure failed): not certified,
+    /// with an unbounded `delta`, so that the search treats it as a failed level.
+    fn failed(alpha: f64, delta_allowed: f64, boxes: usize) -> LevelCheck {
+        LevelCheck {
+            alpha,
+            certified: false,
+            delta: f64::INFINITY,
+            delta_allowed,
+            boxes,
+        }
+    }
 }
 
 /// Result of [`RobotCertifier::largest_level`].
@@ -518,16 +532,9 @@ impl RobotCertifier {
         let mut failed: Option<LevelCheck> = None;
         let mut failures: Vec<f64> = Vec::new();
         for _ in 0..40 {
-            let chk = match self.check(&g, alpha, 1) {
-                Ok(c) => c,
-                Err(_) => LevelCheck {
-                    alpha,
-                    certified: false,
-                    delta: f64::INFINITY,
-                    delta_allowed: g.c,
-                    boxes: 1,
-                },
-            };
+            let chk = self
+                .check(&g, alpha, 1)
+                .unwrap_or_else(|_| LevelCheck::failed(alpha, g.c, 1));
             tries += 1;
             total += chk.boxes;
             if chk.certified {
@@ -562,13 +569,9 @@ impl RobotCertifier {
                     (Some(h), _) => (lo * h).sqrt(),
                     (None, None) => break,
                 };
-                let chk = self.check(&g, trial, budget).unwrap_or(LevelCheck {
-                    alpha: trial,
-                    certified: false,
-                    delta: f64::INFINITY,
-                    delta_allowed: g.c,
-                    boxes: 0,
-                });
+                let chk = self
+                    .check(&g, trial, budget)
+                    .unwrap_or_else(|_| LevelCheck::failed(trial, g.c, 0));
                 tries += 1;
                 total += chk.boxes;
                 if chk.certified {
@@ -675,12 +678,6 @@ impl DecreaseCertifier for RobotCertifier {
     }
 }
 
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-        .collect()
-}
-
 /// The Appendix ellipsoid of a robot scenario, designed on the map it is certified for:
 /// `A_rk4 = df_h/dx`, `B_rk4 = df_h/du` of the robot's RK4 map at the origin
 /// ([`RobotCertifier::jacobians_at_origin`]), `K_rk4` from the DARE on them, `P_rk4` from
@@ -709,22 +706,5 @@ pub fn robot_terminal_design(
          ZOH design: A {ra:.2e}, B {rb:.2e}, K {rk:.2e}, P {rp:.2e}; {}",
         cert.verified
     );
-    Ok(TerminalDesign {
-        terminal: Terminal::Set {
-            set: TerminalSet::Ellipsoid {
-                p: cert.p.clone(),
-                alpha: cert.alpha,
-            },
-            k: cert.k.clone(),
-        },
-        report: TerminalSetReport {
-            kind: "ellipsoid".into(),
-            k: rows(&cert.k),
-            p: rows(&cert.p),
-            alpha: Some(cert.alpha),
-            disturbance_margin: cert.disturbance_margin,
-            plant_disturbance_margin: None,
-            verified,
-        },
-    })
+    Ok(TerminalDesign::ellipsoid(&cert, verified))
 }

@@ -178,7 +178,13 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .map(String::as_str);
     if only.is_none_or(|o| o == "accept") {
-        timed(&model, &cases, settings, true, "solve_until(first accepted)");
+        timed(
+            &model,
+            &cases,
+            settings,
+            true,
+            "solve_until(first accepted)",
+        );
     }
     if only.is_none_or(|o| o == "full") {
         timed(&model, &cases, settings, false, "solve to convergence");

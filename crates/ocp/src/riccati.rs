@@ -196,6 +196,24 @@ impl Riccati {
         kernel_dispatch::solve(self, [gx, gu, c], [dx, du, dy]);
     }
 
+    /// [`Riccati::solve`] of `rhs = [gx, gu, c]` into `out = [dx, du, dy]`, followed, when
+    /// the step blocks `[hx, hu]` are given, by one [`Riccati::refine`] pass with them: the
+    /// solver asks for refinement per solve (by its settings), and every right-hand side
+    /// it solves for goes through this one path.
+    pub fn solve_refined(
+        &mut self,
+        blocks: Option<[&[DMatrix<f64>]; 2]>,
+        rhs: [&[f64]; 3],
+        out: [&mut [f64]; 3],
+    ) {
+        let [gx, gu, c] = rhs;
+        let [dx, du, dy] = out;
+        self.solve(gx, gu, c, dx, du, dy);
+        if let Some([hx, hu]) = blocks {
+            self.refine(hx, hu, gx, gu, c, dx, du, dy);
+        }
+    }
+
     /// [`Riccati::solve`] for inlining into the variants of `kernel_dispatch`.
     #[inline(always)]
     pub(crate) fn solve_kernel(

@@ -77,6 +77,27 @@ pub struct StepReport {
 }
 
 impl StepReport {
+    /// Fills the decrease fields (`phi_prev`, `mu_l`, `decrease`, `certificate`) of a plan of
+    /// cost `phi`: against the previous plan `(phi_prev, mu_l)` when there is one, with the
+    /// certificate as the controller judged it; NaN and `false` on the first step, when
+    /// there is nothing to decrease from.
+    pub fn set_decrease(&mut self, phi: f64, previous: Option<(f64, f64)>, certificate: bool) {
+        match previous {
+            Some((phi_prev, mu_l)) => {
+                self.phi_prev = phi_prev;
+                self.mu_l = mu_l;
+                self.decrease = phi_prev - phi;
+                self.certificate = certificate;
+            }
+            None => {
+                self.phi_prev = f64::NAN;
+                self.mu_l = f64::NAN;
+                self.decrease = f64::NAN;
+                self.certificate = false;
+            }
+        }
+    }
+
     /// Overwrite this report with `other` without allocating when the buffers already have
     /// `other`'s lengths (the derived `clone_from` replaces every buffer).
     pub fn copy_from(&mut self, other: &StepReport) {

@@ -157,17 +157,12 @@ impl Controller for OptimalMpc {
         r.solver_iterations = iters;
         r.solver_time_s = time;
         r.improved = false;
-        if self.has_prev {
-            r.phi_prev = self.prev_phi;
-            r.mu_l = self.prev_l;
-            r.decrease = self.prev_phi - eval.phi;
-            r.certificate = eval.phi <= self.prev_phi - self.prev_l + 1e-7 * (1.0 + self.prev_phi);
-        } else {
-            r.phi_prev = f64::NAN;
-            r.mu_l = f64::NAN;
-            r.decrease = f64::NAN;
-            r.certificate = false;
-        }
+        let certificate = eval.phi <= self.prev_phi - self.prev_l + 1e-7 * (1.0 + self.prev_phi);
+        r.set_decrease(
+            eval.phi,
+            self.has_prev.then_some((self.prev_phi, self.prev_l)),
+            certificate,
+        );
         self.has_prev = mode != StepMode::Failed;
         self.prev_phi = eval.phi;
         self.prev_l = self.problem.stage_cost(x, &self.work[..m]);

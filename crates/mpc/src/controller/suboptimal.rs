@@ -439,17 +439,13 @@ impl<M: PredictionModel> SuboptimalMpc<M> {
         r.phi = eval.phi;
         r.terminal_level = eval.terminal_level;
         r.violation = eval.violation;
-        if self.has_prev {
-            r.phi_prev = self.prev_phi;
-            r.mu_l = self.opts.mu * self.prev_l;
-            r.decrease = self.prev_phi - eval.phi;
-            r.certificate = bound.is_some_and(|b| eval.phi <= b + 1e-9 * (1.0 + b.abs()));
-        } else {
-            r.phi_prev = f64::NAN;
-            r.mu_l = f64::NAN;
-            r.decrease = f64::NAN;
-            r.certificate = false;
-        }
+        let certificate = bound.is_some_and(|b| eval.phi <= b + 1e-9 * (1.0 + b.abs()));
+        r.set_decrease(
+            eval.phi,
+            self.has_prev
+                .then_some((self.prev_phi, self.opts.mu * self.prev_l)),
+            certificate,
+        );
         self.has_prev = mode != StepMode::Failed;
         self.prev_phi = eval.phi;
         self.prev_l = self.problem.stage_cost(&x[..n], &self.report.plan[..m]);

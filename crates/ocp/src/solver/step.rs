@@ -88,27 +88,16 @@ impl Solver {
             }
         }
         self.cv.fill(0.0);
+        let blocks = self
+            .settings
+            .refinement
+            .then_some([&self.hx[..], &self.hu[..]]);
         for r in 0..nr {
-            self.ric.solve(
-                &self.rg_x[r],
-                &self.rg_u[r],
-                &self.cv,
-                &mut self.rv_x[r],
-                &mut self.rv_u[r],
-                &mut self.rv_y[r],
+            self.ric.solve_refined(
+                blocks,
+                [&self.rg_x[r], &self.rg_u[r], &self.cv],
+                [&mut self.rv_x[r], &mut self.rv_u[r], &mut self.rv_y[r]],
             );
-            if self.settings.refinement {
-                self.ric.refine(
-                    &self.hx,
-                    &self.hu,
-                    &self.rg_x[r],
-                    &self.rg_u[r],
-                    &self.cv,
-                    &mut self.rv_x[r],
-                    &mut self.rv_u[r],
-                    &mut self.rv_y[r],
-                );
-            }
         }
         for r in 0..nr {
             for c in 0..nr {
@@ -121,26 +110,11 @@ impl Solver {
             for i in 0..n {
                 self.gx.fill(0.0);
                 self.gx[nn * n + i] = 1.0;
-                self.ric.solve(
-                    &self.gx,
-                    &self.gu,
-                    &self.cv,
-                    &mut self.ry_x[i],
-                    &mut self.ry_u[i],
-                    &mut self.ry_y[i],
+                self.ric.solve_refined(
+                    blocks,
+                    [&self.gx, &self.gu, &self.cv],
+                    [&mut self.ry_x[i], &mut self.ry_u[i], &mut self.ry_y[i]],
                 );
-                if self.settings.refinement {
-                    self.ric.refine(
-                        &self.hx,
-                        &self.hu,
-                        &self.gx,
-                        &self.gu,
-                        &self.cv,
-                        &mut self.ry_x[i],
-                        &mut self.ry_u[i],
-                        &mut self.ry_y[i],
-                    );
-                }
                 for r in 0..n {
                     self.resp_xn[(r, i)] = self.ry_x[i][nn * n + r];
                 }
@@ -375,25 +349,11 @@ impl Solver {
 
     /// The step for the current `gx, gu, cv` into `dx, du, dy`, refined once if asked.
     fn back_substitute(&mut self, refine: bool) {
-        self.ric.solve(
-            &self.gx,
-            &self.gu,
-            &self.cv,
-            &mut self.dx,
-            &mut self.du,
-            &mut self.dy,
+        let blocks = refine.then_some([&self.hx[..], &self.hu[..]]);
+        self.ric.solve_refined(
+            blocks,
+            [&self.gx, &self.gu, &self.cv],
+            [&mut self.dx, &mut self.du, &mut self.dy],
         );
-        if refine {
-            self.ric.refine(
-                &self.hx,
-                &self.hu,
-                &self.gx,
-                &self.gu,
-                &self.cv,
-                &mut self.dx,
-                &mut self.du,
-                &mut self.dy,
-            );
-        }
     }
 }

@@ -77,10 +77,11 @@ pub struct SuboptimalOptions {
     /// [`RecomputeSolver::Riccati`] solves to [`RICCATI_TOLERANCE`]
     /// ([`RICCATI_FAST_TOLERANCE`] with [`Self::fast_solve`]); with [`Self::early_stop`] it
     /// offers every iterate to the plan check and stops at the first that passes. When it
-    /// fails, or its plan fails the check, the clarabel stages above run
-    /// ([`StepReport::fallback_solve`]); when it declares the problem infeasible, they do
-    /// not (its verdicts agree with clarabel's on the seeded instances of `feasible-ocp`'s
-    /// tests).
+    /// fails, its plan fails the check, or it declares the problem infeasible, the clarabel
+    /// stages above run ([`StepReport::fallback_solve`]): at a decrease bound on the edge
+    /// of feasibility its diverging-duals test can fire where clarabel still finds a plan
+    /// that passes. Without a fallback it skips only a bound below what any plan costs
+    /// (`x_0'Qx_0`), and a step whose budget ran out.
     pub solver: RecomputeSolver,
     /// Time the recompute of one step may take, from the start of the step (`None`: no
     /// limit). The Riccati solve stops when it runs out and its best iterate is checked like
