@@ -83,9 +83,6 @@ fn one_line(e: &clap::Error) -> String {
         ErrorKind::TooFewValues | ErrorKind::WrongNumberOfValues => {
             format!("wrong number of values for '{arg}'")
         }
-        ErrorKind::UnexpectedMultipleUsage => {
-            format!("the argument '{arg}' cannot be used multiple times")
-        }
         // The kind's own description ("invalid UTF-8 was detected in one or more
         // arguments", ...), with the argument when clap names one.
         kind => {

@@ -31,9 +31,10 @@ fn arm7_like(rng: &mut Rng) -> (Problem, Vec<f64>) {
     (prob, x0)
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
-    sorted[i]
+/// The project's nearest-rank percentile (the one the summaries and `feasible bench`
+/// report), NaN without samples.
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    feasible_vocab::nearest_rank(sorted, q).unwrap_or(f64::NAN)
 }
 
 fn factorisation(c: &mut Criterion) {

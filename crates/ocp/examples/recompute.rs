@@ -56,12 +56,10 @@ fn switches() -> u64 {
         .unwrap_or(0)
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
-    sorted[i]
+/// The project's nearest-rank percentile (the one the summaries and `feasible bench`
+/// report), NaN without samples.
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    feasible_vocab::nearest_rank(sorted, q).unwrap_or(f64::NAN)
 }
 
 fn row(name: &str, v: &mut [f64]) {

@@ -136,8 +136,10 @@ fn csv_text(header: bool, rows: &[CampaignRun]) -> anyhow::Result<String> {
     Ok(String::from_utf8(bytes)?)
 }
 
-/// The CSV header line (with its newline).
-pub fn csv_header() -> anyhow::Result<String> {
+/// The CSV header line (with its newline); the journal writes its header with the rows
+/// ([`Journal::create`]), so only the tests ask for it alone.
+#[cfg(test)]
+fn csv_header() -> anyhow::Result<String> {
     csv_text(true, &[])
 }
 
