@@ -604,8 +604,18 @@ impl<M: PredictionModel> Controller for SuboptimalMpc<M> {
             self.work_states.copy_from_slice(&self.spare_states);
             outcome = Some((StepMode::Restarted, e));
         }
-        if outcome.is_none() && !self.report.over_budget {
+        if outcome.is_none() {
+            // No plan at all (no feasible shifted plan, no candidate, no decrease): the
+            // restart is the only way to a feasible plan, and without one the step applies
+            // the declared fallback, from which the next step starts with no plan either.
+            // So the budget caps the search for a decrease, not this search: it runs to
+            // its end, and a step that ends past its budget is counted as over budget.
+            let deadline = self.deadline.take();
             let (found, it, t) = self.search_checked(x, None, tol);
+            self.deadline = deadline;
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                self.report.over_budget = true;
+            }
             iters += it;
             time += t;
             outcome = found.map(|e| (StepMode::Restarted, e));

@@ -123,7 +123,8 @@ fn early_acceptance_stops_at_a_checked_plan_in_fewer_newton_steps() {
 }
 
 #[test]
-fn a_spent_budget_is_flagged_and_starts_no_clarabel_solve() {
+fn a_spent_budget_cuts_the_decrease_search_but_not_the_only_restart() {
+    // A budget of 1 ns is spent before the first Newton step of any solve.
     let rp = arm7();
     let p = rp.dual_mode(10);
     let o = SuboptimalOptions {
@@ -131,19 +132,27 @@ fn a_spent_budget_is_flagged_and_starts_no_clarabel_solve() {
         ..opts(RecomputeSolver::Riccati)
     };
     let mut c = SuboptimalMpc::new_linear(p.clone(), o).unwrap();
+    let [r0, r1] = restart_then_push(&mut c, &rp);
+    // Time 0: no plan exists, so the restart is solved to its end (on the Riccati solver,
+    // no clarabel fallback), past the budget, and flagged.
+    assert_eq!(r0.mode, StepMode::Restarted);
+    assert!(r0.over_budget && !r0.fallback_solve);
+    assert!(r0.solver_iterations > 0);
+    // After the push the shifted plan misses the decrease (candidates are off, so it is
+    // not kept as a spare): the decrease search gets no Newton step and asks no clarabel
+    // solve; the restart then runs to its end again, as the only way to a plan.
+    assert_eq!(r1.mode, StepMode::Restarted);
+    assert!(r1.over_budget && !r1.fallback_solve);
+    assert!(r1.solver_iterations > 0);
+    let n = p.nx();
+    let mut x1 = vec![0.0; n];
     let x0: Vec<f64> = rp.x_init.iter().map(|v| 0.25 * v).collect();
-    let r = c.step(&x0).unwrap();
-    assert!(r.over_budget && !r.fallback_solve);
-    // No Newton step fits in 1 ns: what the step returns is the start (the local-law
-    // rollout) if it passes the check, else the declared fallback.
-    assert_eq!(r.solver_iterations, 0);
-    assert!(
-        matches!(r.mode, StepMode::Restarted | StepMode::Failed),
-        "{:?}",
-        r.mode
-    );
-    let e = p.evaluate(&x0, &r.plan, &mut vec![0.0; r.predicted.len()]);
-    assert_eq!(e.feasible, r.mode == StepMode::Restarted);
+    p.model.step(&x0, &r0.control, &mut x1);
+    x1[n - 1] += 1.0;
+    for (x, r) in [(&x0, &r0), (&x1, &r1)] {
+        let e = p.evaluate(x, &r.plan, &mut vec![0.0; r.predicted.len()]);
+        assert!(e.feasible, "{e:?}");
+    }
 }
 
 #[test]

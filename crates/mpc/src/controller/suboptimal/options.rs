@@ -87,9 +87,13 @@ pub struct SuboptimalOptions {
     /// limit). The Riccati solve stops when it runs out and its best iterate is checked like
     /// any plan; no clarabel solve starts after it. A step whose search ends after the
     /// budget is flagged ([`StepReport::over_budget`]); the step then takes what the
-    /// algorithm allows without a solve: a feasible plan already checked (`restarted`), or
-    /// the declared [`Fallback`] (`failed`). A clarabel solve is not interrupted, so a step
-    /// that falls back to it can end past its budget; it is flagged the same way.
+    /// algorithm allows without a solve: a feasible plan already checked (`restarted`).
+    /// When it has none (the first step, after a failed step, or when the shifted plan is
+    /// infeasible and no candidate is), the restart problem is solved to its end past the
+    /// budget: without a feasible plan the step could only apply the declared [`Fallback`]
+    /// (`failed`), and every later step would start without a plan as well. A clarabel
+    /// solve is not interrupted, so a step that falls back to it can end past its budget;
+    /// it is flagged the same way.
     pub budget: Option<Duration>,
 }
 
