@@ -16,6 +16,10 @@
 //!   diagnostics then control, and writes the trace itself because the plans are not on
 //!   the wire) and [`run_recorder_role`] (rerun recording and summary).
 //!
+//! The three roles as processes: [`supervise_run`] ([`supervisor`]) starts them (the
+//! application's command line for each), watches them, restarts a dead controller on
+//! request and merges what they leave into one [`SupervisedSummary`].
+//!
 //! Both paths use the same [`LoopController`] (plant state in, plant input out) and
 //! [`RunSink`] (summary via `SummaryBuilder`, recording via `feasible-record`), so a run
 //! gives the same modes in either.

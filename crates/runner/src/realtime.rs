@@ -38,6 +38,13 @@
 //! that has been more than one plant step late for [`DEMOTE_AFTER`] consecutive steps
 //! cannot keep up: it drops itself to time sharing (reported as `demoted_at_step`), so
 //! that a FIFO process never holds its core for long.
+//!
+//! The loop is `RealtimeLoop`: `connect` (endpoint, liveness monitor, buffers), `period`
+//! (its start's pacing, the state's publication, the wait for the control and the faults
+//! it meets, the plant steps with the held control or the fallback), `end` (final state,
+//! the loss of the controller as the role's error); the samples of the whole run
+//! (`RunSamples`, allocated at set-up) become the report's percentiles at the end. A
+//! period allocates nothing, but for the note of a controller lost or rejoined.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -400,59 +407,118 @@ pub fn run_plant_role_realtime(
 ) -> Result<PlantReport, RunError> {
     let mut law = SafeLaw::of(s)?;
     let mut plant = build_plant(s)?;
-    let dt = s.controller.dt;
-    let h = s.plant.step_s;
-    let sub = s.plant.substeps.max(1);
-    let steps = s.steps as u64;
+    let pacing = Pacing::of(s);
     let mut rep = PlantReport {
         realtime: true,
-        plant_rate_hz: 1.0 / h,
-        control_rate_hz: 1.0 / dt,
+        plant_rate_hz: 1.0 / pacing.h,
+        control_rate_hz: 1.0 / pacing.dt,
         fallback: s.realtime.fallback.as_str().to_owned(),
-        max_stale_periods: s.realtime.max_stale_periods as u64,
+        max_stale_periods: pacing.max_stale,
         ..PlantReport::default()
     };
-    // Set-up allocations: the latency samples of the whole run.
-    let mut latency: Vec<f64> = Vec::with_capacity(s.steps + 1);
-    let mut jitter: Vec<f64> = Vec::with_capacity(s.steps.saturating_mul(sub) + 1);
-    let mut past_deadline: Vec<f64> = Vec::with_capacity(s.steps + 1);
-    let mut stalls = StallSamples::with_capacity(s.steps.saturating_mul(sub) + 1);
+    let mut samples = RunSamples::with_capacity(s.steps, pacing.sub);
     let cpus = crate::os_sched::pinned_cores();
-    let mut os_start: Option<OsSample> = None;
-    let result = realtime_loop(
+    let result = RealtimeLoop::connect(
         s,
         spec,
-        &mut law,
-        plant.as_mut(),
-        &mut rep,
-        (
-            &mut latency,
-            &mut jitter,
-            &mut past_deadline,
-            &mut stalls,
-            &mut os_start,
-        ),
-        (dt, h, sub, steps, cpus.as_deref()),
-    );
-    rep.sleep_overshoot_us = LatencyUs::of(&mut stalls.sleep_overshoot);
-    rep.work_us = LatencyUs::of(&mut stalls.work);
-    rep.work_cpu_us = LatencyUs::of(&mut stalls.work_cpu);
-    rep.work_off_cpu_ms = stalls.off_cpu.as_secs_f64() * 1e3;
-    if let Some(start) = os_start {
-        let described = cpus.as_deref().map_or_else(
-            || "all".to_owned(),
-            |c| c.iter().map(usize::to_string).collect::<Vec<_>>().join(","),
-        );
-        rep.os = OsSample::now(cpus.as_deref()).since(&start, described);
-    }
-    rep.miss_return_us = LatencyUs::of(&mut past_deadline);
-    rep.loop_latency_us = LatencyUs::of(&mut latency);
-    rep.step_jitter_us = LatencyUs::of(&mut jitter);
+        pacing,
+        (&mut law, plant.as_mut()),
+        (&mut rep, &mut samples),
+        cpus.as_deref(),
+    )
+    .and_then(RealtimeLoop::run);
+    samples.report(&mut rep, cpus.as_deref());
     rep.scheduling = crate::os_sched::collect_role_scheduling(spec.run_id());
     if let Some(p) = report {
         rep.write(p)?;
     }
     result.map(|()| rep)
+}
+
+/// The periods and bounds of a real-time run, fixed by its scenario.
+#[derive(Debug, Clone, Copy)]
+struct Pacing {
+    /// The control period, s.
+    dt: f64,
+    /// The plant step, s.
+    h: f64,
+    /// Plant steps per control period.
+    sub: usize,
+    /// Control periods of the run.
+    steps: u64,
+    /// The plant step.
+    step: Duration,
+    /// From a plant step's start to its control's deadline.
+    deadline_after: Duration,
+    /// Periods a stale control may be held.
+    max_stale: u64,
+    /// Control `k` answers state `k - lead` (`[controller] compute_delay`).
+    lead: u64,
+}
+
+impl Pacing {
+    /// Reads the pacing once, so that the loop does not recompute durations per period.
+    fn of(s: &Scenario) -> Pacing {
+        let h = s.plant.step_s;
+        Pacing {
+            dt: s.controller.dt,
+            h,
+            sub: s.plant.substeps.max(1),
+            steps: s.steps as u64,
+            step: Duration::from_secs_f64(h),
+            deadline_after: Duration::from_secs_f64(h * s.realtime.deadline_fraction),
+            max_stale: s.realtime.max_stale_periods as u64,
+            lead: s.controller.compute_delay.lead(),
+        }
+    }
+}
+
+/// The samples of the whole run, allocated at set-up so that the periods do not.
+struct RunSamples {
+    /// Loop latency of each control received, us.
+    latency: Vec<f64>,
+    /// Lateness of each plant step's start, us.
+    jitter: Vec<f64>,
+    /// On each missed deadline, how long after it the wait for the control returned, us.
+    past_deadline: Vec<f64>,
+    stalls: StallSamples,
+    /// The OS's figures when the clock started (at control 0).
+    os_start: Option<OsSample>,
+}
+
+impl RunSamples {
+    /// Room for every sample of a run of `steps` periods of `sub` plant steps (one
+    /// latency per period, one jitter and stall figure per plant step, and one spare), so
+    /// that pushing in the loop never reallocates.
+    fn with_capacity(steps: usize, sub: usize) -> RunSamples {
+        let plant_steps = steps.saturating_mul(sub) + 1;
+        RunSamples {
+            latency: Vec::with_capacity(steps + 1),
+            jitter: Vec::with_capacity(plant_steps),
+            past_deadline: Vec::with_capacity(steps + 1),
+            stalls: StallSamples::with_capacity(plant_steps),
+            os_start: None,
+        }
+    }
+
+    /// The report's percentiles and OS figures (sorts the samples).
+    fn report(&mut self, rep: &mut PlantReport, cpus: Option<&[usize]>) {
+        let stalls = &mut self.stalls;
+        rep.sleep_overshoot_us = LatencyUs::of(&mut stalls.sleep_overshoot);
+        rep.work_us = LatencyUs::of(&mut stalls.work);
+        rep.work_cpu_us = LatencyUs::of(&mut stalls.work_cpu);
+        rep.work_off_cpu_ms = stalls.off_cpu.as_secs_f64() * 1e3;
+        if let Some(start) = &self.os_start {
+            let described = cpus.map_or_else(
+                || "all".to_owned(),
+                |c| c.iter().map(usize::to_string).collect::<Vec<_>>().join(","),
+            );
+            rep.os = OsSample::now(cpus).since(start, described);
+        }
+        rep.miss_return_us = LatencyUs::of(&mut self.past_deadline);
+        rep.loop_latency_us = LatencyUs::of(&mut self.latency);
+        rep.step_jitter_us = LatencyUs::of(&mut self.jitter);
+    }
 }
 
 /// Notes the demotion of a plant that could not keep up.
@@ -464,303 +530,445 @@ fn demoted(rep: &mut PlantReport, k: u64) {
     );
 }
 
-/// After a poll: if the plant switched to a restarted controller's control ring, the
-/// controller is back (counted in `rep`).
-fn rejoin(
-    ep: &mut PlantEndpoint,
-    lost: &mut Option<feasible_ipc::PeerLoss>,
-    rep: &mut PlantReport,
+/// One control period as it goes.
+#[derive(Debug, Clone, Copy)]
+struct Period {
     k: u64,
-    generation: &mut u64,
-) {
-    let now = ep.control_generation();
-    if now == *generation {
-        return;
-    }
-    *generation = now;
-    *lost = None;
-    rep.controller_restarts += 1;
-    rep.controller_rejoined_at_steps.push(k);
-    eprintln!(
-        "sim-loop[plant]: step {k}: a restarted controller joined (control ring generation \
-         {now}); its controls are applied from here on"
-    );
+    t: f64,
+    /// The period's first plant step (counted from the start of the clock).
+    tick0: u64,
+    /// The publication of the state that control `k` answers (its latency counts from
+    /// there).
+    answers: Instant,
+    /// Control `k` is in (on time, or late but applied from then on).
+    fresh: bool,
 }
 
-fn realtime_loop(
-    s: &Scenario,
-    spec: &RunSpec,
-    law: &mut SafeLaw,
-    plant: &mut dyn feasible_plant::Plant,
-    rep: &mut PlantReport,
-    (latency, jitter, past_deadline, stalls, os_start): (
-        &mut Vec<f64>,
-        &mut Vec<f64>,
-        &mut Vec<f64>,
-        &mut StallSamples,
-        &mut Option<OsSample>,
-    ),
-    (dt, h, sub, steps, cpus): (f64, f64, usize, u64, Option<&[usize]>),
-) -> Result<(), RunError> {
-    let mut work = WorkMeter::default();
-    let n = plant.input_dim();
-    let max_stale = s.realtime.max_stale_periods as u64;
-    let step = Duration::from_secs_f64(h);
-    let deadline_after = Duration::from_secs_f64(h * s.realtime.deadline_fraction);
-    let mut ep = PlantEndpoint::create(spec).map_err(ipc("plant"))?;
-    ep.wait_for_controller().map_err(ipc("plant"))?;
-    ep.wait_for_recorder().map_err(ipc("plant"))?;
-    // The liveness check of the controller runs on a time-shared thread off the plant's
-    // core, so that a missed deadline costs the plant an atomic and an unpark.
-    let plant_cpus = cpus.map(<[usize]>::to_vec);
-    ep.start_liveness_monitor(LIVENESS_MIN_INTERVAL, move || {
-        crate::os_sched::background_thread(plant_cpus.as_deref());
-    })
-    .map_err(ipc("plant"))?;
-    let mut tau = vec![0.0; n];
-    let mut applied = vec![0.0; n];
-    let mut disturbance = vec![0.0; plant.applied_disturbance().len()];
-    let mut held: Option<Control> = None;
-    let mut lost: Option<feasible_ipc::PeerLoss> = None;
-    let mut fallback_prev = false;
-    let mut guard = OverrunGuard::default();
-    let mut generation = ep.control_generation();
-    let mut t0 = Instant::now();
-    // One period ahead (`[controller] compute_delay = "one-period"`), control k answers
-    // state k - 1: its latency counts from that state's publication.
-    let lead = s.controller.compute_delay.lead();
-    let mut published_prev = t0;
-    for k in 0..steps {
-        let t = k as f64 * dt;
-        let tick0 = k.saturating_mul(sub as u64);
-        let scheduled = t0 + step.mul_f64(tick0 as f64);
-        if k > 0 {
-            stalls.waited(wait_until_measured(scheduled, SPIN));
-            work.resume();
-            let late = Instant::now().saturating_duration_since(scheduled);
-            jitter.push(late.as_secs_f64() * 1e6);
-            if late > step {
-                rep.overruns += 1;
-            }
-            if guard.record(late > step) {
-                demoted(rep, k);
-            }
+/// The real-time plant loop: its endpoint, the loop's state from period to period, and
+/// buffers allocated at set-up (so that a period need not allocate).
+struct RealtimeLoop<'a> {
+    s: &'a Scenario,
+    spec: &'a RunSpec,
+    pacing: Pacing,
+    law: &'a mut SafeLaw,
+    plant: &'a mut dyn feasible_plant::Plant,
+    rep: &'a mut PlantReport,
+    samples: &'a mut RunSamples,
+    cpus: Option<&'a [usize]>,
+    ep: PlantEndpoint,
+    work: WorkMeter,
+    guard: OverrunGuard,
+    /// The input of the current plant step.
+    tau: Vec<f64>,
+    /// The mean input and disturbance of the period before (published with its state).
+    applied: Vec<f64>,
+    disturbance: Vec<f64>,
+    /// The newest control received.
+    held: Option<Control>,
+    /// The controller's loss, until a restarted one joins.
+    lost: Option<feasible_ipc::PeerLoss>,
+    /// The control ring generation followed.
+    generation: u64,
+    fallback_prev: bool,
+    /// The start of the clock (control 0 received).
+    t0: Instant,
+    /// When the previous state was published.
+    published_prev: Instant,
+}
+
+impl<'a> RealtimeLoop<'a> {
+    /// Connects to the controller and the recorder and starts the liveness monitor.
+    fn connect(
+        s: &'a Scenario,
+        spec: &'a RunSpec,
+        pacing: Pacing,
+        (law, plant): (&'a mut SafeLaw, &'a mut dyn feasible_plant::Plant),
+        (rep, samples): (&'a mut PlantReport, &'a mut RunSamples),
+        cpus: Option<&'a [usize]>,
+    ) -> Result<RealtimeLoop<'a>, RunError> {
+        let mut ep = PlantEndpoint::create(spec).map_err(ipc("plant"))?;
+        ep.wait_for_controller().map_err(ipc("plant"))?;
+        ep.wait_for_recorder().map_err(ipc("plant"))?;
+        // The liveness check of the controller runs on a time-shared thread off the
+        // plant's core, so that a missed deadline costs the plant an atomic and an unpark.
+        let plant_cpus = cpus.map(<[usize]>::to_vec);
+        ep.start_liveness_monitor(LIVENESS_MIN_INTERVAL, move || {
+            crate::os_sched::background_thread(plant_cpus.as_deref());
+        })
+        .map_err(ipc("plant"))?;
+        let n = plant.input_dim();
+        let now = Instant::now();
+        Ok(RealtimeLoop {
+            s,
+            spec,
+            pacing,
+            law,
+            disturbance: vec![0.0; plant.applied_disturbance().len()],
+            plant,
+            rep,
+            samples,
+            cpus,
+            generation: ep.control_generation(),
+            ep,
+            work: WorkMeter::default(),
+            guard: OverrunGuard::default(),
+            tau: vec![0.0; n],
+            applied: vec![0.0; n],
+            held: None,
+            lost: None,
+            fallback_prev: false,
+            t0: now,
+            published_prev: now,
+        })
+    }
+
+    /// Runs every period, then publishes the final state and the end-of-run marker.
+    fn run(mut self) -> Result<(), RunError> {
+        for k in 0..self.pacing.steps {
+            self.period(k)?;
         }
-        if ep.termination_requested() {
-            let _ = ep.finish(k, t);
+        self.end()
+    }
+
+    /// One control period: waits for its start, publishes state `k`, takes control `k`
+    /// (period 0: waits for it; then: until its deadline), runs the plant steps.
+    fn period(&mut self, k: u64) -> Result<(), RunError> {
+        let t = k as f64 * self.pacing.dt;
+        let tick0 = k.saturating_mul(self.pacing.sub as u64);
+        let scheduled = self.t0 + self.pacing.step.mul_f64(tick0 as f64);
+        if k > 0 {
+            self.pace(scheduled, k);
+        }
+        if self.ep.termination_requested() {
+            let _ = self.ep.finish(k, t);
             return Err(ipc("plant")(feasible_ipc::IpcError::TerminationRequested {
-                run_id: spec.run_id().to_owned(),
+                run_id: self.spec.run_id().to_owned(),
                 role: feasible_ipc::Role::Plant,
             }));
         }
+        let published = self.publish(k, t)?;
+        self.work.pause();
+        // One period ahead (`[controller] compute_delay = "one-period"`), control k
+        // answers state k - 1: its latency counts from that state's publication.
+        let answers = if self.pacing.lead == 0 || k == 0 {
+            published
+        } else {
+            self.published_prev
+        };
+        self.published_prev = published;
+        let mut p = Period {
+            k,
+            t,
+            tick0,
+            answers,
+            fresh: true,
+        };
+        if k == 0 {
+            self.start_clock(published)?;
+        } else {
+            p.fresh = self.await_control(&p, scheduled, published)?;
+        }
+        self.stop_on_shutdown(&p)?;
+        let fallback_now = self.plant_steps(&mut p)?;
+        self.close_period(k, fallback_now);
+        Ok(())
+    }
+
+    /// Period 0 is a lockstep exchange (the controller's first plan may take long to
+    /// compute): waits for control 0 without a deadline, then starts the clock and the
+    /// OS figures of the timed run.
+    fn start_clock(&mut self, published: Instant) -> Result<(), RunError> {
+        let c = self.ep.wait_control(0).map_err(ipc("plant"))?;
+        self.samples
+            .latency
+            .push(published.elapsed().as_secs_f64() * 1e6);
+        self.held = Some(c);
+        self.samples.os_start = Some(OsSample::now(self.cpus));
+        self.t0 = Instant::now();
+        Ok(())
+    }
+
+    /// Ends period `k`: its last plant step's work is measured, and the fallback, if it
+    /// was applied, is counted and flagged in the next state.
+    fn close_period(&mut self, k: u64, fallback_now: bool) {
+        if k > 0 {
+            self.work.finish(&mut self.samples.stalls);
+        } else {
+            // Period 0 runs before the clock starts: not measured.
+            self.work = WorkMeter::default();
+        }
+        if fallback_now {
+            self.rep.fallback_steps += 1;
+            self.rep.first_fallback_step.get_or_insert(k);
+        }
+        self.fallback_prev = fallback_now;
+        self.rep.steps = k + 1;
+    }
+
+    /// Waits for the plant step scheduled `at` and counts how late it starts.
+    fn pace(&mut self, at: Instant, k: u64) {
+        self.samples.stalls.waited(wait_until_measured(at, SPIN));
+        self.work.resume();
+        let late = Instant::now().saturating_duration_since(at);
+        self.samples.jitter.push(late.as_secs_f64() * 1e6);
+        if late > self.pacing.step {
+            self.rep.overruns += 1;
+        }
+        if self.guard.record(late > self.pacing.step) {
+            demoted(self.rep, k);
+        }
+    }
+
+    /// Publishes state `k` (with the mean input of the period before, and the fallback
+    /// flag if it was the fallback's); returns when the publication started.
+    fn publish(&mut self, k: u64, t: f64) -> Result<Instant, RunError> {
         let mut state = state_message(
             k,
             t,
-            plant.state(),
-            &disturbance,
-            plant.parameter_values(),
+            self.plant.state(),
+            &self.disturbance,
+            self.plant.parameter_values(),
             true,
         )?;
         if k > 0 {
             state = state
-                .with_applied(&applied)
+                .with_applied(&self.applied)
                 .map_err(|source| RunError::Message {
                     role: "plant",
                     k,
                     source,
                 })?;
         }
-        if fallback_prev {
+        if self.fallback_prev {
             state.flags |= state_flags::FALLBACK_APPLIED;
         }
         // Latencies count from the start of the publication: a controller that preempts
         // the plant inside it (a higher priority on the same core) is inside the figure.
         let published = Instant::now();
-        ep.publish_state(&state).map_err(ipc("plant"))?;
-        work.pause();
-        let answers = if lead == 0 || k == 0 {
-            published
-        } else {
-            published_prev
-        };
-        published_prev = published;
+        self.ep.publish_state(&state).map_err(ipc("plant"))?;
+        Ok(published)
+    }
+
+    /// Waits for control `k` until its deadline and counts a miss; `true` when it came
+    /// in time (or was read late, which is a miss and a late control, and applied).
+    fn await_control(
+        &mut self,
+        p: &Period,
+        scheduled: Instant,
+        published: Instant,
+    ) -> Result<bool, RunError> {
+        let k = p.k;
+        // Also after the controller was lost: a restarted one is followed (its first
+        // controls arrive here) and the fallback is left once they are fresh.
+        let deadline = scheduled + self.pacing.deadline_after;
+        let mut polled = self.ep.poll_control(k, deadline).map_err(ipc("plant"))?;
+        let returned = Instant::now();
+        // When the plant first read the control: a control sent a period ahead was read
+        // (and kept) at an earlier plant step; otherwise during this poll.
+        let seen = self.ep.received_at().unwrap_or(returned);
         let mut fresh = false;
-        if k == 0 {
-            // Lockstep for step 0; the clock starts when its control is in.
-            let c = ep.wait_control(0).map_err(ipc("plant"))?;
-            latency.push(published.elapsed().as_secs_f64() * 1e6);
-            held = Some(c);
-            fresh = true;
-            *os_start = Some(OsSample::now(cpus));
-            t0 = Instant::now();
-        } else {
-            // Also after the controller was lost: a restarted one is followed (its first
-            // controls arrive here) and the fallback is left once they are fresh.
-            let deadline = scheduled + deadline_after;
-            let mut polled = ep.poll_control(k, deadline).map_err(ipc("plant"))?;
-            let returned = Instant::now();
-            // When the plant first read the control: a control sent a period ahead was
-            // read (and kept) at an earlier plant step; otherwise during this poll.
-            let seen = ep.received_at().unwrap_or(returned);
-            if let ControlPoll::OnTime(c) = polled
-                && seen > deadline
-            {
-                // The awaited control, but read only after the deadline (the plant was
-                // late to publish, or was preempted while publishing): a miss and a late
-                // control, though the endpoint found it at its first look.
-                latency.push(seen.saturating_duration_since(answers).as_secs_f64() * 1e6);
-                rep.deadline_misses += 1;
-                rep.late_controls += 1;
-                fresh = true;
-                polled = ControlPoll::Late(c);
-            }
-            if !matches!(polled, ControlPoll::OnTime(_)) {
-                if published >= deadline {
-                    rep.misses_published_late += 1;
-                }
-                past_deadline
-                    .push(returned.saturating_duration_since(deadline).as_secs_f64() * 1e6);
-            }
-            work.resume();
-            rejoin(&mut ep, &mut lost, rep, k, &mut generation);
-            match polled {
-                ControlPoll::OnTime(c) => {
-                    latency.push(seen.saturating_duration_since(answers).as_secs_f64() * 1e6);
-                    held = Some(c);
-                    fresh = true;
-                }
-                ControlPoll::Late(c) => {
-                    if held.is_none_or(|hc| hc.seq < c.seq) {
-                        held = Some(c);
-                    }
-                }
-                ControlPoll::Missed => {}
-                ControlPoll::PeerLost(_) if lost.is_some() => {}
-                ControlPoll::PeerLost(loss) => {
-                    lost = Some(loss);
-                    rep.controller_lost_at_step.get_or_insert(k);
-                    eprintln!(
-                        "sim-loop[plant]: step {k}: the controller was lost ({loss}); \
-                         the plant holds its last control for at most {max_stale} period(s), \
-                         then applies the {} fallback until a restarted controller joins",
-                        s.realtime.fallback.as_str()
-                    );
-                }
-            }
-        }
-        if let Some(c) = held
-            && c.flags & control_flags::SHUTDOWN != 0
+        if let ControlPoll::OnTime(c) = polled
+            && seen > deadline
         {
-            let _ = ep.finish(k + 1, t);
-            return Err(RunError::ControllerShutdown { k });
+            // The awaited control, but read only after the deadline (the plant was late
+            // to publish, or was preempted while publishing): a miss and a late control,
+            // though the endpoint found it at its first look.
+            let latency = seen.saturating_duration_since(p.answers);
+            self.samples.latency.push(latency.as_secs_f64() * 1e6);
+            self.rep.deadline_misses += 1;
+            self.rep.late_controls += 1;
+            fresh = true;
+            polled = ControlPoll::Late(c);
         }
-        applied.iter_mut().for_each(|v| *v = 0.0);
-        disturbance.iter_mut().for_each(|v| *v = 0.0);
+        if !matches!(polled, ControlPoll::OnTime(_)) {
+            if published >= deadline {
+                self.rep.misses_published_late += 1;
+            }
+            let past = returned.saturating_duration_since(deadline);
+            self.samples.past_deadline.push(past.as_secs_f64() * 1e6);
+        }
+        self.work.resume();
+        self.rejoin(k);
+        Ok(self.take_polled(k, polled, seen, p.answers) || fresh)
+    }
+
+    /// Takes what the poll for control `k` found; `true` when it is control `k` in time.
+    /// A controller found lost is noted (once, until a restarted one joins).
+    fn take_polled(
+        &mut self,
+        k: u64,
+        polled: ControlPoll,
+        seen: Instant,
+        answers: Instant,
+    ) -> bool {
+        match polled {
+            ControlPoll::OnTime(c) => {
+                let latency = seen.saturating_duration_since(answers);
+                self.samples.latency.push(latency.as_secs_f64() * 1e6);
+                self.held = Some(c);
+                return true;
+            }
+            ControlPoll::Late(c) => {
+                if self.held.is_none_or(|hc| hc.seq < c.seq) {
+                    self.held = Some(c);
+                }
+            }
+            ControlPoll::Missed => {}
+            ControlPoll::PeerLost(_) if self.lost.is_some() => {}
+            ControlPoll::PeerLost(loss) => {
+                self.lost = Some(loss);
+                self.rep.controller_lost_at_step.get_or_insert(k);
+                eprintln!(
+                    "sim-loop[plant]: step {k}: the controller was lost ({loss}); the plant \
+                     holds its last control for at most {} period(s), then applies the {} \
+                     fallback until a restarted controller joins",
+                    self.pacing.max_stale,
+                    self.s.realtime.fallback.as_str()
+                );
+            }
+        }
+        false
+    }
+
+    /// After a poll: if the plant switched to a restarted controller's control ring, the
+    /// controller is back (counted in the report).
+    fn rejoin(&mut self, k: u64) {
+        let now = self.ep.control_generation();
+        if now == self.generation {
+            return;
+        }
+        self.generation = now;
+        self.lost = None;
+        self.rep.controller_restarts += 1;
+        self.rep.controller_rejoined_at_steps.push(k);
+        eprintln!(
+            "sim-loop[plant]: step {k}: a restarted controller joined (control ring \
+             generation {now}); its controls are applied from here on"
+        );
+    }
+
+    /// A control that asks the plant to shut down ends the run.
+    fn stop_on_shutdown(&mut self, p: &Period) -> Result<(), RunError> {
+        if self
+            .held
+            .is_some_and(|c| c.flags & control_flags::SHUTDOWN != 0)
+        {
+            let _ = self.ep.finish(p.k + 1, p.t);
+            return Err(RunError::ControllerShutdown { k: p.k });
+        }
+        Ok(())
+    }
+
+    /// The plant steps of period `k`, each with the newest control if it is at most
+    /// `max_stale` periods old, else the safe fallback; `true` when the fallback was
+    /// applied in any of them.
+    fn plant_steps(&mut self, p: &mut Period) -> Result<bool, RunError> {
+        let (k, sub) = (p.k, self.pacing.sub);
+        self.applied.iter_mut().for_each(|v| *v = 0.0);
+        self.disturbance.iter_mut().for_each(|v| *v = 0.0);
         let mut fallback_now = false;
         for j in 0..sub {
             if j > 0 {
-                let at = t0 + step.mul_f64((tick0 + j as u64) as f64);
+                let at = self.t0 + self.pacing.step.mul_f64((p.tick0 + j as u64) as f64);
                 if k > 0 {
-                    work.finish(stalls);
+                    self.work.finish(&mut self.samples.stalls);
                 }
-                stalls.waited(wait_until_measured(at, SPIN));
-                work.resume();
-                let late = Instant::now().saturating_duration_since(at);
-                jitter.push(late.as_secs_f64() * 1e6);
-                if late > step {
-                    rep.overruns += 1;
-                }
-                if guard.record(late > step) {
-                    demoted(rep, k);
-                }
-                if let Some(c) = ep.take_control(k).map_err(ipc("plant"))?
-                    && held.is_none_or(|hc| hc.seq < c.seq)
-                {
-                    if c.seq == k && !fresh {
-                        // Control k after its deadline: late, applied from here on.
-                        latency.push(answers.elapsed().as_secs_f64() * 1e6);
-                        rep.late_controls += 1;
-                        fresh = true;
-                    }
-                    held = Some(c);
-                }
-                if held.is_some_and(|c| c.flags & control_flags::SHUTDOWN != 0) {
-                    let _ = ep.finish(k + 1, t);
-                    return Err(RunError::ControllerShutdown { k });
-                }
+                self.pace(at, k);
+                self.take_late_control(p)?;
             }
-            let usable = held.filter(|c| k.saturating_sub(c.seq) <= max_stale);
+            let usable = self
+                .held
+                .filter(|c| k.saturating_sub(c.seq) <= self.pacing.max_stale);
             match usable {
                 Some(c) => {
-                    for (d, &u) in tau.iter_mut().zip(c.u()) {
+                    for (d, &u) in self.tau.iter_mut().zip(c.u()) {
                         *d = u;
                     }
                 }
                 None => {
-                    let (q, qd) = plant.state().split_at(n);
-                    law.torque(q, qd, &mut tau)?;
+                    let (q, qd) = self.plant.state().split_at(self.tau.len());
+                    self.law.torque(q, qd, &mut self.tau)?;
                     fallback_now = true;
                 }
             }
-            if let Err(source) = plant.advance(&tau, h) {
-                let _ = ep.finish(k + 1, t);
+            if let Err(source) = self.plant.advance(&self.tau, self.pacing.h) {
+                let _ = self.ep.finish(k + 1, p.t);
                 return Err(RunError::PlantStep { k, source });
             }
             let w = 1.0 / sub as f64;
-            for (a, &u) in applied.iter_mut().zip(&tau) {
+            for (a, &u) in self.applied.iter_mut().zip(&self.tau) {
                 *a += w * u;
             }
-            for (a, &d) in disturbance.iter_mut().zip(plant.applied_disturbance()) {
+            for (a, &d) in self
+                .disturbance
+                .iter_mut()
+                .zip(self.plant.applied_disturbance())
+            {
                 *a += w * d;
             }
         }
-        if k > 0 {
-            work.finish(stalls);
-        } else {
-            // Period 0 runs before the clock starts: not measured.
-            work = WorkMeter::default();
-        }
-        if fallback_now {
-            rep.fallback_steps += 1;
-            rep.first_fallback_step.get_or_insert(k);
-        }
-        fallback_prev = fallback_now;
-        rep.steps = k + 1;
+        Ok(fallback_now)
     }
-    let t_end = steps as f64 * dt;
-    let mut last = state_message(
-        steps,
-        t_end,
-        plant.state(),
-        &disturbance,
-        plant.parameter_values(),
-        true,
-    )?
-    .with_applied(&applied)
-    .map_err(|source| RunError::Message {
-        role: "plant",
-        k: steps,
-        source,
-    })?;
-    if fallback_prev {
-        last.flags |= state_flags::FALLBACK_APPLIED;
+
+    /// Between the plant steps of a period: a control that came after its deadline is
+    /// taken (control `k` late: counted, and applied from here on).
+    fn take_late_control(&mut self, p: &mut Period) -> Result<(), RunError> {
+        let k = p.k;
+        if let Some(c) = self.ep.take_control(k).map_err(ipc("plant"))?
+            && self.held.is_none_or(|hc| hc.seq < c.seq)
+        {
+            if c.seq == k && !p.fresh {
+                self.samples
+                    .latency
+                    .push(p.answers.elapsed().as_secs_f64() * 1e6);
+                self.rep.late_controls += 1;
+                p.fresh = true;
+            }
+            self.held = Some(c);
+        }
+        self.stop_on_shutdown(p)
     }
-    ep.publish_state(&last).map_err(ipc("plant"))?;
-    ep.finish(steps + 1, t_end).map_err(ipc("plant"))?;
-    let stats = ep.stats();
-    rep.liveness_checks = stats.liveness_checks;
-    rep.late_controls += stats.late_controls;
-    rep.deadline_misses += stats.deadline_misses;
-    rep.last_control_seq = held.map(|c| c.seq);
-    if let Some(loss) = lost {
-        return Err(RunError::ControllerLost {
-            k: rep.controller_lost_at_step.unwrap_or(0),
-            loss,
-            last_control: rep.last_control_seq,
-            first_fallback: rep.first_fallback_step,
-            fallback: s.realtime.fallback.as_str(),
+
+    /// Publishes the final state `x_K` and the end-of-run marker, and completes the
+    /// report; a controller still lost at the end fails the role.
+    fn end(mut self) -> Result<(), RunError> {
+        let steps = self.pacing.steps;
+        let t_end = steps as f64 * self.pacing.dt;
+        let mut last = state_message(
             steps,
-        });
+            t_end,
+            self.plant.state(),
+            &self.disturbance,
+            self.plant.parameter_values(),
+            true,
+        )?
+        .with_applied(&self.applied)
+        .map_err(|source| RunError::Message {
+            role: "plant",
+            k: steps,
+            source,
+        })?;
+        if self.fallback_prev {
+            last.flags |= state_flags::FALLBACK_APPLIED;
+        }
+        self.ep.publish_state(&last).map_err(ipc("plant"))?;
+        self.ep.finish(steps + 1, t_end).map_err(ipc("plant"))?;
+        let stats = self.ep.stats();
+        let rep = &mut *self.rep;
+        rep.liveness_checks = stats.liveness_checks;
+        rep.late_controls += stats.late_controls;
+        rep.deadline_misses += stats.deadline_misses;
+        rep.last_control_seq = self.held.map(|c| c.seq);
+        if let Some(loss) = self.lost {
+            return Err(RunError::ControllerLost {
+                k: rep.controller_lost_at_step.unwrap_or(0),
+                loss,
+                last_control: rep.last_control_seq,
+                first_fallback: rep.first_fallback_step,
+                fallback: self.s.realtime.fallback.as_str(),
+                steps,
+            });
+        }
+        Ok(())
     }
-    Ok(())
 }
