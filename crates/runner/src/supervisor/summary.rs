@@ -2,14 +2,14 @@
 //! the plant knows when the recorder was lost before it wrote one, together with what
 //! the supervisor saw (a signal, a lost recorder) and, in real time, the plant's figures.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use feasible_scenario::RunSummary;
-use serde::Serialize;
+use serde::ser::Error as _;
+use serde::{Serialize, Serializer};
+use serde_json::Value;
 
-use crate::os_stats::OsStats;
-use crate::realtime::{LatencyUs, PlantReport};
+use crate::realtime::PlantReport;
 
 /// The summary of a supervised run (`sim-loop --summary-json`). Its keys are those of
 /// its parts, flattened into one object.
@@ -75,101 +75,25 @@ impl SupervisedSummary {
 }
 
 /// A [`PlantReport`] without its `steps`, for the summary: the summary's `steps` are
-/// the steps recorded, which the plant's count must not replace. The fields are the
-/// report's, under the same keys.
-#[derive(Debug, Clone, Serialize)]
-#[allow(missing_docs)] // each field is documented on `PlantReport`
-pub struct PlantFigures {
-    pub realtime: bool,
-    pub plant_rate_hz: f64,
-    pub control_rate_hz: f64,
-    pub fallback_steps: u64,
-    pub first_fallback_step: Option<u64>,
-    pub fallback: String,
-    pub max_stale_periods: u64,
-    pub last_control_seq: Option<u64>,
-    pub late_controls: u64,
-    pub deadline_misses: u64,
-    pub misses_published_late: u64,
-    pub overruns: u64,
-    pub loop_latency_us: LatencyUs,
-    pub step_jitter_us: LatencyUs,
-    pub controller_lost_at_step: Option<u64>,
-    pub controller_restarts: u64,
-    pub controller_rejoined_at_steps: Vec<u64>,
-    pub miss_return_us: LatencyUs,
-    pub scheduling: BTreeMap<String, String>,
-    pub demoted_at_step: Option<u64>,
-    pub liveness_checks: u64,
-    #[serde(flatten)]
-    pub os: OsStats,
-    pub sleep_overshoot_us: LatencyUs,
-    pub work_us: LatencyUs,
-    pub work_cpu_us: LatencyUs,
-    pub work_off_cpu_ms: f64,
-}
+/// the steps recorded, which the plant's count must not replace. Every other key of the
+/// report is written as the report writes it, so that a field added to the report is in
+/// the summary too without being listed twice.
+#[derive(Debug, Clone)]
+pub struct PlantFigures(PlantReport);
 
 impl From<PlantReport> for PlantFigures {
     fn from(r: PlantReport) -> PlantFigures {
-        // Destructured without `..`: a field added to the report does not compile here
-        // until it is added to the summary too (or left out on purpose, as `steps` is).
-        let PlantReport {
-            realtime,
-            steps: _,
-            plant_rate_hz,
-            control_rate_hz,
-            fallback_steps,
-            first_fallback_step,
-            fallback,
-            max_stale_periods,
-            last_control_seq,
-            late_controls,
-            deadline_misses,
-            misses_published_late,
-            overruns,
-            loop_latency_us,
-            step_jitter_us,
-            controller_lost_at_step,
-            controller_restarts,
-            controller_rejoined_at_steps,
-            miss_return_us,
-            scheduling,
-            demoted_at_step,
-            liveness_checks,
-            os,
-            sleep_overshoot_us,
-            work_us,
-            work_cpu_us,
-            work_off_cpu_ms,
-        } = r;
-        PlantFigures {
-            realtime,
-            plant_rate_hz,
-            control_rate_hz,
-            fallback_steps,
-            first_fallback_step,
-            fallback,
-            max_stale_periods,
-            last_control_seq,
-            late_controls,
-            deadline_misses,
-            misses_published_late,
-            overruns,
-            loop_latency_us,
-            step_jitter_us,
-            controller_lost_at_step,
-            controller_restarts,
-            controller_rejoined_at_steps,
-            miss_return_us,
-            scheduling,
-            demoted_at_step,
-            liveness_checks,
-            os,
-            sleep_overshoot_us,
-            work_us,
-            work_cpu_us,
-            work_off_cpu_ms,
+        PlantFigures(r)
+    }
+}
+
+impl Serialize for PlantFigures {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut figures = serde_json::to_value(&self.0).map_err(S::Error::custom)?;
+        if let Value::Object(keys) = &mut figures {
+            keys.remove("steps");
         }
+        figures.serialize(serializer)
     }
 }
 
@@ -177,7 +101,6 @@ impl From<PlantReport> for PlantFigures {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use feasible_scenario::ModeCounts;
-    use serde_json::Value;
 
     use super::*;
 
