@@ -45,24 +45,10 @@ pub fn set_field(root: &mut toml::Table, field: &str, value: f64) -> Result<(), 
     let mut table: Option<&mut toml::Table> = Some(root);
     let mut array: Option<&mut Vec<toml::Value>> = None;
     for seg in parents {
-        let next: &mut toml::Value = match (seg, table.take(), array.take()) {
-            (Segment::Key(k), Some(t), _) => t
-                .get_mut(k)
-                .ok_or_else(|| format!("`{field}`: the scenario has no `{}`", join(&here, k)))?,
-            (Segment::Index(i), _, Some(a)) => {
-                let len = a.len();
-                a.get_mut(*i)
-                    .ok_or_else(|| format!("`{field}`: `{here}` has {len} entries, no index {i}"))?
-            }
-            (Segment::Key(k), None, _) => {
-                return Err(format!(
-                    "`{field}`: `{here}` is a list; use an index, not `{k}`"
-                ));
-            }
-            (Segment::Index(i), _, None) => {
-                return Err(format!("`{field}`: `{here}` is not a list; no index {i}"));
-            }
-        };
+        let next = child((field, &here), seg, (table.take(), array.take()), |t, k| {
+            t.get_mut(k)
+                .ok_or_else(|| format!("`{field}`: the scenario has no `{}`", join(&here, k)))
+        })?;
         here = match seg {
             Segment::Key(k) => join(&here, k),
             Segment::Index(i) => format!("{here}.{i}"),
@@ -78,22 +64,10 @@ pub fn set_field(root: &mut toml::Table, field: &str, value: f64) -> Result<(), 
             }
         }
     }
-    let slot: &mut toml::Value = match (last, table, array) {
-        (Segment::Key(k), Some(t), _) => t.entry(k.clone()).or_insert(toml::Value::Float(value)),
-        (Segment::Index(i), _, Some(a)) => {
-            let len = a.len();
-            a.get_mut(*i)
-                .ok_or_else(|| format!("`{field}`: `{here}` has {len} entries, no index {i}"))?
-        }
-        (Segment::Key(k), None, _) => {
-            return Err(format!(
-                "`{field}`: `{here}` is a list; use an index, not `{k}`"
-            ));
-        }
-        (Segment::Index(i), _, None) => {
-            return Err(format!("`{field}`: `{here}` is not a list; no index {i}"));
-        }
-    };
+    // The last key may be new: the number is written there.
+    let slot = child((field, &here), last, (table, array), |t, k| {
+        Ok(t.entry(k).or_insert(toml::Value::Float(value)))
+    })?;
     match slot {
         toml::Value::Float(f) => *f = value,
         toml::Value::Integer(n) => {
@@ -117,6 +91,34 @@ pub fn set_field(root: &mut toml::Table, field: &str, value: f64) -> Result<(), 
         }
     }
     Ok(())
+}
+
+/// The value at `seg` below `here` (a table's key, or a list's index), for every segment
+/// of a field path alike, so that a wrong kind of segment is one fault wherever it stands;
+/// `key` finds a table's key (a parent must exist, the last segment may be new).
+fn child<'a>(
+    (field, here): (&str, &str),
+    seg: &Segment,
+    (table, array): (
+        Option<&'a mut toml::Table>,
+        Option<&'a mut Vec<toml::Value>>,
+    ),
+    key: impl FnOnce(&'a mut toml::Table, &str) -> Result<&'a mut toml::Value, String>,
+) -> Result<&'a mut toml::Value, String> {
+    match (seg, table, array) {
+        (Segment::Key(k), Some(t), _) => key(t, k.as_str()),
+        (Segment::Index(i), _, Some(a)) => {
+            let len = a.len();
+            a.get_mut(*i)
+                .ok_or_else(|| format!("`{field}`: `{here}` has {len} entries, no index {i}"))
+        }
+        (Segment::Key(k), None, _) => Err(format!(
+            "`{field}`: `{here}` is a list; use an index, not `{k}`"
+        )),
+        (Segment::Index(i), _, None) => {
+            Err(format!("`{field}`: `{here}` is not a list; no index {i}"))
+        }
+    }
 }
 
 fn join(here: &str, key: &str) -> String {
