@@ -15,7 +15,7 @@ use std::path::Path;
 use nalgebra::DMatrix;
 
 use crate::error::{PlantError, SpecError};
-use crate::plant::{Plant, check_advance, check_state};
+use crate::plant::{Plant, check_advance, check_state, state_clock_accessors};
 use crate::signal::Signal;
 use crate::spec::{DisturbanceSpec, TargetSpec};
 
@@ -141,27 +141,13 @@ impl Plant for PaperPlant {
         model_name(&self.model)
     }
 
-    fn state_dim(&self) -> usize {
-        self.x.len()
-    }
+    state_clock_accessors!();
 
     fn input_dim(&self) -> usize {
         match &self.model {
             PaperModel::Linear { b, .. } => b.ncols(),
             _ => 1,
         }
-    }
-
-    fn time(&self) -> f64 {
-        self.t
-    }
-
-    fn step_index(&self) -> u64 {
-        self.k
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.x
     }
 
     fn advance(&mut self, u: &[f64], period_s: f64) -> Result<(), PlantError> {

@@ -38,6 +38,60 @@ pub trait Plant {
     fn reset(&mut self, x0: &[f64]) -> Result<(), PlantError>;
 }
 
+/// The [`Plant`] accessors every plant of this crate answers from the same three fields:
+/// `x` (the state), `t` (the simulated time) and `k` (the completed periods). Expanded
+/// inside each `impl Plant`, so that what `state_dim`, `time`, `step_index` and `state`
+/// report is written once and cannot drift between the plants.
+macro_rules! state_clock_accessors {
+    () => {
+        fn state_dim(&self) -> usize {
+            self.x.len()
+        }
+
+        fn time(&self) -> f64 {
+            self.t
+        }
+
+        fn step_index(&self) -> u64 {
+            self.k
+        }
+
+        fn state(&self) -> &[f64] {
+            &self.x
+        }
+    };
+}
+pub(crate) use state_clock_accessors;
+
+/// The [`Plant`] accessors the two robot plants answer from their shared `RobotCore`
+/// (field `core`) and their joint-force buffer (field `tau`, one entry per joint), with
+/// `$name` the plant's name: both plants report the same bookkeeping, so it is written
+/// once.
+macro_rules! robot_core_accessors {
+    ($name:expr) => {
+        fn name(&self) -> &'static str {
+            $name
+        }
+
+        fn input_dim(&self) -> usize {
+            self.tau.len()
+        }
+
+        fn applied_disturbance(&self) -> &[f64] {
+            &self.core.applied
+        }
+
+        fn parameter_names(&self) -> &[String] {
+            &self.core.names
+        }
+
+        fn parameter_values(&self) -> &[f64] {
+            &self.core.values
+        }
+    };
+}
+pub(crate) use robot_core_accessors;
+
 /// Checks the input of `advance`: length, finiteness, period.
 pub(crate) fn check_advance(
     plant: &'static str,

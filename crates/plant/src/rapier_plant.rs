@@ -21,7 +21,9 @@ use feasible_model::{JointKind, Robot};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 use crate::error::PlantError;
-use crate::plant::{Plant, check_advance, check_state};
+use crate::plant::{
+    Plant, check_advance, check_state, robot_core_accessors, state_clock_accessors,
+};
 use crate::rapier_world::{BodyDesc, JointDesc, JointDescKind, RapierConfig, RapierWorld};
 use crate::robot_core::{Change, PlantConfig, RobotCore};
 
@@ -254,40 +256,16 @@ impl RapierPlant {
 }
 
 impl Plant for RapierPlant {
-    fn name(&self) -> &'static str {
-        PLANT
-    }
-
-    fn state_dim(&self) -> usize {
-        self.x.len()
-    }
-
-    fn input_dim(&self) -> usize {
-        self.tau.len()
-    }
-
-    fn time(&self) -> f64 {
-        self.t
-    }
-
-    fn step_index(&self) -> u64 {
-        self.k
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.x
-    }
+    state_clock_accessors!();
+    robot_core_accessors!(PLANT);
 
     fn advance(&mut self, u: &[f64], period_s: f64) -> Result<(), PlantError> {
         let n = self.tau.len();
         check_advance(PLANT, u, n, period_s)?;
-        let (steps, h) = self.core.substeps(period_s);
-        self.world.set_step(h);
-        self.core.begin_period();
         let t_start = self.t;
-        for s in 0..steps {
-            let t0 = t_start + s as f64 * h;
-            let t1 = t_start + (s + 1) as f64 * h;
+        let substeps = self.core.begin_period(t_start, period_s);
+        self.world.set_step(substeps.step());
+        for (t0, t1) in substeps {
             match self.core.update_parameters(t0)? {
                 Change::None => {}
                 Change::Joints => self.apply_parameters(),
@@ -318,18 +296,6 @@ impl Plant for RapierPlant {
         self.t = t_start + period_s;
         self.k += 1;
         Ok(())
-    }
-
-    fn applied_disturbance(&self) -> &[f64] {
-        &self.core.applied
-    }
-
-    fn parameter_names(&self) -> &[String] {
-        &self.core.names
-    }
-
-    fn parameter_values(&self) -> &[f64] {
-        &self.core.values
     }
 
     fn reset(&mut self, x0: &[f64]) -> Result<(), PlantError> {

@@ -314,7 +314,7 @@ impl RobotCore {
     }
 
     /// Number of substeps and their length for a controller period.
-    pub fn substeps(&self, period_s: f64) -> (usize, f64) {
+    fn substeps(&self, period_s: f64) -> (usize, f64) {
         let n = ((period_s / self.step_s) * (1.0 - 1e-12)).ceil().max(1.0);
         let n = if n.is_finite() && n < 1e9 {
             n as usize
@@ -393,9 +393,17 @@ impl RobotCore {
         }
     }
 
-    /// Starts a period's disturbance accounting.
-    pub fn begin_period(&mut self) {
+    /// Starts the controller period `[t_start, t_start + period_s)`: resets its
+    /// disturbance accounting and returns its substeps.
+    pub fn begin_period(&mut self, t_start: f64, period_s: f64) -> Substeps {
         self.applied.iter_mut().for_each(|a| *a = 0.0);
+        let (count, h) = self.substeps(period_s);
+        Substeps {
+            t_start,
+            h,
+            next: 0,
+            count,
+        }
     }
 
     /// Accumulates the substep's generalized disturbance (weight `h / period`).
@@ -417,6 +425,40 @@ impl RobotCore {
     pub fn joint_coord(&self, ji: usize) -> Option<(usize, f64, f64)> {
         self.joint_map.get(ji)?.coord?;
         self.robot.joint_coordinate(ji)
+    }
+}
+
+/// The substeps `(t0, t1)` of one controller period, from [`RobotCore::begin_period`].
+/// Both robot plants integrate a period over exactly these intervals, so that their
+/// substep times, and the disturbance means taken over them, agree.
+#[derive(Debug, Clone, Copy)]
+pub struct Substeps {
+    t_start: f64,
+    h: f64,
+    next: usize,
+    count: usize,
+}
+
+impl Substeps {
+    /// The length of every substep (s).
+    pub fn step(&self) -> f64 {
+        self.h
+    }
+}
+
+impl Iterator for Substeps {
+    type Item = (f64, f64);
+
+    fn next(&mut self) -> Option<(f64, f64)> {
+        if self.next >= self.count {
+            return None;
+        }
+        let s = self.next;
+        self.next += 1;
+        // From `t_start` each time rather than summed, so no rounding accumulates.
+        let t0 = self.t_start + s as f64 * self.h;
+        let t1 = self.t_start + (s + 1) as f64 * self.h;
+        Some((t0, t1))
     }
 }
 
