@@ -52,6 +52,14 @@ pub(super) struct Schedules {
     pub scheduled_joints: Vec<usize>,
 }
 
+/// Appends `index` to `set` unless it is there already, so that a link or joint named by
+/// several schedules is reported once (in the order it first appeared).
+fn insert_once(set: &mut Vec<usize>, index: usize) {
+    if !set.contains(&index) {
+        set.push(index);
+    }
+}
+
 /// Resolves the configuration's schedules on `robot` (`joint_map` tells which joints move).
 pub(super) fn resolve(
     robot: &Robot,
@@ -115,17 +123,11 @@ pub(super) fn resolve(
                 profile,
             } => {
                 let l = if link == "*" {
-                    for k in 0..nlinks {
-                        if !scaled_links.contains(&k) {
-                            scaled_links.push(k);
-                        }
-                    }
+                    (0..nlinks).for_each(|k| insert_once(&mut scaled_links, k));
                     None
                 } else {
                     let k = link_idx(link)?;
-                    if !scaled_links.contains(&k) {
-                        scaled_links.push(k);
-                    }
+                    insert_once(&mut scaled_links, k);
                     Some(k)
                 };
                 ScheduleItem::MassScale {
@@ -134,34 +136,24 @@ pub(super) fn resolve(
                     env: profile.clone(),
                 }
             }
+            // Damping and friction resolve alike; only the item they become differs.
             ScheduleSpec::Damping {
                 joint,
                 value,
                 profile,
-            } => {
-                let j = joint_idx(joint)?;
-                if !scheduled_joints.contains(&j) {
-                    scheduled_joints.push(j);
-                }
-                ScheduleItem::Damping {
-                    joint: j,
-                    value: *value,
-                    env: profile.clone(),
-                }
             }
-            ScheduleSpec::Friction {
+            | ScheduleSpec::Friction {
                 joint,
                 value,
                 profile,
             } => {
-                let j = joint_idx(joint)?;
-                if !scheduled_joints.contains(&j) {
-                    scheduled_joints.push(j);
-                }
-                ScheduleItem::Friction {
-                    joint: j,
-                    value: *value,
-                    env: profile.clone(),
+                let joint = joint_idx(joint)?;
+                insert_once(&mut scheduled_joints, joint);
+                let (value, env) = (*value, profile.clone());
+                if matches!(s, ScheduleSpec::Damping { .. }) {
+                    ScheduleItem::Damping { joint, value, env }
+                } else {
+                    ScheduleItem::Friction { joint, value, env }
                 }
             }
         };
