@@ -321,6 +321,25 @@ fn fill(
     Ok(src.len() as u32)
 }
 
+/// Fills one of [`State`]'s arrays that hold a value per entry of the state (`n` of
+/// them, like `q`): `src` must have exactly `n` values, finite ones.
+fn fill_per_entry(
+    field: &'static str,
+    dst: &mut [f64; MAX_JOINTS],
+    src: &[f64],
+    n: u32,
+) -> Result<(), MessageError> {
+    if src.len() != n as usize {
+        return Err(MessageError::LengthMismatch {
+            message: "State",
+            field,
+            len: src.len(),
+            expected: n as usize,
+        });
+    }
+    fill("State", field, dst, src).map(|_| ())
+}
+
 /// The first `n` entries of `values`, clamped to the array (never panics on a corrupt `n`).
 fn valid(values: &[f64; MAX_JOINTS], n: u32) -> &[f64] {
     let n = (n as usize).min(MAX_JOINTS);
@@ -356,14 +375,7 @@ impl State {
                 expected: q.len(),
             });
         }
-        if !t.is_finite() {
-            return Err(MessageError::NotFinite {
-                message: "State",
-                field: "t",
-                index: 0,
-                value: t,
-            });
-        }
+        check_finite("State", "t", std::slice::from_ref(&t))?;
         let mut s = State::zeroed(seq, t);
         s.n = fill("State", "q", &mut s.q, q)?;
         fill("State", "qd", &mut s.qd, qd)?;
@@ -372,14 +384,7 @@ impl State {
 
     /// A paper-model state: `x` is stored in `q`, `n = x.len()`, `qd` stays zero.
     pub fn model(seq: u64, t: f64, x: &[f64]) -> Result<State, MessageError> {
-        if !t.is_finite() {
-            return Err(MessageError::NotFinite {
-                message: "State",
-                field: "t",
-                index: 0,
-                value: t,
-            });
-        }
+        check_finite("State", "t", std::slice::from_ref(&t))?;
         let mut s = State::zeroed(seq, t);
         s.n = fill("State", "q (x)", &mut s.q, x)?;
         Ok(s)
@@ -394,29 +399,13 @@ impl State {
 
     /// Sets the disturbance applied over the previous step (length must equal `n`).
     pub fn with_disturbance(mut self, d: &[f64]) -> Result<State, MessageError> {
-        if d.len() != self.n as usize {
-            return Err(MessageError::LengthMismatch {
-                message: "State",
-                field: "disturbance",
-                len: d.len(),
-                expected: self.n as usize,
-            });
-        }
-        fill("State", "disturbance", &mut self.disturbance, d)?;
+        fill_per_entry("disturbance", &mut self.disturbance, d, self.n)?;
         Ok(self)
     }
 
     /// Sets the input applied over the previous step (length must equal `n`).
     pub fn with_applied(mut self, u: &[f64]) -> Result<State, MessageError> {
-        if u.len() != self.n as usize {
-            return Err(MessageError::LengthMismatch {
-                message: "State",
-                field: "applied",
-                len: u.len(),
-                expected: self.n as usize,
-            });
-        }
-        fill("State", "applied", &mut self.applied, u)?;
+        fill_per_entry("applied", &mut self.applied, u, self.n)?;
         Ok(self)
     }
 
