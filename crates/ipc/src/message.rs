@@ -816,6 +816,6 @@ mod tests {
         assert_eq!(codes, [0, 1, 2, 3, 4, 5]);
         assert_eq!(StepMode::from_code(6), None);
         let bits: u32 = StepStatus::ALL.iter().map(|s| s.bit()).sum();
-        assert_eq!(bits, 0b11111);
+        assert_eq!(bits, 0b11_1111);
     }
 }
