@@ -1,9 +1,7 @@
 //! The controller's side: take the newest `State`, reply with `Diagnostics` and `Control`.
 
-use std::time::Instant;
-
-use crate::channel::{Inbox, Outbox, Wake};
-use crate::endpoint::Base;
+use crate::channel::{Inbox, Outbox};
+use crate::endpoint::{Base, PeriodWait};
 use crate::error::{IpcError, MessageError};
 use crate::message::{Control, Diagnostics, State, TargetRequest};
 use crate::run::{CleanupReport, Presence, Role, RunSpec, Stream};
@@ -121,9 +119,7 @@ impl ControllerEndpoint {
                 state.has_writer(node, Role::Plant)
             })?;
         }
-        let period = self.base.spec.timeouts().period;
-        let mut periods = 0u32;
-        let mut period_end = Instant::now() + period;
+        let mut clock = PeriodWait::start(&self.base);
         loop {
             if self.base.termination_requested() {
                 return Err(self.base.terminated_error());
@@ -153,17 +149,7 @@ impl ControllerEndpoint {
                     Err(error) => StateEvent::Refused { state, error },
                 });
             }
-            let now = Instant::now();
-            if now >= period_end {
-                periods += 1;
-                self.base
-                    .on_period_elapsed(Role::Plant, expected, periods)?;
-                period_end = now + period;
-                continue;
-            }
-            if self.state.wait(period_end - now)? == Wake::Terminate {
-                return Err(self.base.terminated_error());
-            }
+            clock.wait(&self.base, &mut self.state, Role::Plant, expected)?;
         }
     }
 

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use iceoryx2_bb_posix::signal::SignalHandler;
 
+use crate::channel::{Inbox, Message, Wake};
 use crate::error::IpcError;
 use crate::run::{CleanupReport, Presence, Role, RunSpec, cleanup_stale_resources, presence};
 
@@ -124,5 +125,51 @@ impl Base {
             }),
             Presence::Alive => Ok(()),
         }
+    }
+}
+
+/// The clock of a blocking wait for a peer's message, bounded by the run's timeout
+/// periods: the controller waiting for a state and the lockstep plant waiting for a
+/// control count elapsed periods and judge the peer after each one the same way.
+pub(crate) struct PeriodWait {
+    period: Duration,
+    periods: u32,
+    period_end: Instant,
+}
+
+impl PeriodWait {
+    /// Starts the first period now.
+    pub(crate) fn start(base: &Base) -> PeriodWait {
+        let period = base.spec.timeouts().period;
+        PeriodWait {
+            period,
+            periods: 0,
+            period_end: Instant::now() + period,
+        }
+    }
+
+    /// One turn of the wait, for when nothing usable has arrived: blocks on `inbox` until
+    /// the current period ends or a notification comes; if the period has already ended,
+    /// counts it and asks [`Base::on_period_elapsed`] about `peer` (awaited at step
+    /// `seq`) instead. `Ok(())`: look at the stream again. No allocation unless a period
+    /// passes.
+    pub(crate) fn wait<T: Message>(
+        &mut self,
+        base: &Base,
+        inbox: &mut Inbox<T>,
+        peer: Role,
+        seq: u64,
+    ) -> Result<(), IpcError> {
+        let now = Instant::now();
+        if now >= self.period_end {
+            self.periods += 1;
+            base.on_period_elapsed(peer, seq, self.periods)?;
+            self.period_end = now + self.period;
+            return Ok(());
+        }
+        if inbox.wait(self.period_end - now)? == Wake::Terminate {
+            return Err(base.terminated_error());
+        }
+        Ok(())
     }
 }

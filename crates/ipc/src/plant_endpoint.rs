@@ -3,7 +3,7 @@
 use std::time::{Duration, Instant};
 
 use crate::channel::{Inbox, Outbox, Wake};
-use crate::endpoint::Base;
+use crate::endpoint::{Base, PeriodWait};
 use crate::error::{IpcError, PeerLoss};
 use crate::liveness::LivenessMonitor;
 use crate::message::{Control, Recorded, State};
@@ -222,9 +222,7 @@ impl PlantEndpoint {
 
     /// Lockstep: blocks until the control stamped `seq` arrives (see [`Self::exchange`]).
     pub fn wait_control(&mut self, seq: u64) -> Result<Control, IpcError> {
-        let period = self.base.spec.timeouts().period;
-        let mut periods = 0u32;
-        let mut period_end = Instant::now() + period;
+        let mut clock = PeriodWait::start(&self.base);
         loop {
             if self.base.termination_requested() {
                 return Err(self.base.terminated_error());
@@ -237,17 +235,7 @@ impl PlantEndpoint {
             if self.follow_restart()? {
                 continue;
             }
-            let now = Instant::now();
-            if now >= period_end {
-                periods += 1;
-                self.base
-                    .on_period_elapsed(Role::Controller, seq, periods)?;
-                period_end = now + period;
-                continue;
-            }
-            if self.control.wait(period_end - now)? == Wake::Terminate {
-                return Err(self.base.terminated_error());
-            }
+            clock.wait(&self.base, &mut self.control, Role::Controller, seq)?;
         }
     }
 

@@ -185,14 +185,7 @@ impl RecorderEndpoint {
             sink(Record::State(s));
             n += 1;
         }
-        while let Some(d) = self.diagnostics.try_receive() {
-            sink(Record::Diagnostics(d));
-            n += 1;
-        }
-        while let Some(c) = self.control.try_receive() {
-            sink(Record::Control(c));
-            n += 1;
-        }
+        n += self.drain_controller_streams(sink);
         // A restarted controller writes a new ring generation of both of its streams;
         // its control notifications announce it. Whatever the old rings still held was
         // delivered above; the new ones are read from their first message.
@@ -210,14 +203,7 @@ impl RecorderEndpoint {
             && let Some(generation) = self.diagnostics.follow(&self.base.node)?
         {
             self.controller_generation = generation;
-            while let Some(d) = self.diagnostics.try_receive() {
-                sink(Record::Diagnostics(d));
-                n += 1;
-            }
-            while let Some(c) = self.control.try_receive() {
-                sink(Record::Control(c));
-                n += 1;
-            }
+            n += self.drain_controller_streams(sink);
         }
         if end {
             self.finished = true;
@@ -232,6 +218,22 @@ impl RecorderEndpoint {
             })?;
         }
         Ok(n)
+    }
+
+    /// Hands every diagnostics message, then every control, waiting in the controller's
+    /// streams to `sink`; returns how many. Both the regular drain and the drain after a
+    /// switch to a restarted controller's new rings read them in that order.
+    fn drain_controller_streams(&mut self, sink: &mut impl FnMut(Record)) -> u64 {
+        let mut n = 0;
+        while let Some(d) = self.diagnostics.try_receive() {
+            sink(Record::Diagnostics(d));
+            n += 1;
+        }
+        while let Some(c) = self.control.try_receive() {
+            sink(Record::Control(c));
+            n += 1;
+        }
+        n
     }
 
     /// Messages missed so far: overwritten in the ring before the recorder read them.
