@@ -388,51 +388,26 @@ fn series_path(entity: &str, key: &str) -> String {
         .to_string()
 }
 
-/// Splits the collected scalar rows into per-series vectors.
+/// Splits the collected scalar rows into per-series vectors: value `i` of an entity's
+/// rows goes to its `i`-th named series, a value beyond the named ones (or of an entity
+/// without names) to the series named by its index, the first value of an unnamed
+/// entity to the entity itself.
 fn split_scalars(summary: &mut RecordingSummary) {
     for (entity, rows) in std::mem::take(&mut summary.raw_scalars) {
-        match summary.series_keys.get(&entity) {
-            Some(keys) => {
-                for (i, key) in keys.iter().enumerate() {
-                    let series: Vec<(i64, f64)> = rows
-                        .iter()
-                        .filter_map(|(k, v)| Some((*k, *v.get(i)?)))
-                        .collect();
-                    summary
-                        .scalars
-                        .entry(series_path(&entity, key))
-                        .or_default()
-                        .extend(series);
-                }
-                // Values beyond the named series are kept under their index.
-                let widest = rows.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
-                for i in keys.len()..widest {
-                    let series: Vec<(i64, f64)> = rows
-                        .iter()
-                        .filter_map(|(k, v)| Some((*k, *v.get(i)?)))
-                        .collect();
-                    summary
-                        .scalars
-                        .entry(series_path(&entity, &i.to_string()))
-                        .or_default()
-                        .extend(series);
-                }
-            }
-            None => {
-                let widest = rows.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
-                for i in 0..widest {
-                    let path = if i == 0 {
-                        entity.clone()
-                    } else {
-                        series_path(&entity, &i.to_string())
-                    };
-                    let series: Vec<(i64, f64)> = rows
-                        .iter()
-                        .filter_map(|(k, v)| Some((*k, *v.get(i)?)))
-                        .collect();
-                    summary.scalars.entry(path).or_default().extend(series);
-                }
-            }
+        let keys = summary.series_keys.get(&entity);
+        let widest = rows.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
+        let named = keys.map_or(0, Vec::len);
+        for i in 0..widest.max(named) {
+            let path = match keys {
+                Some(keys) => match keys.get(i) {
+                    Some(key) => series_path(&entity, key),
+                    None => series_path(&entity, &i.to_string()),
+                },
+                None if i == 0 => entity.clone(),
+                None => series_path(&entity, &i.to_string()),
+            };
+            let series = rows.iter().filter_map(|(k, v)| Some((*k, *v.get(i)?)));
+            summary.scalars.entry(path).or_default().extend(series);
         }
     }
 }
