@@ -146,31 +146,32 @@ impl Ctx<'_> {
 
     /// A finite number > 0.
     fn positive(&mut self, v: &Spanned<f64>, field: &str) -> Option<f64> {
-        let x = *v.get_ref();
-        if x.is_finite() && x > 0.0 {
-            Some(x)
-        } else {
-            self.err(
-                Kind::Range,
-                &v.span(),
-                field,
-                format!("must be a finite number > 0, got {x}"),
-            );
-            None
-        }
+        self.finite_number(v, field, |x| x > 0.0, "> 0")
     }
 
     /// A finite number >= 0.
     fn nonneg(&mut self, v: &Spanned<f64>, field: &str) -> Option<f64> {
+        self.finite_number(v, field, |x| x >= 0.0, ">= 0")
+    }
+
+    /// A finite number for which `holds`, else a range error saying it must be a finite
+    /// number `bound` (`positive` and `nonneg` differ only in the bound).
+    fn finite_number(
+        &mut self,
+        v: &Spanned<f64>,
+        field: &str,
+        holds: impl Fn(f64) -> bool,
+        bound: &str,
+    ) -> Option<f64> {
         let x = *v.get_ref();
-        if x.is_finite() && x >= 0.0 {
+        if x.is_finite() && holds(x) {
             Some(x)
         } else {
             self.err(
                 Kind::Range,
                 &v.span(),
                 field,
-                format!("must be a finite number >= 0, got {x}"),
+                format!("must be a finite number {bound}, got {x}"),
             );
             None
         }
@@ -234,11 +235,22 @@ impl Ctx<'_> {
             );
             return None;
         }
+        self.finite_rows(rows, cols, &span, field)
+    }
+
+    /// The matrix of `rows`, each already checked to have `cols` entries, if every entry
+    /// is finite (the shape checks and their messages differ between a general matrix and
+    /// a square weight; the entries are checked alike).
+    fn finite_rows(
+        &mut self,
+        rows: &[Vec<f64>],
+        cols: usize,
+        span: &Span,
+        field: &str,
+    ) -> Option<DMatrix<f64>> {
         let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-        if !self.finite(&flat, &span, field) {
-            return None;
-        }
-        Some(DMatrix::from_row_slice(rows.len(), cols, &flat))
+        self.finite(&flat, span, field)
+            .then(|| DMatrix::from_row_slice(rows.len(), cols, &flat))
     }
 
     /// A symmetric positive definite `n x n` weight.
@@ -297,11 +309,7 @@ impl Ctx<'_> {
                     );
                     return None;
                 }
-                let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-                if !self.finite(&flat, &span, field) {
-                    return None;
-                }
-                let m = DMatrix::from_row_slice(n, n, &flat);
+                let m = self.finite_rows(rows, n, &span, field)?;
                 let scale = m.amax().max(1.0);
                 for i in 0..n {
                     for j in (i + 1)..n {

@@ -216,18 +216,12 @@ pub(super) fn validate_model(
                 return None;
             }
             let x0 = flex_state(cx, x0_raw, n, "model.x0")?;
-            Some(ModelOut {
-                spec: ModelSpec::Linear(LinearModel { a, b, x0 }),
+            Some(difference_equation_out(
+                ModelSpec::Linear(LinearModel { a, b, x0 }),
+                x0_raw,
                 starts_outside,
-                robot: None,
-                x0_span: x0_raw.span(),
-                x0_field: "model.x0",
-                target_span: None,
-                target_field: String::new(),
-                target_derived: false,
-                reference: None,
                 starts_outside_span,
-            })
+            ))
         }
         ModelKind::Paper => {
             let why = "by kind = \"paper\"";
@@ -239,22 +233,39 @@ pub(super) fn validate_model(
             let (name, x0_raw) = (name?, x0?);
             let n = name.get_ref().dims().0;
             let x0 = flex_state(cx, x0_raw, n, "model.x0")?;
-            Some(ModelOut {
-                spec: ModelSpec::Paper(PaperModelSpec {
+            Some(difference_equation_out(
+                ModelSpec::Paper(PaperModelSpec {
                     name: *name.get_ref(),
                     x0,
                 }),
+                x0_raw,
                 starts_outside,
-                robot: None,
-                x0_span: x0_raw.span(),
-                x0_field: "model.x0",
-                target_span: None,
-                target_field: String::new(),
-                target_derived: false,
-                reference: None,
                 starts_outside_span,
-            })
+            ))
         }
+    }
+}
+
+/// What validation learned about a difference-equation model (`linear` or `paper`): its
+/// state is `model.x0`, and it has no robot, target or reference; both kinds report the
+/// same.
+fn difference_equation_out(
+    spec: ModelSpec,
+    x0: &Spanned<FlexVec>,
+    starts_outside: bool,
+    starts_outside_span: Option<Span>,
+) -> ModelOut {
+    ModelOut {
+        spec,
+        starts_outside,
+        robot: None,
+        x0_span: x0.span(),
+        x0_field: "model.x0",
+        target_span: None,
+        target_field: String::new(),
+        target_derived: false,
+        reference: None,
+        starts_outside_span,
     }
 }
 
