@@ -164,7 +164,7 @@ fn visit_integer<'de, V: Visitor<'de>>(i: &DeInteger<'_>, visitor: V) -> Result<
 /// A float; `None` when a finite literal overflowed to infinity (`inf` itself is fine).
 fn float_value(f: &DeFloat<'_>) -> Option<f64> {
     let v: f64 = f.as_str().parse().ok()?;
-    (!(v.is_infinite() && !f.as_str().contains("inf"))).then_some(v)
+    (!v.is_infinite() || f.as_str().contains("inf")).then_some(v)
 }
 
 impl<'de> de::Deserializer<'de> for Node<'de> {
