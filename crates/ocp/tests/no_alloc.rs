@@ -2,10 +2,7 @@
 //! allocations during `Solver::solve` on arm7-sized random instances.
 #![allow(clippy::unwrap_used, missing_docs)]
 
-#[path = "it/common.rs"]
-mod common;
-
-use common::{Rng, random_problem};
+use crate::common::{Rng, random_problem};
 use feasible_ocp::{Decrease, Settings, Solver, Start, Status, Terminal};
 use feasible_testkit::{CountingAllocator, count};
 

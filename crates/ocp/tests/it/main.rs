@@ -5,9 +5,9 @@
 mod budget_and_start;
 mod common;
 mod kkt_residual;
-// The no-allocation test stays at `tests/no_alloc.rs` and brings its own copy of `common`
-// and this binary's global allocator (testkit's per-thread counter: a test counts only
-// its own thread, so the other tests running beside it do not add to its count).
+// The no-allocation test stays at `tests/no_alloc.rs` and brings this binary's global
+// allocator (testkit's per-thread counter: a test counts only its own thread, so the
+// other tests running beside it do not add to its count).
 #[path = "../no_alloc.rs"]
 mod no_alloc;
 mod oracle;
