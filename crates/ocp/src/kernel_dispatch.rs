@@ -42,9 +42,7 @@ pub(crate) fn solve(ric: &mut Riccati, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
         unsafe { avx2::solve(ric, rhs, out) };
         return;
     }
-    let [gx, gu, c] = rhs;
-    let [dx, du, dy] = out;
-    ric.solve_kernel(gx, gu, c, dx, du, dy);
+    ric.solve_kernel(rhs, out);
 }
 
 pub(crate) fn refine(
@@ -59,8 +57,7 @@ pub(crate) fn refine(
         unsafe { avx2::refine(ric, h, rhs, out) };
         return;
     }
-    let ([hx, hu], [gx, gu, c], [dx, du, dy]) = (h, rhs, out);
-    ric.refine_kernel(hx, hu, gx, gu, c, dx, du, dy);
+    ric.refine_kernel(h, rhs, out);
 }
 
 pub(crate) fn residuals(solver: &mut Solver) -> (f64, f64, f64, f64) {
@@ -86,8 +83,7 @@ mod portable {
     }
 
     pub fn solve(ric: &mut Riccati, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
-        let ([gx, gu, c], [dx, du, dy]) = (rhs, out);
-        ric.solve_kernel(gx, gu, c, dx, du, dy);
+        ric.solve_kernel(rhs, out);
     }
 }
 
@@ -106,8 +102,7 @@ mod avx2 {
 
     #[target_feature(enable = "avx2")]
     pub fn solve(ric: &mut Riccati, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
-        let ([gx, gu, c], [dx, du, dy]) = (rhs, out);
-        ric.solve_kernel(gx, gu, c, dx, du, dy);
+        ric.solve_kernel(rhs, out);
     }
 
     #[target_feature(enable = "avx2")]
@@ -122,8 +117,7 @@ mod avx2 {
         rhs: [&[f64]; 3],
         out: [&mut [f64]; 3],
     ) {
-        let ([hx, hu], [gx, gu, c], [dx, du, dy]) = (h, rhs, out);
-        ric.refine_kernel(hx, hu, gx, gu, c, dx, du, dy);
+        ric.refine_kernel(h, rhs, out);
     }
 }
 

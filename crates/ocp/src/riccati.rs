@@ -216,15 +216,8 @@ impl Riccati {
 
     /// [`Riccati::solve`] for inlining into the variants of `kernel_dispatch`.
     #[inline(always)]
-    pub(crate) fn solve_kernel(
-        &mut self,
-        gx: &[f64],
-        gu: &[f64],
-        c: &[f64],
-        dx: &mut [f64],
-        du: &mut [f64],
-        dy: &mut [f64],
-    ) {
+    pub(crate) fn solve_kernel(&mut self, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
+        let ([gx, gu, c], [dx, du, dy]) = (rhs, out);
         let (n, m, nn) = (self.n, self.m, self.horizon);
         self.pv[nn * n..].copy_from_slice(&gx[nn * n..(nn + 1) * n]);
         for k in (0..nn).rev() {
@@ -294,19 +287,14 @@ impl Riccati {
     }
 
     /// [`Riccati::refine`] for inlining into the variants of `kernel_dispatch`.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(crate) fn refine_kernel(
         &mut self,
-        hx: &[DMatrix<f64>],
-        hu: &[DMatrix<f64>],
-        gx: &[f64],
-        gu: &[f64],
-        c: &[f64],
-        dx: &mut [f64],
-        du: &mut [f64],
-        dy: &mut [f64],
+        h: [&[DMatrix<f64>]; 2],
+        rhs: [&[f64]; 3],
+        out: [&mut [f64]; 3],
     ) {
+        let ([hx, hu], [gx, gu, c], [dx, du, dy]) = (h, rhs, out);
         let (n, m, nn) = (self.n, self.m, self.horizon);
         self.res_x[..n].fill(0.0);
         for k in 1..=nn {
@@ -365,7 +353,7 @@ impl Riccati {
             std::mem::take(&mut self.cor_u),
             std::mem::take(&mut self.cor_y),
         );
-        self.solve_kernel(&rx, &ru, &rc, &mut cx, &mut cu, &mut cy);
+        self.solve_kernel([&rx, &ru, &rc], [&mut cx, &mut cu, &mut cy]);
         for (d, e) in dx.iter_mut().zip(&cx) {
             *d += e;
         }
