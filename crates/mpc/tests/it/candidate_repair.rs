@@ -4,24 +4,14 @@
 //! feasible plan without clarabel. Checked here with the test's own rollout of `(A, B)`.
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use feasible_model::Robot;
+use crate::common::arm7;
 use feasible_mpc::controller::{EARLY_REPAIR_LEVEL, EARLY_REPAIR_MAX_LEVEL};
-use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
+use feasible_mpc::robot_problem::RobotProblem;
 use feasible_mpc::{Controller, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
 use feasible_vocab::StepMode;
 use nalgebra::{DMatrix, DVector};
 
 const N: usize = 20;
-
-fn arm7() -> RobotProblem {
-    let case = robot_cases()
-        .into_iter()
-        .find(|c| c.name == "arm7")
-        .unwrap();
-    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
-    let robot = Robot::from_urdf_file(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    RobotProblem::new(&case, &robot).unwrap_or_else(|e| panic!("arm7 problem: {e}"))
-}
 
 /// `x' P x / alpha`.
 fn level(p: &DMatrix<f64>, alpha: f64, x: &DVector<f64>) -> f64 {

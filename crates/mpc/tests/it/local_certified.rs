@@ -2,22 +2,11 @@
 //! stop of the fast clarabel solve (`SuboptimalOptions::early_stop`).
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use feasible_model::Robot;
+use crate::common::arm7;
 use feasible_mpc::qp::{Accuracy, ConicMpc, ConicSpec, Objective};
-use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
 use feasible_mpc::{Controller, SuboptimalMpc, SuboptimalOptions, Terminal, TerminalSet};
 use feasible_vocab::StepMode;
 use nalgebra::DMatrix;
-
-fn arm7() -> RobotProblem {
-    let case = robot_cases()
-        .into_iter()
-        .find(|c| c.name == "arm7")
-        .unwrap();
-    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
-    let robot = Robot::from_urdf_file(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    RobotProblem::new(&case, &robot).unwrap_or_else(|e| panic!("arm7 problem: {e}"))
-}
 
 #[test]
 fn certification_follows_invariance() {

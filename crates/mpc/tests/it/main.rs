@@ -4,6 +4,7 @@
 
 mod alloc;
 mod candidate_repair;
+mod common;
 mod disturbed;
 mod example1;
 mod example2;

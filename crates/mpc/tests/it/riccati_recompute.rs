@@ -2,24 +2,14 @@
 //! same plan as clarabel's, the early acceptance, the budget and the clarabel fallback.
 #![allow(clippy::unwrap_used, missing_docs)]
 
+use crate::common::arm7;
 use std::time::Duration;
 
-use feasible_model::Robot;
-use feasible_mpc::robot_problem::{RobotProblem, robot_cases};
+use feasible_mpc::robot_problem::RobotProblem;
 use feasible_mpc::{
     Controller, PredictionModel, RecomputeSolver, StepReport, SuboptimalMpc, SuboptimalOptions,
 };
 use feasible_vocab::StepMode;
-
-fn arm7() -> RobotProblem {
-    let case = robot_cases()
-        .into_iter()
-        .find(|c| c.name == "arm7")
-        .unwrap();
-    let path = format!("{}/../../robots/{}", env!("CARGO_MANIFEST_DIR"), case.urdf);
-    let robot = Robot::from_urdf_file(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    RobotProblem::new(&case, &robot).unwrap_or_else(|e| panic!("arm7 problem: {e}"))
-}
 
 fn opts(solver: RecomputeSolver) -> SuboptimalOptions {
     SuboptimalOptions {
