@@ -974,32 +974,28 @@ impl BenchReport {
                 t.robot, t.n, t.m, t.terminal_set_us
             );
         }
-        let runs: Vec<String> = self
-            .ratio_repeats
-            .iter()
-            .map(|r| format!("{r:.1}"))
-            .collect();
-        let _ = writeln!(
-            s,
-            "ratio optimal/suboptimal ({}): {:.1} (median of {} runs: {})",
-            self.ratio_case,
-            self.ratio_optimal_over_suboptimal,
-            self.ratio_repeats.len(),
-            runs.join(", ")
-        );
-        let replayed: Vec<String> = self
-            .ratio_replayed_repeats
-            .iter()
-            .map(|r| format!("{r:.1}"))
-            .collect();
-        let _ = writeln!(
-            s,
-            "ratio, each controller replayed alone over the same states ({}): {:.1} (median of {} runs: {})",
-            self.ratio_case,
-            self.ratio_replayed_optimal_over_suboptimal,
-            self.ratio_replayed_repeats.len(),
-            replayed.join(", ")
-        );
+        let ratios = [
+            (
+                "ratio optimal/suboptimal",
+                self.ratio_optimal_over_suboptimal,
+                &self.ratio_repeats,
+            ),
+            (
+                "ratio, each controller replayed alone over the same states",
+                self.ratio_replayed_optimal_over_suboptimal,
+                &self.ratio_replayed_repeats,
+            ),
+        ];
+        for (what, median, repeats) in ratios {
+            let runs: Vec<String> = repeats.iter().map(|r| format!("{r:.1}")).collect();
+            let _ = writeln!(
+                s,
+                "{what} ({}): {median:.1} (median of {} runs: {})",
+                self.ratio_case,
+                repeats.len(),
+                runs.join(", ")
+            );
+        }
         for r in self.ratios.iter().filter(|r| !r.replay_identical) {
             let _ = writeln!(
                 s,

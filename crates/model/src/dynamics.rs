@@ -39,6 +39,16 @@ pub(crate) fn check_square(
     check_len(what, n, m.ncols())
 }
 
+/// Which terms of `tau = M(q) qdd + C(q, qd) qd + g(q)` one RNEA pass keeps, and the
+/// name its output is checked under.
+#[derive(Clone, Copy)]
+struct RneaTerms<'a> {
+    qd: Option<&'a [f64]>,
+    qdd: Option<&'a [f64]>,
+    gravity: bool,
+    output: &'static str,
+}
+
 /// The motion subspace of a body's joint, in its body frame.
 #[inline]
 pub(crate) fn subspace(revolute: bool, axis: &nalgebra::Vector3<f64>) -> Motion {
@@ -228,15 +238,13 @@ impl Robot {
         ws: &mut DynamicsWorkspace,
         tau: &mut [f64],
     ) -> Result<(), ModelError> {
-        self.prepare(params, q, ws)?;
-        check_len("qd", self.dof(), qd.len())?;
-        check_len("qdd", self.dof(), qdd.len())?;
-        check_len("tau", self.dof(), tau.len())?;
-        self.expand(qd, &mut ws.qd_full);
-        self.expand(qdd, &mut ws.qdd_full);
-        self.rnea_full(params, true, ws);
-        self.reduce(&ws.tau_full, tau);
-        Ok(())
+        let terms = RneaTerms {
+            qd: Some(qd),
+            qdd: Some(qdd),
+            gravity: true,
+            output: "tau",
+        };
+        self.rnea_terms(params, q, terms, ws, tau)
     }
 
     /// Joint-space mass matrix `M(q)` (CRBA) into `m` (`dof x dof`).
@@ -262,13 +270,13 @@ impl Robot {
         ws: &mut DynamicsWorkspace,
         g: &mut [f64],
     ) -> Result<(), ModelError> {
-        self.prepare(params, q, ws)?;
-        check_len("gravity output", self.dof(), g.len())?;
-        ws.qd_full.iter_mut().for_each(|v| *v = 0.0);
-        ws.qdd_full.iter_mut().for_each(|v| *v = 0.0);
-        self.rnea_full(params, true, ws);
-        self.reduce(&ws.tau_full, g);
-        Ok(())
+        let terms = RneaTerms {
+            qd: None,
+            qdd: None,
+            gravity: true,
+            output: "gravity output",
+        };
+        self.rnea_terms(params, q, terms, ws, g)
     }
 
     /// Coriolis and centrifugal effort `C(q, qd) qd`.
@@ -280,14 +288,13 @@ impl Robot {
         ws: &mut DynamicsWorkspace,
         c: &mut [f64],
     ) -> Result<(), ModelError> {
-        self.prepare(params, q, ws)?;
-        check_len("qd", self.dof(), qd.len())?;
-        check_len("coriolis output", self.dof(), c.len())?;
-        self.expand(qd, &mut ws.qd_full);
-        ws.qdd_full.iter_mut().for_each(|v| *v = 0.0);
-        self.rnea_full(params, false, ws);
-        self.reduce(&ws.tau_full, c);
-        Ok(())
+        let terms = RneaTerms {
+            qd: Some(qd),
+            qdd: None,
+            gravity: false,
+            output: "coriolis output",
+        };
+        self.rnea_terms(params, q, terms, ws, c)
     }
 
     /// Nonlinear effects `C(q, qd) qd + g(q)`.
@@ -299,12 +306,40 @@ impl Robot {
         ws: &mut DynamicsWorkspace,
         out: &mut [f64],
     ) -> Result<(), ModelError> {
+        let terms = RneaTerms {
+            qd: Some(qd),
+            qdd: None,
+            gravity: true,
+            output: "bias output",
+        };
+        self.rnea_terms(params, q, terms, ws, out)
+    }
+
+    /// The RNEA at `q` with the terms `terms` keeps (a velocity or acceleration that is
+    /// `None` is zero), into `out`: the four public torques above are its settings, so
+    /// their checks and the walk are written once.
+    fn rnea_terms(
+        &self,
+        params: &Parameters,
+        q: &[f64],
+        terms: RneaTerms<'_>,
+        ws: &mut DynamicsWorkspace,
+        out: &mut [f64],
+    ) -> Result<(), ModelError> {
         self.prepare(params, q, ws)?;
-        check_len("qd", self.dof(), qd.len())?;
-        check_len("bias output", self.dof(), out.len())?;
-        self.expand(qd, &mut ws.qd_full);
-        ws.qdd_full.iter_mut().for_each(|v| *v = 0.0);
-        self.rnea_full(params, true, ws);
+        for (what, v) in [("qd", terms.qd), ("qdd", terms.qdd)] {
+            if let Some(v) = v {
+                check_len(what, self.dof(), v.len())?;
+            }
+        }
+        check_len(terms.output, self.dof(), out.len())?;
+        for (v, full) in [(terms.qd, &mut ws.qd_full), (terms.qdd, &mut ws.qdd_full)] {
+            match v {
+                Some(v) => self.expand(v, full),
+                None => full.fill(0.0),
+            }
+        }
+        self.rnea_full(params, terms.gravity, ws);
         self.reduce(&ws.tau_full, out);
         Ok(())
     }

@@ -660,18 +660,13 @@ impl IntervalMap {
         let mut stage = vec![T::cst(0.0); 2 * n];
         for _ in 0..self.substeps {
             self.derivative(x_next, &tau, &mut k[0])?;
-            for i in 0..2 * n {
-                stage[i] = x_next[i] + th * k[0][i];
+            // Stage j + 1 is evaluated at x + c_j h k_j, with c = 1/2, 1/2, 1.
+            for (j, c) in [th, th, th_full].into_iter().enumerate() {
+                for i in 0..2 * n {
+                    stage[i] = x_next[i] + c * k[j][i];
+                }
+                self.derivative(&stage, &tau, &mut k[j + 1])?;
             }
-            self.derivative(&stage, &tau, &mut k[1])?;
-            for i in 0..2 * n {
-                stage[i] = x_next[i] + th * k[1][i];
-            }
-            self.derivative(&stage, &tau, &mut k[2])?;
-            for i in 0..2 * n {
-                stage[i] = x_next[i] + th_full * k[2][i];
-            }
-            self.derivative(&stage, &tau, &mut k[3])?;
             for i in 0..2 * n {
                 let sum = k[0][i] + k[1][i].scale(2.0) + k[2][i].scale(2.0) + k[3][i];
                 x_next[i] = x_next[i] + tsix * sum;

@@ -75,6 +75,27 @@ fn invalid(field: String, value: f64, fault: &'static str) -> ModelError {
     }
 }
 
+/// Sets `values[b]`, the damping or friction (`what`) of `joint`, to `value` (>= 0).
+fn set_loss(
+    values: &mut [f64],
+    b: usize,
+    what: &str,
+    joint: &str,
+    value: f64,
+) -> Result<(), ModelError> {
+    if !(value.is_finite() && value >= 0.0) {
+        return Err(invalid(
+            format!("{what}.{joint}"),
+            value,
+            "must be finite and >= 0",
+        ));
+    }
+    if let Some(v) = values.get_mut(b) {
+        *v = value;
+    }
+    Ok(())
+}
+
 impl Parameters {
     /// Attaches a payload to `link` (replacing any previous one): mass (kg), centre
     /// of mass in the link frame, inertia about the centre of mass in link axes.
@@ -217,17 +238,7 @@ impl Parameters {
         damping: f64,
     ) -> Result<(), ModelError> {
         let b = Self::body_of(robot, joint, "damping")?;
-        if !(damping.is_finite() && damping >= 0.0) {
-            return Err(invalid(
-                format!("damping.{joint}"),
-                damping,
-                "must be finite and >= 0",
-            ));
-        }
-        if let Some(d) = self.damping.get_mut(b) {
-            *d = damping;
-        }
-        Ok(())
+        set_loss(&mut self.damping, b, "damping", joint, damping)
     }
 
     /// Overrides the Coulomb friction of a moving joint (>= 0).
@@ -238,17 +249,7 @@ impl Parameters {
         friction: f64,
     ) -> Result<(), ModelError> {
         let b = Self::body_of(robot, joint, "friction")?;
-        if !(friction.is_finite() && friction >= 0.0) {
-            return Err(invalid(
-                format!("friction.{joint}"),
-                friction,
-                "must be finite and >= 0",
-            ));
-        }
-        if let Some(f) = self.friction.get_mut(b) {
-            *f = friction;
-        }
-        Ok(())
+        set_loss(&mut self.friction, b, "friction", joint, friction)
     }
 
     /// Sets every joint's damping and friction to zero (an ideal, lossless robot).

@@ -194,6 +194,17 @@ impl Builder {
     fn push_row(&mut self, entries: &[(usize, f64)], rhs: f64) {
         self.rows.push_row(entries, rhs);
     }
+    /// The finite sides of `lo <= z_col <= hi`, each tightened by the solver margin plus
+    /// `fast` of the box's width.
+    fn push_box(&mut self, col: usize, lo: f64, hi: f64, fast: f64) {
+        let t = SOLVER_MARGIN + fast * box_width(lo, hi);
+        if hi.is_finite() {
+            self.push_row(&[(col, 1.0)], hi - t);
+        }
+        if lo.is_finite() {
+            self.push_row(&[(col, -1.0)], -lo - t);
+        }
+    }
     fn cone(&mut self, c: SupportedConeT<f64>) {
         self.cones.push(c);
     }
@@ -309,24 +320,12 @@ impl ConicMpc {
         let nn_start = bl.row();
         for j in 0..horizon {
             for i in 0..m {
-                let t = SOLVER_MARGIN + fast * box_width(bounds.u_min[i], bounds.u_max[i]);
-                if bounds.u_max[i].is_finite() {
-                    bl.push_row(&[(ui(j, i), 1.0)], bounds.u_max[i] - t);
-                }
-                if bounds.u_min[i].is_finite() {
-                    bl.push_row(&[(ui(j, i), -1.0)], -bounds.u_min[i] - t);
-                }
+                bl.push_box(ui(j, i), bounds.u_min[i], bounds.u_max[i], fast);
             }
         }
         for j in 1..=horizon {
             for i in 0..n {
-                let t = SOLVER_MARGIN + fast * box_width(bounds.x_min[i], bounds.x_max[i]);
-                if bounds.x_max[i].is_finite() {
-                    bl.push_row(&[(xi(j, i), 1.0)], bounds.x_max[i] - t);
-                }
-                if bounds.x_min[i].is_finite() {
-                    bl.push_row(&[(xi(j, i), -1.0)], -bounds.x_min[i] - t);
-                }
+                bl.push_box(xi(j, i), bounds.x_min[i], bounds.x_max[i], fast);
             }
         }
         let set_stages: Vec<usize> = match (terminal.set(), spec.stay_in_set_from) {

@@ -47,7 +47,7 @@ use crate::design::TerminalDesign;
 use crate::error::MpcError;
 use crate::lqr::{dlqr, dlyap, norm_2, sym_eig_range};
 use crate::model::LinearModel;
-use crate::terminal_set::{DecreaseCertifier, appendix_ellipsoid_with};
+use crate::terminal_set::{DecreaseCertifier, LocalLaw, appendix_ellipsoid_with};
 
 /// Work limits of the certificate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -190,13 +190,8 @@ impl RobotCertifier {
         })
     }
 
-    fn geometry(
-        &self,
-        k: &DMatrix<f64>,
-        p: &DMatrix<f64>,
-        f: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-    ) -> Result<Geometry, MpcError> {
+    fn geometry(&self, law: &LocalLaw<'_>) -> Result<Geometry, MpcError> {
+        let LocalLaw { k, p, f, q } = *law;
         let n = self.map.state_dim();
         for (what, m, r, c) in [
             ("K", k, self.map.input_dim(), n),
@@ -487,14 +482,11 @@ impl RobotCertifier {
     /// the allowed one, for `K`, `P`, `F` as in [`RobotCertifier::largest_level`].
     pub fn level_check(
         &self,
-        k: &DMatrix<f64>,
-        p: &DMatrix<f64>,
-        f: &DMatrix<f64>,
-        q: &DMatrix<f64>,
+        law: &LocalLaw<'_>,
         alpha: f64,
         max_boxes: usize,
     ) -> Result<(LevelCheck, String), MpcError> {
-        let g = self.geometry(k, p, f, q)?;
+        let g = self.geometry(law)?;
         let chk = self.check(&g, alpha, max_boxes.max(1))?;
         Ok((
             chk,
@@ -510,10 +502,7 @@ impl RobotCertifier {
     /// `P = F'PF + Q` (up to the residual, which is accounted for).
     pub fn largest_level(
         &self,
-        k: &DMatrix<f64>,
-        p: &DMatrix<f64>,
-        f: &DMatrix<f64>,
-        q: &DMatrix<f64>,
+        law: &LocalLaw<'_>,
         alpha_max: f64,
     ) -> Result<NonlinearLevel, MpcError> {
         if !(alpha_max.is_finite() && alpha_max > 0.0) {
@@ -522,7 +511,7 @@ impl RobotCertifier {
                 why: format!("{alpha_max}: must be finite and > 0"),
             });
         }
-        let g = self.geometry(k, p, f, q)?;
+        let g = self.geometry(law)?;
         let budget = self.options.max_boxes.max(1);
         let mut tries = 0;
         let mut total = 0;
@@ -667,13 +656,10 @@ impl RobotCertifier {
 impl DecreaseCertifier for RobotCertifier {
     fn certify_decrease(
         &self,
-        k: &DMatrix<f64>,
-        p: &DMatrix<f64>,
-        f: &DMatrix<f64>,
-        q: &DMatrix<f64>,
+        law: &LocalLaw<'_>,
         alpha_max: f64,
     ) -> Result<(f64, String), MpcError> {
-        let level = self.largest_level(k, p, f, q, alpha_max)?;
+        let level = self.largest_level(law, alpha_max)?;
         Ok((level.alpha, level.text))
     }
 }

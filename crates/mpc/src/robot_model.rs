@@ -17,7 +17,7 @@ use feasible_model::{DiscreteMap, Linearization};
 use crate::error::MpcError;
 use crate::model::{LinearModel, PredictionModel};
 use crate::robot_certify::{CertifyOptions, RobotCertifier};
-use crate::terminal_set::DecreaseCertifier;
+use crate::terminal_set::{DecreaseCertifier, LocalLaw};
 
 /// `(A, B)` of a linearisation as a linear prediction model.
 pub fn robot_linear_model(lin: &Linearization) -> Result<LinearModel, MpcError> {
@@ -148,14 +148,11 @@ impl PredictionModel for RobotModel {
 impl DecreaseCertifier for RobotModel {
     fn certify_decrease(
         &self,
-        k: &nalgebra::DMatrix<f64>,
-        p: &nalgebra::DMatrix<f64>,
-        f: &nalgebra::DMatrix<f64>,
-        q: &nalgebra::DMatrix<f64>,
+        law: &LocalLaw<'_>,
         alpha_max: f64,
     ) -> Result<(f64, String), MpcError> {
         match &self.certifier {
-            Ok(c) => c.certify_decrease(k, p, f, q, alpha_max),
+            Ok(c) => c.certify_decrease(law, alpha_max),
             Err(why) => Err(MpcError::Invalid {
                 what: "robot nonlinear terminal certificate",
                 why: format!("{why}; alpha is certified for the linear model only"),

@@ -91,12 +91,24 @@ pub trait DecreaseCertifier {
     /// saying how.
     fn certify_decrease(
         &self,
-        k: &DMatrix<f64>,
-        p: &DMatrix<f64>,
-        f: &DMatrix<f64>,
-        q: &DMatrix<f64>,
+        law: &LocalLaw<'_>,
         alpha_max: f64,
     ) -> Result<(f64, String), MpcError>;
+}
+
+/// The local law `h_L(x) = -Kx` with what its certificates are stated in: the gain `K`,
+/// the closed loop `F = A - BK`, the stage weight `Q` and `P` solving `P = F'PF + Q`.
+/// Borrowed, so a certifier reads the design without copying it.
+#[derive(Debug, Clone, Copy)]
+pub struct LocalLaw<'a> {
+    /// Gain `K` (`m x n`).
+    pub k: &'a DMatrix<f64>,
+    /// Lyapunov matrix `P` (`n x n`).
+    pub p: &'a DMatrix<f64>,
+    /// Closed loop `F = A - BK` (`n x n`).
+    pub f: &'a DMatrix<f64>,
+    /// Stage weight `Q` (`n x n`).
+    pub q: &'a DMatrix<f64>,
 }
 
 /// The Appendix construction for `model` (linearised at the origin), weights `Q, R`. A model
@@ -162,7 +174,15 @@ pub fn appendix_ellipsoid_with(
                     why: "no finite state or input bound: W_alpha would be unbounded".into(),
                 });
             }
-            let (level, text) = cert.certify_decrease(&k, &p, &f, cost.q(), alpha_22)?;
+            let (level, text) = cert.certify_decrease(
+                &LocalLaw {
+                    k: &k,
+                    p: &p,
+                    f: &f,
+                    q: cost.q(),
+                },
+                alpha_22,
+            )?;
             if level.is_nan() || level <= 0.0 {
                 return Err(MpcError::Numerical {
                     what: "appendix ellipsoid",

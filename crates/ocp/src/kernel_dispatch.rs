@@ -69,24 +69,6 @@ pub(crate) fn residuals(solver: &mut Solver) -> (f64, f64, f64, f64) {
     solver.residuals_kernel()
 }
 
-/// The baseline variants, callable on any CPU (for the equivalence test).
-#[cfg(test)]
-mod portable {
-    use super::*;
-
-    pub fn factor(
-        ric: &mut Riccati,
-        hx: &[DMatrix<f64>],
-        hu: &[DMatrix<f64>],
-    ) -> Result<(), usize> {
-        ric.factor_kernel(hx, hu)
-    }
-
-    pub fn solve(ric: &mut Riccati, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
-        ric.solve_kernel(rhs, out);
-    }
-}
-
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
@@ -151,12 +133,21 @@ mod tests {
                 vec![0.0; nn * m],
                 vec![0.0; nn * n],
             );
+            // The kernels called directly are the baseline build (SSE2), callable on
+            // any CPU.
             if dispatched {
                 factor(&mut ric, &hx, &hu).unwrap();
                 solve(&mut ric, [&gx, &gu, &c], [&mut dx, &mut du, &mut dy]);
+                refine(
+                    &mut ric,
+                    [&hx, &hu],
+                    [&gx, &gu, &c],
+                    [&mut dx, &mut du, &mut dy],
+                );
             } else {
-                portable::factor(&mut ric, &hx, &hu).unwrap();
-                portable::solve(&mut ric, [&gx, &gu, &c], [&mut dx, &mut du, &mut dy]);
+                ric.factor_kernel(&hx, &hu).unwrap();
+                ric.solve_kernel([&gx, &gu, &c], [&mut dx, &mut du, &mut dy]);
+                ric.refine_kernel([&hx, &hu], [&gx, &gu, &c], [&mut dx, &mut du, &mut dy]);
             }
             (dx, du, dy)
         };

@@ -203,24 +203,24 @@ fn square(field: &str, a: &DMatrix<f64>, n: usize) -> Result<(), OcpError> {
 }
 
 fn definite(field: &str, a: &DMatrix<f64>) -> Result<(), OcpError> {
-    let mut c = a.clone();
-    if cholesky_in_place(&mut c) {
-        Ok(())
-    } else {
-        Err(OcpError::NotDefinite {
-            field: field.into(),
-            kind: "definite",
-        })
-    }
+    factors_with_shift(field, a, 0.0, "definite")
 }
 
 fn semidefinite(field: &str, a: &DMatrix<f64>) -> Result<(), OcpError> {
     // A PSD matrix plus a shift of its scale's rounding level factors; one with a
     // clearly negative eigenvalue does not.
-    let n = a.nrows();
-    let shift = 1e-10 * (1.0 + a.amax());
+    factors_with_shift(field, a, 1e-10 * (1.0 + a.amax()), "semidefinite")
+}
+
+/// Whether `a + shift I` has a Cholesky factor; else the error names `field` and `kind`.
+fn factors_with_shift(
+    field: &str,
+    a: &DMatrix<f64>,
+    shift: f64,
+    kind: &'static str,
+) -> Result<(), OcpError> {
     let mut c = a.clone();
-    for i in 0..n {
+    for i in 0..a.nrows() {
         c[(i, i)] += shift;
     }
     if cholesky_in_place(&mut c) {
@@ -228,7 +228,7 @@ fn semidefinite(field: &str, a: &DMatrix<f64>) -> Result<(), OcpError> {
     } else {
         Err(OcpError::NotDefinite {
             field: field.into(),
-            kind: "semidefinite",
+            kind,
         })
     }
 }

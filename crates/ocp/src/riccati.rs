@@ -181,19 +181,12 @@ impl Riccati {
         Ok(())
     }
 
-    /// Solves the factored step problem for the linear terms `gx` (`(N+1) n`, stage 0
-    /// unused), `gu` (`N m`) and the dynamics offsets `c` (`N n`), writing `dx`
-    /// (`(N+1) n`, `dx_0 = 0`), `du` (`N m`) and the dynamics multipliers `dy` (`N n`).
-    pub fn solve(
-        &mut self,
-        gx: &[f64],
-        gu: &[f64],
-        c: &[f64],
-        dx: &mut [f64],
-        du: &mut [f64],
-        dy: &mut [f64],
-    ) {
-        kernel_dispatch::solve(self, [gx, gu, c], [dx, du, dy]);
+    /// Solves the factored step problem for `rhs = [gx, gu, c]`: the linear terms `gx`
+    /// (`(N+1) n`, stage 0 unused), `gu` (`N m`) and the dynamics offsets `c` (`N n`),
+    /// writing `out = [dx, du, dy]`: `dx` (`(N+1) n`, `dx_0 = 0`), `du` (`N m`) and the
+    /// dynamics multipliers `dy` (`N n`).
+    pub fn solve(&mut self, rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
+        kernel_dispatch::solve(self, rhs, out);
     }
 
     /// [`Riccati::solve`] of `rhs = [gx, gu, c]` into `out = [dx, du, dy]`, followed, when
@@ -206,11 +199,10 @@ impl Riccati {
         rhs: [&[f64]; 3],
         out: [&mut [f64]; 3],
     ) {
-        let [gx, gu, c] = rhs;
         let [dx, du, dy] = out;
-        self.solve(gx, gu, c, dx, du, dy);
-        if let Some([hx, hu]) = blocks {
-            self.refine(hx, hu, gx, gu, c, dx, du, dy);
+        self.solve(rhs, [&mut *dx, &mut *du, &mut *dy]);
+        if let Some(blocks) = blocks {
+            self.refine(blocks, rhs, [dx, du, dy]);
         }
     }
 
@@ -271,19 +263,10 @@ impl Riccati {
     /// far apart (1e-8 next to 1e8) its forward error can reach ~1e-9 relative; one pass
     /// brings it to the level of a refined dense solve. A residual at rounding level
     /// (below `1e-13` of the right-hand side and multipliers) is left uncorrected.
-    #[allow(clippy::too_many_arguments)]
-    pub fn refine(
-        &mut self,
-        hx: &[DMatrix<f64>],
-        hu: &[DMatrix<f64>],
-        gx: &[f64],
-        gu: &[f64],
-        c: &[f64],
-        dx: &mut [f64],
-        du: &mut [f64],
-        dy: &mut [f64],
-    ) {
-        kernel_dispatch::refine(self, [hx, hu], [gx, gu, c], [dx, du, dy]);
+    /// `blocks = [hx, hu]` are the unfactored step blocks, `rhs` and `out` as in
+    /// [`Riccati::solve`] (`out` holds the solution to refine).
+    pub fn refine(&mut self, blocks: [&[DMatrix<f64>]; 2], rhs: [&[f64]; 3], out: [&mut [f64]; 3]) {
+        kernel_dispatch::refine(self, blocks, rhs, out);
     }
 
     /// [`Riccati::refine`] for inlining into the variants of `kernel_dispatch`.

@@ -17,9 +17,7 @@
 use feasible_model::{Rk4, Robot};
 
 use crate::error::PlantError;
-use crate::plant::{
-    Plant, check_advance, check_state, robot_core_accessors, state_clock_accessors,
-};
+use crate::plant::{Plant, check_state, robot_core_accessors, state_clock_accessors};
 use crate::robot_core::{Change, PlantConfig, RobotCore};
 
 const PLANT: &str = "analytic";
@@ -232,9 +230,8 @@ impl Plant for AnalyticPlant {
 
     fn advance(&mut self, u: &[f64], period_s: f64) -> Result<(), PlantError> {
         let n = self.tau.len();
-        check_advance(PLANT, u, n, period_s)?;
         let t_start = self.t;
-        for (t0, t1) in self.core.begin_period(t_start, period_s) {
+        for (t0, t1) in self.core.begin_period(PLANT, u, t_start, period_s)? {
             if self.core.update_parameters(t0)? == Change::Inertia {
                 let (q, qd) = self.x.split_at_mut(n);
                 self.core.remap_velocity(q, qd)?;

@@ -21,9 +21,7 @@ use feasible_model::{JointKind, Robot};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 use crate::error::PlantError;
-use crate::plant::{
-    Plant, check_advance, check_state, robot_core_accessors, state_clock_accessors,
-};
+use crate::plant::{Plant, check_state, robot_core_accessors, state_clock_accessors};
 use crate::rapier_world::{BodyDesc, JointDesc, JointDescKind, RapierConfig, RapierWorld};
 use crate::robot_core::{Change, PlantConfig, RobotCore};
 
@@ -261,9 +259,8 @@ impl Plant for RapierPlant {
 
     fn advance(&mut self, u: &[f64], period_s: f64) -> Result<(), PlantError> {
         let n = self.tau.len();
-        check_advance(PLANT, u, n, period_s)?;
         let t_start = self.t;
-        let substeps = self.core.begin_period(t_start, period_s);
+        let substeps = self.core.begin_period(PLANT, u, t_start, period_s)?;
         self.world.set_step(substeps.step());
         for (t0, t1) in substeps {
             match self.core.update_parameters(t0)? {

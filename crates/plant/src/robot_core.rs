@@ -16,6 +16,7 @@ use feasible_model::{DynamicsWorkspace, JointKind, Parameters, Robot, cholesky};
 use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
 
 use crate::error::PlantError;
+use crate::plant::check_advance;
 use crate::spec::{DisturbanceSpec, NominalParameters, ScheduleSpec};
 
 mod disturbance;
@@ -393,17 +394,25 @@ impl RobotCore {
         }
     }
 
-    /// Starts the controller period `[t_start, t_start + period_s)`: resets its
-    /// disturbance accounting and returns its substeps.
-    pub fn begin_period(&mut self, t_start: f64, period_s: f64) -> Substeps {
+    /// Starts the controller period `[t_start, t_start + period_s)` of plant `plant` under
+    /// the joint forces `u`: checks `u` (one finite entry per joint) and the period,
+    /// resets the period's disturbance accounting and returns its substeps.
+    pub fn begin_period(
+        &mut self,
+        plant: &'static str,
+        u: &[f64],
+        t_start: f64,
+        period_s: f64,
+    ) -> Result<Substeps, PlantError> {
+        check_advance(plant, u, self.applied.len(), period_s)?;
         self.applied.iter_mut().for_each(|a| *a = 0.0);
         let (count, h) = self.substeps(period_s);
-        Substeps {
+        Ok(Substeps {
             t_start,
             h,
             next: 0,
             count,
-        }
+        })
     }
 
     /// Accumulates the substep's generalized disturbance (weight `h / period`).

@@ -62,30 +62,76 @@ pub struct Signal {
     kind: SignalKind,
 }
 
+/// The length of `[t0, t1) ∩ [a, b)`.
+fn overlap(t0: f64, t1: f64, a: f64, b: f64) -> f64 {
+    (t1.min(b) - t0.max(a)).max(0.0)
+}
+
+/// `before` on `t < start_s`, `inside` on `[start_s, end_s)`, 0 from `end_s` on: a step
+/// is a window that never ends, a pulse one that is 0 before it starts.
+#[derive(Debug, Clone)]
+struct Window {
+    start_s: f64,
+    end_s: f64,
+    before: f64,
+    inside: f64,
+}
+
+impl Window {
+    fn at(&self, t: f64) -> f64 {
+        if t < self.start_s {
+            self.before
+        } else if t < self.end_s {
+            self.inside
+        } else {
+            0.0
+        }
+    }
+
+    fn integral(&self, t0: f64, t1: f64) -> f64 {
+        self.before * overlap(t0, t1, f64::NEG_INFINITY, self.start_s)
+            + self.inside * overlap(t0, t1, self.start_s, self.end_s)
+    }
+}
+
+/// `offset + amplitude sin(omega (t - start_s) + phase)` from `start_s` on, 0 before.
+#[derive(Debug, Clone)]
+struct Sinusoid {
+    amplitude: f64,
+    omega: f64,
+    phase: f64,
+    offset: f64,
+    start_s: f64,
+}
+
+impl Sinusoid {
+    fn at(&self, t: f64) -> f64 {
+        if t < self.start_s {
+            0.0
+        } else {
+            self.offset + self.amplitude * (self.omega * (t - self.start_s) + self.phase).sin()
+        }
+    }
+
+    fn integral(&self, t0: f64, t1: f64) -> f64 {
+        let a = t0.max(self.start_s);
+        if t1 <= a {
+            return 0.0;
+        }
+        let angle = |t: f64| self.omega * (t - self.start_s) + self.phase;
+        // Integral of sin(angle(t)) from a to t1.
+        let integral = (angle(a).cos() - angle(t1).cos()) / self.omega;
+        self.offset * (t1 - a) + self.amplitude * integral
+    }
+}
+
 #[derive(Debug, Clone)]
 enum SignalKind {
     Constant(f64),
-    Step {
-        at_s: f64,
-        before: f64,
-        after: f64,
-    },
-    Pulse {
-        start_s: f64,
-        end_s: f64,
-        level: f64,
-    },
-    Sinusoid {
-        amplitude: f64,
-        omega: f64,
-        phase: f64,
-        offset: f64,
-        start_s: f64,
-    },
+    Window(Window),
+    Sinusoid(Sinusoid),
     Random(RandomState),
-    Decaying {
-        scale: f64,
-    },
+    Decaying { scale: f64 },
     Sequence(CsvSequence),
 }
 
@@ -96,23 +142,25 @@ impl Signal {
         spec.validate()?;
         let kind = match spec {
             DisturbanceSpec::Constant(s) => SignalKind::Constant(s.value),
-            DisturbanceSpec::Step(s) => SignalKind::Step {
-                at_s: s.at_s,
+            DisturbanceSpec::Step(s) => SignalKind::Window(Window {
+                start_s: s.at_s,
+                end_s: f64::INFINITY,
                 before: s.before,
-                after: s.value,
-            },
-            DisturbanceSpec::Pulse(s) => SignalKind::Pulse {
+                inside: s.value,
+            }),
+            DisturbanceSpec::Pulse(s) => SignalKind::Window(Window {
                 start_s: s.start_s,
                 end_s: s.start_s + s.duration_s,
-                level: s.impulse / s.duration_s,
-            },
-            DisturbanceSpec::Sinusoid(s) => SignalKind::Sinusoid {
+                before: 0.0,
+                inside: s.impulse / s.duration_s,
+            }),
+            DisturbanceSpec::Sinusoid(s) => SignalKind::Sinusoid(Sinusoid {
                 amplitude: s.amplitude,
                 omega: TAU * s.frequency_hz,
                 phase: s.phase_rad,
                 offset: s.offset,
                 start_s: s.start_s,
-            },
+            }),
             DisturbanceSpec::Random(s) => {
                 let gain = match s.bandwidth_hz {
                     Some(f) => 1.0 - (-TAU * f * s.sample_period_s).exp(),
@@ -168,41 +216,8 @@ impl Signal {
     pub fn at(&mut self, k: u64, t: f64) -> f64 {
         match &mut self.kind {
             SignalKind::Constant(v) => *v,
-            SignalKind::Step {
-                at_s,
-                before,
-                after,
-            } => {
-                if t < *at_s {
-                    *before
-                } else {
-                    *after
-                }
-            }
-            SignalKind::Pulse {
-                start_s,
-                end_s,
-                level,
-            } => {
-                if t >= *start_s && t < *end_s {
-                    *level
-                } else {
-                    0.0
-                }
-            }
-            SignalKind::Sinusoid {
-                amplitude,
-                omega,
-                phase,
-                offset,
-                start_s,
-            } => {
-                if t < *start_s {
-                    0.0
-                } else {
-                    *offset + *amplitude * (*omega * (t - *start_s) + *phase).sin()
-                }
-            }
+            SignalKind::Window(w) => w.at(t),
+            SignalKind::Sinusoid(s) => s.at(t),
             SignalKind::Random(r) => {
                 let j = (t / r.sample_period_s).floor() as i64;
                 r.cell(j)
@@ -226,40 +241,11 @@ impl Signal {
         if h <= 0.0 {
             return self.at(k, t0);
         }
-        let overlap = |a: f64, b: f64| (t1.min(b) - t0.max(a)).max(0.0);
+        let overlap = |a: f64, b: f64| overlap(t0, t1, a, b);
         match &mut self.kind {
             SignalKind::Constant(v) => *v,
-            SignalKind::Step {
-                at_s,
-                before,
-                after,
-            } => {
-                (*before * overlap(f64::NEG_INFINITY, *at_s)
-                    + *after * overlap(*at_s, f64::INFINITY))
-                    / h
-            }
-            SignalKind::Pulse {
-                start_s,
-                end_s,
-                level,
-            } => *level * overlap(*start_s, *end_s) / h,
-            SignalKind::Sinusoid {
-                amplitude,
-                omega,
-                phase,
-                offset,
-                start_s,
-            } => {
-                let a = t0.max(*start_s);
-                if t1 <= a {
-                    return 0.0;
-                }
-                // Integral of sin(w (t - s) + p) from a to t1.
-                let integral = (-(*omega * (t1 - *start_s) + *phase).cos()
-                    + (*omega * (a - *start_s) + *phase).cos())
-                    / *omega;
-                (*offset * (t1 - a) + *amplitude * integral) / h
-            }
+            SignalKind::Window(w) => w.integral(t0, t1) / h,
+            SignalKind::Sinusoid(s) => s.integral(t0, t1) / h,
             SignalKind::Random(r) => {
                 let tp = r.sample_period_s;
                 let j0 = (t0 / tp).floor() as i64;

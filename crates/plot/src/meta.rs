@@ -110,24 +110,12 @@ impl PlotMeta {
 
     /// Name of state `i` of `n` (default `x1`, `x2`, ...; `x` when `n = 1`).
     pub fn state_name(&self, i: usize, n: usize) -> String {
-        self.state_names.get(i).cloned().unwrap_or_else(|| {
-            if n == 1 {
-                "x".into()
-            } else {
-                format!("x{}", i + 1)
-            }
-        })
+        name_or_default(&self.state_names, "x", i, n)
     }
 
     /// Name of input `j` of `m` (default `u1`, `u2`, ...; `u` when `m = 1`).
     pub fn input_name(&self, j: usize, m: usize) -> String {
-        self.input_names.get(j).cloned().unwrap_or_else(|| {
-            if m == 1 {
-                "u".into()
-            } else {
-                format!("u{}", j + 1)
-            }
-        })
+        name_or_default(&self.input_names, "u", j, m)
     }
 
     /// Bound of state `i`, if stated.
@@ -175,6 +163,17 @@ impl PlotMeta {
         }
         Ok(())
     }
+}
+
+/// `names[i]`, else `{stem}{i + 1}` (`stem` alone when there is one component of `count`).
+fn name_or_default(names: &[String], stem: &str, i: usize, count: usize) -> String {
+    names.get(i).cloned().unwrap_or_else(|| {
+        if count == 1 {
+            stem.into()
+        } else {
+            format!("{stem}{}", i + 1)
+        }
+    })
 }
 
 fn pick(bounds: &[Bound], i: usize) -> Option<Bound> {

@@ -127,9 +127,9 @@ pub struct Recorder {
     last_step: Option<(TimePoint, bool)>,
     /// Whether any step carried a terminal level (then the boundary line is drawn).
     terminal_seen: bool,
-    /// The mode and status words last logged as text (text is logged on a change only).
-    last_mode: String,
-    last_status: String,
+    /// The mode and status words (in that order) last logged as text (text is logged on
+    /// a change only).
+    last_text: [String; 2],
     /// Whether the last step drew disturbance arrows (the next step without clears them).
     arrows_shown: bool,
 }
@@ -477,8 +477,7 @@ impl Recorder {
             bounds_drawn_at: 0,
             last_step: None,
             terminal_seen: false,
-            last_mode: String::new(),
-            last_status: String::new(),
+            last_text: [String::new(), String::new()],
             arrows_shown: false,
         };
         // The blueprint goes first: a viewer that opens the file lays it out before the
@@ -659,23 +658,16 @@ impl Recorder {
             self.push_row(&p, &tp, &v);
         }
         // Text only when the word changes: a per-step line would bury the events.
-        if !s.mode.is_empty() && s.mode != self.last_mode {
-            self.push_row(
-                &mode_text,
-                &tp,
-                &TextLog::new(s.mode).with_level(s.mode_level.as_str()),
-            );
-            self.last_mode.clear();
-            self.last_mode.push_str(s.mode);
-        }
-        if !s.status.is_empty() && s.status != self.last_status {
-            self.push_row(
-                &status_text,
-                &tp,
-                &TextLog::new(s.status).with_level(s.status_level.as_str()),
-            );
-            self.last_status.clear();
-            self.last_status.push_str(s.status);
+        let texts = [
+            (&mode_text, s.mode, s.mode_level, 0),
+            (&status_text, s.status, s.status_level, 1),
+        ];
+        for (path, word, level, slot) in texts {
+            if !word.is_empty() && word != self.last_text[slot] {
+                self.push_row(path, &tp, &TextLog::new(word).with_level(level.as_str()));
+                self.last_text[slot].clear();
+                self.last_text[slot].push_str(word);
+            }
         }
         if !s.link_poses.is_empty()
             && let Some(mut robot) = self.robot.take()

@@ -196,45 +196,33 @@ fn list(errors: &[ScenarioError]) -> String {
 impl ScenarioError {
     /// Where the error is, if it has a position (all but `Read` and `Several`).
     pub fn location(&self) -> Option<&Location> {
-        use ScenarioError::*;
-        match self {
-            Read { .. } | Several { .. } => None,
-            Syntax { at, .. }
-            | UnknownField { at, .. }
-            | MissingField { at, .. }
-            | UnknownVariant { at, .. }
-            | WrongType { at, .. }
-            | BadValue { at, .. }
-            | OutOfRange { at, .. }
-            | Dimension { at, .. }
-            | NotPositiveDefinite { at, .. }
-            | OutsideConstraints { at, .. }
-            | MissingFile { at, .. }
-            | Inconsistent { at, .. }
-            | Robot { at, .. }
-            | Perturbation { at, .. } => Some(at),
-        }
+        self.place().map(|(at, _)| at)
     }
 
     /// The dotted key path the error is about, if any.
     pub fn field(&self) -> Option<&str> {
+        self.place().map(|(_, field)| field)
+    }
+
+    /// The position and the key path, which every variant but `Read` and `Several` has.
+    fn place(&self) -> Option<(&Location, &str)> {
         use ScenarioError::*;
         match self {
             Read { .. } | Several { .. } => None,
-            Syntax { field, .. }
-            | UnknownField { field, .. }
-            | MissingField { field, .. }
-            | UnknownVariant { field, .. }
-            | WrongType { field, .. }
-            | BadValue { field, .. }
-            | OutOfRange { field, .. }
-            | Dimension { field, .. }
-            | NotPositiveDefinite { field, .. }
-            | OutsideConstraints { field, .. }
-            | MissingFile { field, .. }
-            | Inconsistent { field, .. }
-            | Robot { field, .. }
-            | Perturbation { field, .. } => Some(field),
+            Syntax { at, field, .. }
+            | UnknownField { at, field, .. }
+            | MissingField { at, field, .. }
+            | UnknownVariant { at, field, .. }
+            | WrongType { at, field, .. }
+            | BadValue { at, field, .. }
+            | OutOfRange { at, field, .. }
+            | Dimension { at, field, .. }
+            | NotPositiveDefinite { at, field, .. }
+            | OutsideConstraints { at, field, .. }
+            | MissingFile { at, field, .. }
+            | Inconsistent { at, field, .. }
+            | Robot { at, field, .. }
+            | Perturbation { at, field, .. } => Some((at, field.as_str())),
         }
     }
 

@@ -88,43 +88,6 @@ pub(crate) enum Weight {
     Full(Vec<Vec<f64>>),
 }
 
-enum NumOrRow {
-    Num(f64),
-    Row(Vec<f64>),
-}
-
-struct NumOrRowVisitor;
-
-impl<'de> Visitor<'de> for NumOrRowVisitor {
-    type Value = NumOrRow;
-
-    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("a number or an array of numbers (a matrix row)")
-    }
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<NumOrRow, E> {
-        Ok(NumOrRow::Num(v))
-    }
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<NumOrRow, E> {
-        Ok(NumOrRow::Num(v as f64))
-    }
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<NumOrRow, E> {
-        Ok(NumOrRow::Num(v as f64))
-    }
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<NumOrRow, A::Error> {
-        let mut out = Vec::new();
-        while let Some(x) = seq.next_element::<f64>()? {
-            out.push(x);
-        }
-        Ok(NumOrRow::Row(out))
-    }
-}
-
-impl<'de> Deserialize<'de> for NumOrRow {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(NumOrRowVisitor)
-    }
-}
-
 struct WeightVisitor;
 
 impl<'de> Visitor<'de> for WeightVisitor {
@@ -145,10 +108,11 @@ impl<'de> Visitor<'de> for WeightVisitor {
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Weight, A::Error> {
         let mut nums = Vec::new();
         let mut rows = Vec::new();
-        while let Some(item) = seq.next_element::<NumOrRow>()? {
+        // An element is a number (of a diagonal) or an array of numbers (a matrix row).
+        while let Some(item) = seq.next_element::<FlexVec>()? {
             match item {
-                NumOrRow::Num(x) => nums.push(x),
-                NumOrRow::Row(r) => rows.push(r),
+                FlexVec::Scalar(x) => nums.push(x),
+                FlexVec::List(r) => rows.push(r),
             }
         }
         match (nums.is_empty(), rows.is_empty()) {

@@ -155,10 +155,7 @@ impl RobotTracking {
             r_torque.nrows() * r_torque.ncols(),
             m * m,
         )?;
-        let model = |e: feasible_model::ModelError| MpcError::Invalid {
-            what: "RobotTracking model",
-            why: e.to_string(),
-        };
+        let model = model_error("RobotTracking model");
         let mut ws = DynamicsWorkspace::new(robot);
         check_len("RobotTracking limits q_min", limits.q_min.len(), m)?;
         check_len("RobotTracking limits q_max", limits.q_max.len(), m)?;
@@ -343,10 +340,7 @@ impl RobotTracking {
     /// Whether `q` is a steady state the robot can hold with the local law's torque
     /// budget to spare: `|g_i(q)| + sum_k |M_ik(q)| a_local_k <= (1 - margin) tau_max_i`.
     fn holdable(&mut self, q: &[f64]) -> Result<bool, MpcError> {
-        let model = |e: feasible_model::ModelError| MpcError::Invalid {
-            what: "RobotTracking model",
-            why: e.to_string(),
-        };
+        let model = model_error("RobotTracking model");
         self.robot
             .gravity_torque(&self.params, q, &mut self.ws, &mut self.g)
             .map_err(model)?;
@@ -419,10 +413,7 @@ impl RobotTracking {
     }
 
     fn compute_bias(&mut self, q: &[f64], qd: &[f64]) -> Result<(), MpcError> {
-        let model = |e: feasible_model::ModelError| MpcError::Invalid {
-            what: "RobotTracking step",
-            why: e.to_string(),
-        };
+        let model = model_error("RobotTracking step");
         self.robot
             .mass_matrix(&self.params, q, &mut self.ws, &mut self.mass)
             .map_err(model)?;
@@ -497,5 +488,13 @@ impl Controller for RobotTracking {
 
     fn set_target(&mut self, q: &[f64]) -> Result<(), MpcError> {
         self.project(q)
+    }
+}
+
+/// The [`MpcError`] a robot-model failure becomes, with what was being computed.
+fn model_error(what: &'static str) -> impl Fn(feasible_model::ModelError) -> MpcError + Copy {
+    move |e| MpcError::Invalid {
+        what,
+        why: e.to_string(),
     }
 }

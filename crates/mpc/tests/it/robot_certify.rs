@@ -5,7 +5,7 @@
 use feasible_model::{DiscreteMap, Robot};
 use feasible_mpc::robot_certify::{CertifyOptions, RobotCertifier, robot_terminal_design};
 use feasible_mpc::robot_model::{RobotModel, robot_linear_model};
-use feasible_mpc::terminal_set::appendix_ellipsoid;
+use feasible_mpc::terminal_set::{LocalLaw, appendix_ellipsoid};
 use feasible_mpc::{BoxConstraints, PredictionModel, QuadraticCost};
 use nalgebra::{DMatrix, DVector};
 
@@ -302,7 +302,16 @@ fn delta_curve_report() {
         }
         for e in -10..=0 {
             let alpha = 10f64.powi(e);
-            match certifier.level_check(&lqr.k, &p, &lqr.f, s.cost.q(), alpha, boxes) {
+            match certifier.level_check(
+                &LocalLaw {
+                    k: &lqr.k,
+                    p: &p,
+                    f: &lqr.f,
+                    q: s.cost.q(),
+                },
+                alpha,
+                boxes,
+            ) {
                 Ok((c, g)) => println!(
                     "{which} {name} alpha 1e{e}: delta {:.4e} allowed {:.4e} certified {} boxes {} \
                      sampled-delta {:.4e} ({g})",

@@ -37,10 +37,10 @@ fn compare(rng: &mut Rng, n: usize, m: usize, nn: usize) -> f64 {
     let mut dx = vec![0.0; (nn + 1) * n];
     let mut du = vec![0.0; nn * m];
     let mut dy = vec![0.0; nn * n];
-    ric.solve(&gx, &gu, &c, &mut dx, &mut du, &mut dy);
+    ric.solve([&gx, &gu, &c], [&mut dx, &mut du, &mut dy]);
     // One refinement pass: without it the worst case here is ~4e-10 (weights 1e-8 and
     // 1e8 in one block), with it below 1e-12.
-    ric.refine(&hx, &hu, &gx, &gu, &c, &mut dx, &mut du, &mut dy);
+    ric.refine([&hx, &hu], [&gx, &gu, &c], [&mut dx, &mut du, &mut dy]);
 
     let nz = nn * (n + m);
     let dim = nz + nn * n;

@@ -16,13 +16,9 @@ pub(super) fn validate_model(
         .as_ref()
         .is_some_and(|s| *s.get_ref());
     let starts_outside_span = m.starts_outside_constraints.as_ref().map(Spanned::span);
+    forbid_other_kinds(cx, m);
     match m.kind.get_ref() {
         ModelKind::Urdf => {
-            let why = "by kind = \"urdf\"";
-            cx.forbid(&m.a, "model.A", why);
-            cx.forbid(&m.b, "model.B", why);
-            cx.forbid(&m.x0, "model.x0", why);
-            cx.forbid(&m.name, "model.name", why);
             let urdf = cx.require(&m.urdf, &table, "model.urdf");
             // The target is `model.target_q` or the reference's first point, never both.
             let target = match (&m.target_q, reference) {
@@ -182,9 +178,6 @@ pub(super) fn validate_model(
             })
         }
         ModelKind::Linear => {
-            let why = "by kind = \"linear\"";
-            forbid_urdf_fields(cx, m, why);
-            cx.forbid(&m.name, "model.name", why);
             let a = cx.require(&m.a, &table, "model.A");
             let b = cx.require(&m.b, &table, "model.B");
             let x0 = cx.require(&m.x0, &table, "model.x0");
@@ -224,10 +217,6 @@ pub(super) fn validate_model(
             ))
         }
         ModelKind::Paper => {
-            let why = "by kind = \"paper\"";
-            forbid_urdf_fields(cx, m, why);
-            cx.forbid(&m.a, "model.A", why);
-            cx.forbid(&m.b, "model.B", why);
             let name = cx.require(&m.name, &table, "model.name");
             let x0 = cx.require(&m.x0, &table, "model.x0");
             let (name, x0_raw) = (name?, x0?);
@@ -284,12 +273,34 @@ fn reference_first_span(r: &Spanned<RawReference>) -> (Span, String) {
     }
 }
 
-fn forbid_urdf_fields(cx: &mut Ctx<'_>, m: &RawModel, why: &str) {
-    cx.forbid(&m.urdf, "model.urdf", why);
-    cx.forbid(&m.target_q, "model.target_q", why);
-    cx.forbid(&m.initial_q, "model.initial_q", why);
-    cx.forbid(&m.initial_qd, "model.initial_qd", why);
-    cx.forbid(&m.lock, "model.lock", why);
+/// Each field of `[model]` belongs to some kinds; one given for another kind is a
+/// conflict, reported at the field.
+fn forbid_other_kinds(cx: &mut Ctx<'_>, m: &RawModel) {
+    use ModelKind::{Linear, Paper, Urdf};
+    let kind = *m.kind.get_ref();
+    let why = match kind {
+        Urdf => "by kind = \"urdf\"",
+        Linear => "by kind = \"linear\"",
+        Paper => "by kind = \"paper\"",
+    };
+    let uses = |kinds: &[ModelKind]| kinds.contains(&kind);
+    if !uses(&[Urdf]) {
+        cx.forbid(&m.urdf, "model.urdf", why);
+        cx.forbid(&m.target_q, "model.target_q", why);
+        cx.forbid(&m.initial_q, "model.initial_q", why);
+        cx.forbid(&m.initial_qd, "model.initial_qd", why);
+        cx.forbid(&m.lock, "model.lock", why);
+    }
+    if !uses(&[Linear]) {
+        cx.forbid(&m.a, "model.A", why);
+        cx.forbid(&m.b, "model.B", why);
+    }
+    if !uses(&[Linear, Paper]) {
+        cx.forbid(&m.x0, "model.x0", why);
+    }
+    if !uses(&[Paper]) {
+        cx.forbid(&m.name, "model.name", why);
+    }
 }
 
 /// An initial state of `n` finite components (a number is a 1-vector).
