@@ -35,6 +35,8 @@
 //! The crate does no I/O: robots are handed in already loaded (`feasible bench` reads
 //! them from `robots/`).
 
+pub mod ipc;
+
 use std::time::Instant;
 
 use feasible_model::Robot;

@@ -126,7 +126,6 @@ mod liveness;
 mod message;
 mod plant_endpoint;
 mod recorder_endpoint;
-mod round_trip;
 mod run;
 mod target;
 
@@ -139,9 +138,6 @@ pub use message::{
 };
 pub use plant_endpoint::{ControlPoll, PlantEndpoint, PlantStats};
 pub use recorder_endpoint::{Lost, Record, RecorderEndpoint, RecorderStatus};
-pub use round_trip::{
-    RoundTripStats, echo_reply, measure_round_trips, run_echo_controller, time_round_trips,
-};
 pub use run::{
     CleanupReport, DEFAULT_RING_SIZE, MAX_GENERATION, MAX_RUN_ID_LEN, Residue, Role, RunSpec,
     Stream, Timeouts, cleanup_stale_resources, role_alive, run_residue,

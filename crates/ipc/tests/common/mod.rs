@@ -10,7 +10,8 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use feasible_ipc::{ControllerEndpoint, RunSpec, StateEvent, Timeouts, echo_reply};
+use feasible_bench::ipc::echo_reply;
+use feasible_ipc::{ControllerEndpoint, RunSpec, StateEvent, Timeouts};
 
 pub use feasible_testkit::allocations;
 

@@ -5,10 +5,11 @@
 use std::time::{Duration, Instant};
 
 use crate::common::*;
+use feasible_bench::ipc::{echo_reply, measure_round_trips, run_echo_controller};
 use feasible_ipc::{
     Control, ControlPoll, ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record,
     RecorderEndpoint, RecorderStatus, Role, RunSpec, State, StateEvent, Timeouts, control_flags,
-    echo_reply, measure_round_trips, run_echo_controller, run_residue,
+    run_residue,
 };
 
 fn spawn_echo(spec: &RunSpec) -> std::thread::JoinHandle<Result<u64, IpcError>> {

@@ -4,10 +4,10 @@
 #![allow(clippy::unwrap_used)]
 
 use crate::common::*;
+use feasible_bench::ipc::{RoundTripStats, echo_reply};
 use feasible_ipc::{
     ControllerEndpoint, IpcError, PeerLoss, PlantEndpoint, Record, RecorderEndpoint,
-    RecorderStatus, Role, RoundTripStats, RunSpec, State, StateEvent, cleanup_stale_resources,
-    echo_reply, run_residue,
+    RecorderStatus, Role, RunSpec, State, StateEvent, cleanup_stale_resources, run_residue,
 };
 
 /// Not a test of its own: the body of the child processes. Does nothing unless the

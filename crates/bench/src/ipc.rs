@@ -1,14 +1,15 @@
-//! A minimal controller (echo) and a round-trip timer, for tests and benchmarks.
+//! The IPC round trip: a minimal controller (echo) and a round-trip timer over real
+//! iceoryx2 services, for the `ipc_round_trip` benchmark and `feasible-ipc`'s tests, which
+//! compare what came back against [`echo_reply`]. Kept out of `feasible-ipc` so that
+//! the library holds only what the three roles run.
 
 use std::time::Instant;
 
+use feasible_ipc::{
+    Control, ControllerEndpoint, Diagnostics, IpcError, MAX_JOINTS, PlantEndpoint, RunSpec, State,
+    StateEvent, control_flags,
+};
 use feasible_vocab::{StepMode, nearest_rank};
-
-use crate::controller_endpoint::{ControllerEndpoint, StateEvent};
-use crate::error::IpcError;
-use crate::message::{Control, Diagnostics, MAX_JOINTS, State, control_flags};
-use crate::plant_endpoint::PlantEndpoint;
-use crate::run::RunSpec;
 
 /// The control the echo controller answers `state` with: `u_i = -q_i` for the valid
 /// entries, mode `WarmStart`, and diagnostics with `phi = t`, `solve_time_ns = seq`.

@@ -1,6 +1,6 @@
 //! criterion benchmark of the IPC round trip over real iceoryx2 services: the plant
 //! publishes an arm7-sized `State` (7 joints: q, qd), an echo controller answers with
-//! diagnostics then a `Control` ([`feasible_ipc::echo_reply`]), and the plant takes it
+//! diagnostics then a `Control` ([`feasible_bench::ipc::echo_reply`]), and the plant takes it
 //! ([`PlantEndpoint::exchange`], the lockstep path; the real-time path is the same
 //! publish plus a deadline-bounded wait). Variants:
 //!
@@ -12,7 +12,7 @@
 //! * `processes_fifo_same_core`: both under `SCHED_FIFO` on CPU 0 (the layout of
 //!   `scenarios/arm7/realtime-1khz.toml`: the plant at the higher priority).
 //!
-//! `cargo bench -p feasible-ipc --bench round_trip` (release). A wake-up of a blocked
+//! `cargo bench -p feasible-bench --bench ipc_round_trip` (release). A wake-up of a blocked
 //! process is most of the time, so the figures depend on the machine and its load; they
 //! are reported in BENCHMARKS.md, never asserted.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
@@ -21,9 +21,8 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group};
-use feasible_ipc::{
-    ControllerEndpoint, PlantEndpoint, RunSpec, State, Timeouts, run_echo_controller,
-};
+use feasible_bench::ipc::run_echo_controller;
+use feasible_ipc::{ControllerEndpoint, PlantEndpoint, RunSpec, State, Timeouts};
 
 /// Set in the child: the run id it serves as echo controller.
 const CHILD_RUN_VAR: &str = "FEASIBLE_IPC_BENCH_CHILD_RUN";
