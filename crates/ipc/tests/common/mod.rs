@@ -104,6 +104,27 @@ impl Drop for TestRun {
 
 /// A fresh test run tagged `tag`.
 pub fn test_spec(tag: &str) -> TestRun {
+    spec_with(tag, test_timeouts())
+}
+
+/// A fresh test run for the no-allocation tests: a 2 s timeout period (10 of them before a
+/// silent peer is a timeout). When a period passes without the awaited message, the
+/// waiting side checks its peer's liveness, and that check allocates (it lists the run's
+/// nodes; documented on the endpoints). With 50 ms periods a loaded machine that
+/// deschedules one side that long made a correct exchange count allocations; what these
+/// tests count is the exchange while both sides keep pace.
+pub fn alloc_spec(tag: &str) -> TestRun {
+    spec_with(
+        tag,
+        Timeouts {
+            period: Duration::from_secs(2),
+            max_periods: 10,
+            connect: Duration::from_secs(20),
+        },
+    )
+}
+
+fn spec_with(tag: &str, timeouts: Timeouts) -> TestRun {
     let id = format!("{tag}-{}", RunSpec::unique_id());
     let prefix = file_prefix(&id);
     TestRun {
@@ -111,7 +132,7 @@ pub fn test_spec(tag: &str) -> TestRun {
             .unwrap()
             .with_file_prefix(&prefix)
             .unwrap()
-            .with_timeouts(test_timeouts()),
+            .with_timeouts(timeouts),
     }
 }
 

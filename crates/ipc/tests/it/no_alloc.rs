@@ -8,7 +8,7 @@ use feasible_ipc::{ControllerEndpoint, PlantEndpoint, State, TargetSender};
 #[test]
 fn per_step_calls_do_not_allocate() {
     const STEPS: u64 = WARMUP + 1000;
-    let spec = test_spec("alloc");
+    let spec = alloc_spec("alloc");
     let controller = spawn_counting_echo(&spec, true);
     let mut plant = PlantEndpoint::create(&spec).unwrap();
     let (mut publish, mut wait) = (0u64, 0u64);
@@ -35,7 +35,7 @@ fn per_step_calls_do_not_allocate() {
 
 #[test]
 fn polling_the_target_board_does_not_allocate() {
-    let spec = test_spec("alloc-target");
+    let spec = alloc_spec("alloc-target");
     let mut ctrl = ControllerEndpoint::create(&spec).unwrap();
     ctrl.accept_targets(2).unwrap();
     let mut sender = TargetSender::connect(&spec).unwrap().expect("board open");

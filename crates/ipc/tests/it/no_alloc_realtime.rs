@@ -18,7 +18,7 @@ const DEADLINE: Duration = Duration::from_secs(10);
 #[test]
 fn real_time_calls_do_not_allocate() {
     const STEPS: u64 = WARMUP + 1000;
-    let spec = test_spec("alloc-rt");
+    let spec = alloc_spec("alloc-rt");
     let controller = spawn_counting_echo(&spec, true);
     let mut plant = PlantEndpoint::create(&spec).unwrap();
     plant.wait_for_controller().unwrap();
@@ -59,7 +59,7 @@ fn real_time_calls_do_not_allocate() {
 #[test]
 fn a_missed_deadline_does_not_allocate_with_the_liveness_monitor() {
     const STEPS: u64 = WARMUP + 200;
-    let spec = test_spec("alloc-miss");
+    let spec = alloc_spec("alloc-miss");
     // A controller that reads every state and never answers: every poll misses.
     let controller = spawn_counting_echo(&spec, false);
     let mut plant = PlantEndpoint::create(&spec).unwrap();
@@ -85,8 +85,8 @@ fn a_missed_deadline_does_not_allocate_with_the_liveness_monitor() {
         }
     }
     // The monitor runs at normal priority: on a loaded machine its first check may come
-    // late, so wait for it, bounded below the controller's own 2 s limit for a silent
-    // plant (common/mod.rs, test_timeouts: 40 periods of 50 ms).
+    // late, so wait for it, bounded below one timeout period of the controller
+    // (common/mod.rs, alloc_spec: 2 s), after which it would check the plant's liveness.
     let until = Instant::now() + Duration::from_millis(1500);
     while plant.stats().liveness_checks == 0 && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(10));
