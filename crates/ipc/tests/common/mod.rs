@@ -54,6 +54,9 @@ pub const RUN_VAR: &str = "FEASIBLE_IPC_TEST_RUN";
 pub const PREFIX_VAR: &str = "FEASIBLE_IPC_TEST_PREFIX";
 /// Step from which the child counts allocations.
 pub const WARMUP_VAR: &str = "FEASIBLE_IPC_TEST_WARMUP";
+/// The run's timeouts passed to the child, `period_ms,max_periods,connect_ms`: every
+/// process of a run uses the same.
+pub const TIMEOUTS_VAR: &str = "FEASIBLE_IPC_TEST_TIMEOUTS";
 
 /// Steps excluded from allocation counting (connections are established on the first ones).
 pub const WARMUP: u64 = 10;
@@ -150,11 +153,20 @@ pub fn file_prefix(run_id: &str) -> String {
 pub fn child_spec() -> RunSpec {
     let id = std::env::var(RUN_VAR).unwrap();
     let prefix = std::env::var(PREFIX_VAR).unwrap();
+    let t: Vec<u64> = std::env::var(TIMEOUTS_VAR)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
     RunSpec::new(&id)
         .unwrap()
         .with_file_prefix(&prefix)
         .unwrap()
-        .with_timeouts(test_timeouts())
+        .with_timeouts(Timeouts {
+            period: Duration::from_millis(t[0]),
+            max_periods: u32::try_from(t[1]).unwrap(),
+            connect: Duration::from_millis(t[2]),
+        })
 }
 
 /// Re-executes this test binary as `role` for `spec`'s run (it runs only `processes::child_entry`).
@@ -171,6 +183,15 @@ pub fn spawn_child(role: &str, spec: &RunSpec) -> Child {
         .env(RUN_VAR, spec.run_id())
         .env(PREFIX_VAR, file_prefix(spec.run_id()))
         .env(WARMUP_VAR, WARMUP.to_string())
+        .env(TIMEOUTS_VAR, {
+            let t = spec.timeouts();
+            format!(
+                "{},{},{}",
+                t.period.as_millis(),
+                t.max_periods,
+                t.connect.as_millis()
+            )
+        })
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()

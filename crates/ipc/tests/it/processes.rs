@@ -110,7 +110,7 @@ fn state_of(k: u64) -> State {
 #[test]
 fn lockstep_round_trips_across_three_processes_without_allocation() {
     const STEPS: u64 = WARMUP + 1000;
-    let spec = test_spec("lock");
+    let spec = alloc_spec("lock");
     let controller = spawn_child("echo", &spec);
     let recorder = spawn_child("recorder", &spec);
     let mut plant = PlantEndpoint::create(&spec).unwrap();
