@@ -241,7 +241,8 @@ impl Signal {
         if h <= 0.0 {
             return self.at(k, t0);
         }
-        let overlap = |a: f64, b: f64| overlap(t0, t1, a, b);
+        // The part of the step `[t0, t1)` that lies in `[a, b)`.
+        let in_step = |a: f64, b: f64| overlap(t0, t1, a, b);
         match &mut self.kind {
             SignalKind::Constant(v) => *v,
             SignalKind::Window(w) => w.integral(t0, t1) / h,
@@ -253,7 +254,7 @@ impl Signal {
                 let mut acc = 0.0;
                 for j in j0..j1 {
                     let a = j as f64 * tp;
-                    let w = overlap(a, a + tp);
+                    let w = in_step(a, a + tp);
                     if w > 0.0 {
                         acc += r.cell(j) * w;
                     }
@@ -277,7 +278,7 @@ impl Signal {
                     } else {
                         seq.values.get(i - 1).copied().unwrap_or(0.0)
                     };
-                    acc += v * overlap(start, end);
+                    acc += v * in_step(start, end);
                     if end >= t1 || i >= seq.times_s.len() {
                         break;
                     }
